@@ -1,0 +1,77 @@
+"""The exception hierarchy of agr-plan.
+
+One root, :class:`AgrError`, and one subclass per pipeline stage (parse,
+goals, ground, compile, search, export).  Input errors carry the file, line,
+column and the offending construct and build their own one-line message, so
+that ``cli.py`` -- the only place that maps errors to exit codes -- can print
+``str(error)`` and exit without a traceback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class Location:
+    """A position in an input file (1-based line and column)."""
+
+    file: str
+    line: int = 0
+    column: int = 0
+
+    def __str__(self) -> str:
+        if self.line and self.column:
+            return f"{self.file}:{self.line}:{self.column}"
+        if self.line:
+            return f"{self.file}:{self.line}"
+        return self.file
+
+
+class AgrError(Exception):
+    """Root of every error agr-plan raises on purpose."""
+
+    exit_code = 2
+
+    def __init__(self, message: str, location: Location | None = None) -> None:
+        self.message = message
+        self.location = location
+        super().__init__(f"{location}: {message}" if location else message)
+
+
+class InputError(AgrError):
+    """Bad input: a file the user gave cannot be used as it is."""
+
+
+class PddlSyntaxError(InputError):
+    """The text is not well-formed PDDL (parentheses, tokens, sections)."""
+
+
+class PddlSemanticError(InputError):
+    """Well-formed PDDL that names an unknown symbol, has a wrong arity, or
+    uses a construct agr-plan does not support."""
+
+
+class GoalsError(InputError):
+    """A malformed goals (hyps.dat), prior or observation file."""
+
+
+class OptionError(InputError):
+    """A command-line value outside its domain (horizon, discount, beta, ...)."""
+
+
+class GroundingError(AgrError):
+    """The task cannot be grounded within the stated limits."""
+
+
+class CompileError(AgrError):
+    """The AGR model cannot be built (e.g. an observer precondition over a
+    hidden fluent, a sensor over an observer-owned fluent)."""
+
+
+class SearchError(AgrError):
+    """The contingent search failed for a reason other than its budget."""
+
+
+class ExportError(AgrError):
+    """A POMDP export or external-solver bridge failed."""

@@ -1,0 +1,1 @@
+"""Generators of bundled AGR domains at parametrised sizes (text only)."""

@@ -1,0 +1,180 @@
+"""Load and merge the three AGR inputs (DESIGN §1).
+
+``domain.pddl`` holds D_T and (unless ``target_problem`` is given) a problem
+whose ``:init`` is the target's start; its ``:goal``, if any, is ignored (the
+goals come from ``goals.txt``; a benchmark ``template.pddl`` with its
+``<HYPOTHESIS>`` placeholder loads unchanged).  ``observer.pddl`` holds P_O:
+a domain and (unless ``observer_problem`` is given) a problem.
+
+Merging: objects and constants with the same name are one object (their
+types must agree); a predicate declared in both files is shared and must
+have the same signature; types are united (a type declared in both must have
+the same parent); the joint initial state is the union of both ``:init``\\ s.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from agr_plan.errors import Location, PddlSemanticError, PddlSyntaxError
+from agr_plan.pddl.ast import Atom, Domain, Effect, ForallEffect, Problem, Reward, When
+from agr_plan.pddl.goals import parse_goals, parse_prior
+from agr_plan.pddl.parser import Scope, Vocabulary, parse_formula, parse_pddl_file
+from agr_plan.pddl.problem import AgrProblem
+
+
+def _domain_and_problem(path: str, problem_path: str | None, role: str) -> tuple[Domain, Problem | None, str]:
+    domains, problems = parse_pddl_file(path)
+    if len(domains) != 1:
+        raise PddlSyntaxError(
+            f"the {role} file must hold exactly one (define (domain ...)), found {len(domains)}",
+            Location(path))
+    ppath = path
+    if problem_path is not None:
+        if problems:
+            raise PddlSemanticError(
+                f"the {role} problem is given twice: in this file and in {problem_path}",
+                problems[0].loc)
+        pdomains, problems = parse_pddl_file(problem_path)
+        if pdomains:
+            raise PddlSyntaxError("a problem file must not define a domain", pdomains[0].loc)
+        ppath = problem_path
+    if len(problems) > 1:
+        raise PddlSyntaxError(f"more than one {role} problem", problems[1].loc)
+    return domains[0], (problems[0] if problems else None), ppath
+
+
+def _merge_vocabulary(target: Domain, observer: Domain, problems: list[Problem]) -> Vocabulary:
+    v = Vocabulary()
+    for dom in (target, observer):
+        for t, parent in dom.types.items():
+            if t == "object":
+                continue
+            old = v.types.get(t)
+            if old is not None and old != parent and dom is observer:
+                raise PddlSemanticError(
+                    f"type {t!r} has parent {parent!r} here but {old!r} in {target.loc.file}", dom.loc)
+            v.types[t] = parent
+    for name, sig in target.predicates.items():
+        v.predicates[name] = sig
+        v.predicate_locs[name] = target.predicate_locs[name]
+    for name, sig in observer.predicates.items():
+        if name in v.predicates and v.predicates[name] != sig:
+            raise PddlSemanticError(
+                f"predicate {name!r} is shared but its signature ({' '.join(sig) or 'no arguments'}) "
+                f"differs from {v.predicate_locs[name]} ({' '.join(v.predicates[name]) or 'no arguments'})",
+                observer.predicate_locs[name])
+        v.predicates.setdefault(name, sig)
+        v.predicate_locs.setdefault(name, observer.predicate_locs[name])
+    objects: dict[str, str] = {}
+    where: dict[str, Location] = {}
+    sources = [(target.constants, target.loc), (observer.constants, observer.loc)]
+    sources += [(p.objects, p.loc) for p in problems]
+    for table, loc in sources:
+        for o, t in table.items():
+            if t not in v.types:
+                raise PddlSemanticError(f"unknown type {t!r} for object {o!r}", loc)
+            if o in objects and objects[o] != t:
+                raise PddlSemanticError(
+                    f"object {o!r} is a {t} here but a {objects[o]} in {where[o]}", loc)
+            objects[o] = t
+            where.setdefault(o, loc)
+    v.constants = {}
+    v.objects = objects
+    return v
+
+
+def _check_init(problem: Problem, scope: Scope) -> list[Atom]:
+    out = []
+    for atom in problem.init:
+        if atom.predicate not in scope.domain.predicates:
+            raise PddlSemanticError(f"unknown predicate {atom.predicate!r} in :init", atom.loc)
+        sig = scope.domain.predicates[atom.predicate]
+        if len(sig) != len(atom.args):
+            raise PddlSemanticError(
+                f"wrong arity for predicate {atom.predicate!r} in :init: expected {len(sig)} argument(s), "
+                f"got {len(atom.args)}", atom.loc)
+        for arg, want in zip(atom.args, sig):
+            have = scope.domain.objects.get(arg)  # type: ignore[union-attr]
+            if have is None:
+                raise PddlSemanticError(f"unknown object {arg!r} in :init", atom.loc)
+            if not scope.domain.is_subtype(have, want):
+                raise PddlSemanticError(
+                    f"type mismatch in {atom}: {arg!r} is a {have}, expected {want}", atom.loc)
+        out.append(atom)
+    return out
+
+
+def load_agr_problem(
+    domain_path: str | Path,
+    observer_path: str | Path,
+    goals_path: str | Path,
+    *,
+    target_problem: str | Path | None = None,
+    observer_problem: str | Path | None = None,
+    prior_path: str | Path | None = None,
+    goal_reward: float | None = None,
+) -> AgrProblem:
+    """Read D_T, P_O and G_T, merge them, and check every symbol.
+
+    ``goal_reward`` overrides ``(= (goal-reward) R)`` of the observer's
+    ``:init`` (default 0 when neither is given).
+    """
+    dpath, opath, gpath = str(domain_path), str(observer_path), str(goals_path)
+    tdom, tprob, tppath = _domain_and_problem(dpath, str(target_problem) if target_problem else None, "target")
+    odom, oprob, oppath = _domain_and_problem(opath, str(observer_problem) if observer_problem else None, "observer")
+    if tprob is None:
+        raise PddlSyntaxError(
+            "no target problem: add (define (problem ...) (:init ...)) after the domain, "
+            "or pass --target-problem", Location(dpath))
+    if tdom.sensors:
+        raise PddlSemanticError("a (:sensor ...) belongs in the observer's file", tdom.sensors[0].loc)
+    for a in tdom.actions:
+        if a.observes:
+            raise PddlSemanticError(
+                f"target action {a.name!r} has :observe; sensing belongs to observer actions", a.loc)
+    for a in tdom.actions:
+        if any(a.name == b.name for b in odom.actions):
+            b = next(b for b in odom.actions if b.name == a.name)
+            raise PddlSemanticError(
+                f"action {a.name!r} is defined by both agents (also at {a.loc})", b.loc)
+    problems = [tprob] + ([oprob] if oprob else [])
+    vocab = _merge_vocabulary(tdom, odom, problems)
+    scope = Scope(vocab, {})
+    init = _check_init(tprob, scope) + (_check_init(oprob, scope) if oprob else [])
+    observer_goal = None
+    numeric: dict[str, float] = {}
+    if oprob is not None:
+        numeric = dict(oprob.numeric_init)
+        if oprob.goal_node is not None:
+            observer_goal = parse_formula(oprob.goal_node, scope)  # type: ignore[arg-type]
+    for key in ("goal-reward", "observer-goal-reward"):
+        if key in tprob.numeric_init:
+            raise PddlSemanticError(f"(= ({key}) ...) belongs in the observer's :init", tprob.loc)
+    goals = parse_goals(gpath, scope)
+    prior = parse_prior(prior_path, len(goals)) if prior_path else tuple(1.0 / len(goals) for _ in goals)
+    gr = goal_reward if goal_reward is not None else numeric.get("goal-reward", 0.0)
+    observer_preds = frozenset(set(odom.predicates) - set(tdom.predicates))
+    uses_costs = ":action-costs" in tdom.requirements or any(
+        _has_cost(a.effects) for a in tdom.actions)
+    files = {"target": dpath, "observer": opath, "goals": gpath,
+             "target-problem": tppath, "observer-problem": oppath}
+    if prior_path:
+        files["prior"] = str(prior_path)
+    return AgrProblem(
+        types=dict(vocab.types), objects=dict(vocab.objects or {}), predicates=dict(vocab.predicates),
+        observer_predicates=observer_preds, target_actions=tdom.actions,
+        observer_actions=odom.actions, sensors=odom.sensors, init=tuple(dict.fromkeys(init)),
+        observer_goal=observer_goal, goals=goals, prior=prior, goal_reward=gr,
+        observer_goal_reward=numeric.get("observer-goal-reward", 0.0),
+        target_uses_costs=uses_costs, files=files,
+    )
+
+
+def _has_cost(effects: tuple[Effect, ...]) -> bool:
+    for e in effects:
+        if isinstance(e, Reward) and e.cost:
+            return True
+        if isinstance(e, (When, ForallEffect)) and _has_cost(e.effects):
+            return True
+    return False

@@ -1,0 +1,514 @@
+"""Interpret S-expressions as PDDL domains and problems.
+
+Supported (DESIGN §1): ``:strips :typing :negative-preconditions :equality
+:conditional-effects :quantified-preconditions :action-costs`` (and what they
+imply: ``:adl`` parts ``:disjunctive-preconditions``, ``:existential-`` and
+``:universal-preconditions``), numeric effects on ``(reward)`` and
+``(total-cost)``, and the AGR extensions ``:observe`` on actions (an atom, a
+conjunction, or ``forall``) and ``(:sensor ...)`` blocks (``:contingent`` is
+accepted as a requirement).  Anything else is refused with a
+:class:`~agr_plan.errors.PddlSemanticError` naming the file, line and
+construct.
+
+Symbols inside action bodies are checked against the domain (predicates,
+arity, bound variables, constants, types); atoms over problem objects are
+checked by ``loader.py`` once both files are merged.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from agr_plan.errors import Location, PddlSemanticError, PddlSyntaxError
+from agr_plan.pddl.ast import (
+    TRUE, Action, And, Atom, Domain, Effect, Equals, Formula, ForallEffect,
+    Literal, Not, Observe, Or, Params, Problem, Quantified, Reward, Sensor, When,
+)
+from agr_plan.pddl.sexpr import Node, SList, Symbol, read_sexprs
+
+SUPPORTED_REQUIREMENTS = frozenset({
+    ":strips", ":typing", ":negative-preconditions", ":equality",
+    ":conditional-effects", ":quantified-preconditions",
+    ":existential-preconditions", ":universal-preconditions",
+    ":disjunctive-preconditions", ":action-costs", ":adl", ":contingent",
+})
+#: Numeric functions with a fixed meaning; the only numeric fluents supported.
+REWARD_FUNCTIONS = ("reward", "total-cost")
+CONSTANT_FUNCTIONS = ("goal-reward", "observer-goal-reward")
+SPECIAL_FUNCTIONS = REWARD_FUNCTIONS + CONSTANT_FUNCTIONS
+
+
+def _loc(node: Node) -> Location:
+    return node.loc
+
+
+def _expect_list(node: Node, what: str) -> SList:
+    if not isinstance(node, SList):
+        raise PddlSyntaxError(f"expected {what} in parentheses, found {node.text!r}", node.loc)
+    return node
+
+
+def _expect_symbol(node: Node, what: str) -> str:
+    if not isinstance(node, Symbol):
+        raise PddlSyntaxError(f"expected {what}, found a parenthesised list", node.loc)
+    return node.text
+
+
+def _number(node: Node, what: str) -> float:
+    text = _expect_symbol(node, what)
+    try:
+        return float(text)
+    except ValueError:
+        raise PddlSemanticError(f"expected a number for {what}, found {text!r}", node.loc) from None
+
+
+def parse_typed_list(items: tuple[Node, ...], what: str) -> list[tuple[str, str, Location]]:
+    """``a b - t c`` → [(a, t), (b, t), (c, object)]; ``either`` is refused."""
+    out: list[tuple[str, str, Location]] = []
+    pending: list[Symbol] = []
+    i = 0
+    while i < len(items):
+        item = items[i]
+        if isinstance(item, Symbol) and item.text == "-":
+            if i + 1 >= len(items):
+                raise PddlSyntaxError(f"'-' without a type in the {what} list", item.loc)
+            typ = items[i + 1]
+            if isinstance(typ, SList):
+                raise PddlSemanticError(
+                    "unsupported construct '(either ...)' types", typ.loc)
+            if not pending:
+                raise PddlSyntaxError(f"type '- {typ.text}' with no names before it", item.loc)
+            out.extend((p.text, typ.text, p.loc) for p in pending)
+            pending = []
+            i += 2
+            continue
+        if isinstance(item, SList):
+            raise PddlSyntaxError(f"unexpected '(' in the {what} list", item.loc)
+        pending.append(item)
+        i += 1
+    out.extend((p.text, "object", p.loc) for p in pending)
+    return out
+
+
+class Scope:
+    """What names an action body may use: the domain's vocabulary plus the
+    variables bound so far."""
+
+    def __init__(self, domain: "Vocabulary", variables: dict[str, str]) -> None:
+        self.domain = domain
+        self.variables = variables
+
+    def bind(self, params: Params) -> "Scope":
+        return Scope(self.domain, {**self.variables, **dict(params)})
+
+    def term_type(self, sym: Symbol) -> str | None:
+        """The type of a term, or None if the domain cannot tell (an object
+        of the problem, checked after merging)."""
+        if sym.is_variable:
+            if sym.text not in self.variables:
+                raise PddlSemanticError(f"unbound variable {sym.text}", sym.loc)
+            return self.variables[sym.text]
+        if sym.text in self.domain.constants:
+            return self.domain.constants[sym.text]
+        if self.domain.objects is not None:
+            if sym.text not in self.domain.objects:
+                raise PddlSemanticError(f"unknown object {sym.text!r}", sym.loc)
+            return self.domain.objects[sym.text]
+        if self.domain.strict_terms:
+            raise PddlSemanticError(
+                f"unknown constant {sym.text!r} (declare it in :constants)", sym.loc)
+        return None
+
+
+class Vocabulary:
+    """Mutable state while one domain is read; frozen into :class:`Domain`."""
+
+    def __init__(self) -> None:
+        self.types: dict[str, str] = {"object": "object"}
+        self.constants: dict[str, str] = {}
+        self.predicates: dict[str, tuple[str, ...]] = {}
+        self.predicate_locs: dict[str, Location] = {}
+        self.functions: list[str] = []
+        self.objects: dict[str, str] | None = None
+        self.strict_terms = True
+
+    def is_subtype(self, child: str, parent: str) -> bool:
+        seen = set()
+        while child not in seen:
+            if child == parent:
+                return True
+            seen.add(child)
+            child = self.types.get(child, "object")
+        return parent == "object"
+
+    def check_type(self, name: str, loc: Location) -> None:
+        if name not in self.types:
+            raise PddlSemanticError(f"unknown type {name!r}", loc)
+
+
+def _params(node: Node, builder: Vocabulary, what: str) -> Params:
+    lst = _expect_list(node, f"the {what} parameter list")
+    out = []
+    for var, typ, loc in parse_typed_list(lst.items, f"{what} parameter"):
+        if not var.startswith("?"):
+            raise PddlSyntaxError(f"parameter {var!r} must be a variable (?name)", loc)
+        builder.check_type(typ, loc)
+        out.append((var, typ))
+    return tuple(out)
+
+
+def parse_atom(node: SList, scope: Scope) -> Atom:
+    """A predicate applied to terms, with arity and type checks."""
+    head = node.head()
+    if head is None:
+        raise PddlSyntaxError("expected a predicate name after '('", node.loc)
+    args = node.items[1:]
+    for a in args:
+        if isinstance(a, SList):
+            raise PddlSemanticError(
+                f"unsupported construct: nested term in ({head} ...) (function terms are not supported)",
+                a.loc)
+    dom = scope.domain
+    if head not in dom.predicates:
+        raise PddlSemanticError(f"unknown predicate {head!r}", node.loc)
+    sig = dom.predicates[head]
+    if len(args) != len(sig):
+        raise PddlSemanticError(
+            f"wrong arity for predicate {head!r}: expected {len(sig)} argument(s), got {len(args)}",
+            node.loc)
+    for sym, want in zip(args, sig):
+        have = scope.term_type(sym)  # type: ignore[arg-type]
+        if have is not None and not dom.is_subtype(have, want) and not dom.is_subtype(want, have):
+            raise PddlSemanticError(
+                f"type mismatch in ({head} ...): {sym.text!r} is a {have}, expected {want}",  # type: ignore[union-attr]
+                sym.loc)
+    return Atom(head, tuple(a.text for a in args), node.loc)  # type: ignore[union-attr]
+
+
+def parse_formula(node: Node, scope: Scope) -> Formula:
+    """A goal description: and/or/not/imply/forall/exists/=/atoms."""
+    lst = _expect_list(node, "a condition")
+    head = lst.head()
+    if head is None and not lst.items:
+        return TRUE
+    if head == "and":
+        return And(tuple(parse_formula(x, scope) for x in lst.items[1:]))
+    if head == "or":
+        return Or(tuple(parse_formula(x, scope) for x in lst.items[1:]))
+    if head == "not":
+        if len(lst) != 2:
+            raise PddlSyntaxError("(not ...) takes exactly one argument", lst.loc)
+        return Not(parse_formula(lst.items[1], scope))
+    if head == "imply":
+        if len(lst) != 3:
+            raise PddlSyntaxError("(imply A B) takes exactly two arguments", lst.loc)
+        return Or((Not(parse_formula(lst.items[1], scope)), parse_formula(lst.items[2], scope)))
+    if head in ("forall", "exists"):
+        if len(lst) != 3:
+            raise PddlSyntaxError(f"({head} (vars) body) takes two arguments", lst.loc)
+        params = _params(lst.items[1], scope.domain, head)
+        return Quantified(head == "forall", params, parse_formula(lst.items[2], scope.bind(params)))
+    if head == "=":
+        if len(lst) != 3 or not all(isinstance(x, Symbol) for x in lst.items[1:]):
+            raise PddlSemanticError(
+                "unsupported construct: (= ...) must compare two terms (numeric comparisons are not supported)",
+                lst.loc)
+        for x in lst.items[1:]:
+            scope.term_type(x)  # type: ignore[arg-type]
+        return Equals(lst.items[1].text, lst.items[2].text)  # type: ignore[union-attr]
+    if head in ("<", ">", "<=", ">="):
+        raise PddlSemanticError(f"unsupported construct: numeric comparison ({head} ...)", lst.loc)
+    if head in ("when", "oneof", "unknown", "preference", "increase", "decrease"):
+        raise PddlSemanticError(f"unsupported construct ({head} ...) in a condition", lst.loc)
+    return parse_atom(lst, scope)
+
+
+def _reward_effect(lst: SList, head: str, scope: Scope) -> Reward:
+    if len(lst) != 3:
+        raise PddlSyntaxError(f"({head} (function) value) takes two arguments", lst.loc)
+    fn = _expect_list(lst.items[1], "a function term")
+    fname = fn.head()
+    if fname not in REWARD_FUNCTIONS or len(fn) != 1:
+        raise PddlSemanticError(
+            f"unsupported construct: numeric effect on ({' '.join(_text(x) for x in fn.items)}); "
+            "only (reward) and (total-cost) are supported", fn.loc)
+    value = lst.items[2]
+    if isinstance(value, SList):
+        raise PddlSemanticError(
+            "unsupported construct: the amount of a numeric effect must be a number", value.loc)
+    k = _number(value, f"({head} ({fname}) ...)")
+    sign = 1.0 if head == "increase" else -1.0
+    if fname == "reward":
+        return Reward(sign * k, 0.0, lst.loc)
+    return Reward(-sign * k, sign * k, lst.loc)
+
+
+def _text(node: Node) -> str:
+    return node.text if isinstance(node, Symbol) else "(...)"
+
+
+def parse_effect(node: Node, scope: Scope) -> tuple[Effect, ...]:
+    """An effect: and / not / when / forall / increase / decrease / atoms."""
+    lst = _expect_list(node, "an effect")
+    head = lst.head()
+    if head is None and not lst.items:
+        return ()
+    if head == "and":
+        return tuple(e for x in lst.items[1:] for e in parse_effect(x, scope))
+    if head == "not":
+        if len(lst) != 2:
+            raise PddlSyntaxError("(not ...) takes exactly one argument", lst.loc)
+        inner = _expect_list(lst.items[1], "an atom")
+        return (Literal(parse_atom(inner, scope), False),)
+    if head == "when":
+        if len(lst) != 3:
+            raise PddlSyntaxError("(when condition effect) takes two arguments", lst.loc)
+        return (When(parse_formula(lst.items[1], scope), parse_effect(lst.items[2], scope)),)
+    if head == "forall":
+        if len(lst) != 3:
+            raise PddlSyntaxError("(forall (vars) effect) takes two arguments", lst.loc)
+        params = _params(lst.items[1], scope.domain, "forall")
+        return (ForallEffect(params, parse_effect(lst.items[2], scope.bind(params))),)
+    if head in ("increase", "decrease"):
+        return (_reward_effect(lst, head, scope),)
+    if head in ("assign", "scale-up", "scale-down", "oneof", "or", "exists"):
+        raise PddlSemanticError(f"unsupported construct ({head} ...) in an effect", lst.loc)
+    return (Literal(parse_atom(lst, scope), True),)
+
+
+def parse_observe(node: Node, scope: Scope) -> tuple[Observe, ...]:
+    """``:observe`` body: an atom, ``(and ...)`` of them, or ``forall``."""
+    lst = _expect_list(node, "an observed atom")
+    head = lst.head()
+    if head == "and":
+        return tuple(o for x in lst.items[1:] for o in parse_observe(x, scope))
+    if head == "forall":
+        if len(lst) != 3:
+            raise PddlSyntaxError("(forall (vars) atom) takes two arguments", lst.loc)
+        params = _params(lst.items[1], scope.domain, "forall")
+        inner = parse_observe(lst.items[2], scope.bind(params))
+        return tuple(Observe(params + o.params, o.atom) for o in inner)
+    if head in ("not", "or", "when"):
+        raise PddlSemanticError(
+            f"unsupported construct ({head} ...) in :observe: list atoms to observe", lst.loc)
+    return (Observe((), parse_atom(lst, scope)),)
+
+
+def _keyword_fields(lst: SList, start: int, what: str, allowed: tuple[str, ...]) -> dict[str, Node]:
+    fields: dict[str, Node] = {}
+    i = start
+    while i < len(lst.items):
+        key = lst.items[i]
+        if not isinstance(key, Symbol) or not key.is_keyword:
+            raise PddlSyntaxError(f"expected a keyword (e.g. {allowed[0]}) in {what}", key.loc)
+        if key.text not in allowed:
+            raise PddlSemanticError(f"unsupported construct {key.text} in {what}", key.loc)
+        if i + 1 >= len(lst.items):
+            raise PddlSyntaxError(f"{key.text} has no value in {what}", key.loc)
+        if key.text in fields:
+            raise PddlSyntaxError(f"{key.text} given twice in {what}", key.loc)
+        fields[key.text] = lst.items[i + 1]
+        i += 2
+    return fields
+
+
+def _parse_action(lst: SList, builder: Vocabulary) -> Action:
+    name = _expect_symbol(lst.items[1], "an action name") if len(lst) > 1 else None
+    if name is None:
+        raise PddlSyntaxError("(:action) needs a name", lst.loc)
+    what = f"action {name!r}"
+    f = _keyword_fields(lst, 2, what, (":parameters", ":precondition", ":effect", ":observe"))
+    params = _params(f[":parameters"], builder, what) if ":parameters" in f else ()
+    scope = Scope(builder, dict(params))
+    pre = parse_formula(f[":precondition"], scope) if ":precondition" in f else TRUE
+    eff = parse_effect(f[":effect"], scope) if ":effect" in f else ()
+    obs = parse_observe(f[":observe"], scope) if ":observe" in f else ()
+    return Action(name, params, pre, eff, obs, lst.loc)
+
+
+def _parse_sensor(lst: SList, builder: Vocabulary) -> Sensor:
+    name = _expect_symbol(lst.items[1], "a sensor name") if len(lst) > 1 else None
+    if name is None:
+        raise PddlSyntaxError("(:sensor) needs a name", lst.loc)
+    what = f"sensor {name!r}"
+    f = _keyword_fields(lst, 2, what, (":parameters", ":condition", ":sense"))
+    if ":sense" not in f:
+        raise PddlSyntaxError(f"{what} has no :sense atom", lst.loc)
+    params = _params(f[":parameters"], builder, what) if ":parameters" in f else ()
+    scope = Scope(builder, dict(params))
+    cond = parse_formula(f[":condition"], scope) if ":condition" in f else TRUE
+    sense = _expect_list(f[":sense"], "the sensed atom")
+    return Sensor(name, params, cond, parse_atom(sense, scope), lst.loc)
+
+
+def parse_domain(lst: SList) -> Domain:
+    """``(define (domain NAME) ...)``."""
+    header = _expect_list(lst.items[1], "(domain NAME)")
+    name = _expect_symbol(header.items[1], "a domain name") if len(header) > 1 else "unnamed"
+    b = Vocabulary()
+    reqs: list[str] = []
+    actions: list[Action] = []
+    sensors: list[Sensor] = []
+    for sec in lst.items[2:]:
+        sec = _expect_list(sec, "a domain section")
+        head = sec.head()
+        if head == ":requirements":
+            for r in sec.items[1:]:
+                req = _expect_symbol(r, "a requirement")
+                if req not in SUPPORTED_REQUIREMENTS:
+                    raise PddlSemanticError(f"unsupported requirement {req}", r.loc)
+                reqs.append(req)
+        elif head == ":types":
+            for t, parent, loc in parse_typed_list(sec.items[1:], "types"):
+                if parent not in b.types and parent != "object":
+                    b.types.setdefault(parent, "object")
+                b.types[t] = parent
+        elif head == ":constants":
+            for c, t, loc in parse_typed_list(sec.items[1:], "constants"):
+                b.check_type(t, loc)
+                b.constants[c] = t
+        elif head == ":predicates":
+            for p in sec.items[1:]:
+                p = _expect_list(p, "a predicate declaration")
+                pname = p.head()
+                if pname is None:
+                    raise PddlSyntaxError("expected a predicate name", p.loc)
+                if pname in b.predicates:
+                    raise PddlSemanticError(f"predicate {pname!r} declared twice", p.loc)
+                sig = []
+                for var, t, loc in parse_typed_list(p.items[1:], f"predicate {pname!r}"):
+                    b.check_type(t, loc)
+                    sig.append(t)
+                b.predicates[pname] = tuple(sig)
+                b.predicate_locs[pname] = p.loc
+        elif head == ":functions":
+            for fn in sec.items[1:]:
+                if isinstance(fn, Symbol):
+                    if fn.text == "-":
+                        continue
+                    if fn.text == "number":
+                        continue
+                    raise PddlSyntaxError(f"unexpected {fn.text!r} in :functions", fn.loc)
+                fname = fn.head()
+                if fname not in SPECIAL_FUNCTIONS or len(fn) != 1:
+                    raise PddlSemanticError(
+                        f"unsupported construct: numeric function ({fname} ...); only "
+                        + ", ".join(f"({x})" for x in SPECIAL_FUNCTIONS) + " are supported",
+                        fn.loc)
+                b.functions.append(fname)
+        elif head == ":action":
+            actions.append(_parse_action(sec, b))
+        elif head == ":sensor":
+            sensors.append(_parse_sensor(sec, b))
+        elif head in (":derived", ":durative-action", ":process", ":event", ":axiom"):
+            raise PddlSemanticError(f"unsupported construct ({head} ...)", sec.loc)
+        else:
+            raise PddlSyntaxError(f"unknown domain section {head!r}", sec.loc)
+    seen: dict[str, Action] = {}
+    for a in actions:
+        if a.name in seen:
+            raise PddlSemanticError(f"action {a.name!r} defined twice", a.loc)
+        seen[a.name] = a
+    return Domain(name, tuple(reqs), dict(b.types), dict(b.constants), dict(b.predicates),
+                  dict(b.predicate_locs), tuple(b.functions), tuple(actions), tuple(sensors),
+                  lst.loc)
+
+
+def parse_problem(lst: SList, domain: Domain | None) -> Problem:
+    """``(define (problem NAME) ...)``; atoms are checked later, after
+    merging (the problem may use predicates of either file)."""
+    header = _expect_list(lst.items[1], "(problem NAME)")
+    name = _expect_symbol(header.items[1], "a problem name") if len(header) > 1 else "unnamed"
+    dom_name = ""
+    objects: dict[str, str] = {}
+    init_nodes: list[SList] = []
+    numeric: dict[str, float] = {}
+    goal_node: Node | None = None
+    metric: tuple[str, str] | None = None
+    for sec in lst.items[2:]:
+        sec = _expect_list(sec, "a problem section")
+        head = sec.head()
+        if head == ":domain":
+            dom_name = _expect_symbol(sec.items[1], "a domain name") if len(sec) > 1 else ""
+        elif head == ":requirements":
+            for r in sec.items[1:]:
+                if _expect_symbol(r, "a requirement") not in SUPPORTED_REQUIREMENTS:
+                    raise PddlSemanticError(f"unsupported requirement {r.text}", r.loc)  # type: ignore[union-attr]
+        elif head == ":objects":
+            for o, t, loc in parse_typed_list(sec.items[1:], "objects"):
+                if domain is not None and t not in domain.types:
+                    raise PddlSemanticError(f"unknown type {t!r}", loc)
+                objects[o] = t
+        elif head == ":init":
+            for fact in sec.items[1:]:
+                fact = _expect_list(fact, "an initial fact")
+                if fact.head() == "=":
+                    fn = _expect_list(fact.items[1], "a function term") if len(fact) == 3 else None
+                    if fn is None or fn.head() not in SPECIAL_FUNCTIONS or len(fn) != 1:
+                        raise PddlSemanticError(
+                            "unsupported construct: numeric initial value; only "
+                            + ", ".join(f"(= ({x}) N)" for x in SPECIAL_FUNCTIONS) + " are supported",
+                            fact.loc)
+                    numeric[fn.head()] = _number(fact.items[2], f"(= ({fn.head()}) ...)")  # type: ignore[index]
+                elif fact.head() in ("not", "oneof", "unknown", "or"):
+                    raise PddlSemanticError(f"unsupported construct ({fact.head()} ...) in :init", fact.loc)
+                else:
+                    init_nodes.append(fact)
+        elif head == ":goal":
+            goal_node = sec.items[1] if len(sec) > 1 else None
+        elif head == ":metric":
+            if len(sec) != 3:
+                raise PddlSyntaxError("(:metric maximize|minimize (function))", sec.loc)
+            sense = _expect_symbol(sec.items[1], "maximize or minimize")
+            fn = _expect_list(sec.items[2], "a metric function")
+            if sense not in ("maximize", "minimize") or fn.head() not in REWARD_FUNCTIONS or len(fn) != 1:
+                raise PddlSemanticError(
+                    "unsupported construct: :metric must be (maximize (reward)) or (minimize (total-cost))",
+                    sec.loc)
+            metric = (sense, fn.head())  # type: ignore[assignment]
+        else:
+            raise PddlSyntaxError(f"unknown problem section {head!r}", sec.loc)
+    return Problem(name, dom_name, objects, tuple(_raw_atom(n) for n in init_nodes), numeric,
+                   goal_node, metric, lst.loc)
+
+
+def _raw_atom(node: SList) -> Atom:
+    head = node.head()
+    if head is None:
+        raise PddlSyntaxError("expected a predicate name after '('", node.loc)
+    for a in node.items[1:]:
+        if isinstance(a, SList):
+            raise PddlSyntaxError(f"nested list inside initial fact ({head} ...)", a.loc)
+        if a.is_variable:
+            raise PddlSemanticError(f"variable {a.text} in a ground fact", a.loc)
+    return Atom(head, tuple(a.text for a in node.items[1:]), node.loc)  # type: ignore[union-attr]
+
+
+def parse_pddl_file(path: str | Path) -> tuple[list[Domain], list[Problem]]:
+    """Read every ``(define ...)`` in a file: domains first, then problems
+    (a problem is checked against a domain of the same file if there is one)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as e:
+        raise PddlSyntaxError(f"cannot read file: {e.strerror}", Location(str(path))) from None
+    return parse_pddl_text(text, str(path))
+
+
+def parse_pddl_text(text: str, filename: str) -> tuple[list[Domain], list[Problem]]:
+    domains: list[Domain] = []
+    problems: list[Problem] = []
+    tops = read_sexprs(text, filename)
+    if not tops:
+        raise PddlSyntaxError("no (define ...) found", Location(filename, 1, 1))
+    for top in tops:
+        if top.head() != "define" or len(top) < 2 or not isinstance(top.items[1], SList):
+            raise PddlSyntaxError("expected (define (domain NAME) ...) or (define (problem NAME) ...)", top.loc)
+        kind = top.items[1].head()  # type: ignore[union-attr]
+        if kind == "domain":
+            domains.append(parse_domain(top))
+        elif kind == "problem":
+            problems.append(parse_problem(top, domains[0] if domains else None))
+        else:
+            raise PddlSyntaxError(f"expected (domain NAME) or (problem NAME), found ({kind} ...)", top.items[1].loc)
+    return domains, problems

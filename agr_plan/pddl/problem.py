@@ -1,0 +1,59 @@
+"""The merged, lifted AGR input: D_T with its start state, P_O, and G_T.
+
+Built by :func:`agr_plan.pddl.loader.load_agr_problem`.  Ownership follows
+DESIGN §1: actions read from the target's file are the target's, those read
+from the observer's file the observer's; fluents over predicates declared
+only in the observer's file are the observer's own (always known), every
+other fluent is hidden.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from agr_plan.pddl.ast import Action, Atom, Formula, Sensor
+
+
+@dataclass(frozen=True, slots=True)
+class GoalHypothesis:
+    """One candidate target goal: a conjunction of ground atoms."""
+
+    atoms: tuple[Atom, ...]
+    line: int
+
+    def __str__(self) -> str:
+        return ", ".join(str(a) for a in self.atoms)
+
+
+@dataclass(frozen=True, slots=True)
+class AgrProblem:
+    """Everything the grounder needs, with the vocabulary of both files merged."""
+
+    types: dict[str, str]
+    objects: dict[str, str]  # objects and constants of both files -> type
+    predicates: dict[str, tuple[str, ...]]
+    observer_predicates: frozenset[str]  # declared only in observer.pddl
+    target_actions: tuple[Action, ...]
+    observer_actions: tuple[Action, ...]
+    sensors: tuple[Sensor, ...]
+    init: tuple[Atom, ...]
+    observer_goal: Formula | None
+    goals: tuple[GoalHypothesis, ...]
+    prior: tuple[float, ...]
+    goal_reward: float
+    observer_goal_reward: float
+    target_uses_costs: bool
+    files: dict[str, str]  # role -> path ("target", "observer", "goals", ...)
+
+    def objects_of(self, typ: str) -> tuple[str, ...]:
+        """All objects of ``typ`` or a subtype, sorted."""
+        return tuple(sorted(o for o, t in self.objects.items() if self.is_subtype(t, typ)))
+
+    def is_subtype(self, child: str, parent: str) -> bool:
+        seen: set[str] = set()
+        while child not in seen:
+            if child == parent:
+                return True
+            seen.add(child)
+            child = self.types.get(child, "object")
+        return parent == "object"

@@ -1,0 +1,170 @@
+"""The compact grounded task: atoms as bit positions, states as Python ints.
+
+In the spirit of pyperplan's ``task.py``: plain immutable data.  A state is an
+``int`` whose bit ``i`` is the truth of atom ``i``; static atoms are compiled
+away during grounding.  A :class:`Condition` is a disjunction of conjunctive
+clauses ``(pos, neg)`` of masks: a clause holds in ``s`` iff ``s & pos == pos``
+and ``s & neg == 0``.  Operators apply PDDL's semantics: all conditions are
+evaluated in the state before the action, deletes are applied before adds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True, slots=True)
+class Condition:
+    """A condition in disjunctive normal form over atom masks.
+
+    ``clauses == ()`` is *false*; ``clauses == ((0, 0),)`` is *true*."""
+
+    clauses: tuple[tuple[int, int], ...]
+
+    def holds(self, state: int) -> bool:
+        for pos, neg in self.clauses:
+            if state & pos == pos and not state & neg:
+                return True
+        return False
+
+    @property
+    def is_true(self) -> bool:
+        return any(pos == 0 and neg == 0 for pos, neg in self.clauses)
+
+    @property
+    def is_false(self) -> bool:
+        return not self.clauses
+
+    @property
+    def support(self) -> int:
+        """The mask of every atom the condition mentions."""
+        m = 0
+        for pos, neg in self.clauses:
+            m |= pos | neg
+        return m
+
+
+TRUE = Condition(((0, 0),))
+FALSE = Condition(())
+
+
+@dataclass(frozen=True, slots=True)
+class Effect:
+    """Add and delete masks, applied when ``condition`` holds before the step."""
+
+    condition: Condition
+    add: int
+    delete: int
+
+
+@dataclass(frozen=True, slots=True)
+class RewardTerm:
+    """``amount`` is earned when ``condition`` holds before the step."""
+
+    condition: Condition
+    amount: float
+
+
+@dataclass(frozen=True, slots=True)
+class Operator:
+    """A ground action of one agent.
+
+    ``cost`` is the target's action cost (``total-cost`` increase, or 1 when
+    the target's domain has no action costs); ``rewards`` are the observer's
+    reward terms (``reward`` increases minus ``total-cost`` increases);
+    ``observes`` is the mask of atoms an explicit ``:observe`` reveals."""
+
+    name: str
+    schema: str
+    args: tuple[str, ...]
+    precondition: Condition
+    effects: tuple[Effect, ...]
+    rewards: tuple[RewardTerm, ...]
+    cost: float
+    observes: int
+
+    def applicable(self, state: int) -> bool:
+        return self.precondition.holds(state)
+
+    def apply(self, state: int) -> int:
+        """The successor of ``state`` (conditions read the old state)."""
+        add = delete = 0
+        for e in self.effects:
+            if e.condition.holds(state):
+                add |= e.add
+                delete |= e.delete
+        return (state & ~delete) | add
+
+    def reward(self, state: int) -> float:
+        return sum(r.amount for r in self.rewards if r.condition.holds(state))
+
+    @property
+    def written(self) -> int:
+        """Mask of the atoms this operator may change."""
+        m = 0
+        for e in self.effects:
+            m |= e.add | e.delete
+        return m
+
+    @property
+    def read(self) -> int:
+        """Mask of the atoms its precondition, effect conditions or reward
+        conditions mention."""
+        m = self.precondition.support
+        for e in self.effects:
+            m |= e.condition.support
+        for r in self.rewards:
+            m |= r.condition.support
+        return m
+
+
+@dataclass(frozen=True, slots=True)
+class Sensor:
+    """A ground implicit sensor: ``atom``'s truth is sensed after a step
+    whose resulting state satisfies ``condition``."""
+
+    name: str
+    condition: Condition
+    atom: int  # bit index
+
+
+@dataclass(frozen=True, slots=True)
+class GroundTask:
+    """The grounded joint task of target and observer.
+
+    ``atoms[i]`` is the PDDL name of bit ``i`` (e.g. ``"(at p0)"``), sorted;
+    ``observer_mask`` holds the observer's own atoms (always known), every
+    other atom is hidden.  ``goals[k]`` is the k-th candidate target goal."""
+
+    atoms: tuple[str, ...]
+    init: int
+    target_operators: tuple[Operator, ...]
+    observer_operators: tuple[Operator, ...]
+    sensors: tuple[Sensor, ...]
+    goals: tuple[Condition, ...]
+    goal_names: tuple[str, ...]
+    observer_goal: Condition | None
+    observer_mask: int
+    index: dict[str, int] = field(compare=False, repr=False)
+
+    @property
+    def hidden_mask(self) -> int:
+        return ((1 << len(self.atoms)) - 1) & ~self.observer_mask
+
+    def state_atoms(self, state: int, mask: int = -1) -> list[str]:
+        """Names of the true atoms of ``state`` (within ``mask``), sorted."""
+        return [a for i, a in enumerate(self.atoms) if (state & mask) >> i & 1]
+
+    def mask_of(self, names: list[str] | tuple[str, ...]) -> int:
+        m = 0
+        for n in names:
+            m |= 1 << self.index[n]
+        return m
+
+
+def bits(mask: int):
+    """Yield the set bit positions of ``mask``, lowest first."""
+    while mask:
+        low = mask & -mask
+        yield low.bit_length() - 1
+        mask ^= low
