@@ -1,0 +1,379 @@
+"""The compiled AGR model P_AGR (DESIGN §2–4; Amato & Baisero, "POMDP
+Representation").
+
+A *hypothesis* is a joint state ``s`` (observer's own atoms, hidden atoms and
+two bookkeeping bits) together with the target's true goal ``g``.  One step
+from ``(s, g)`` under observer action ``a``:
+
+1. ``a``'s effects apply (conditions read ``s``); its reward terms are paid
+   (also read ``s``), plus the variant's penalty;
+2. unless ``g`` already holds, the target moves by π_T(· | s₁, g) in the
+   state ``s₁`` left by ``a`` (waiting when blocked by a provided fluent);
+3. the goal reward is paid once, in the step in which ``g`` first holds
+   (likewise the observer-goal reward);
+4. the observer receives its own atoms and the sensed atoms of the new state:
+   ``a``'s ``:observe`` atoms and the atoms of every sensor whose condition
+   holds (under ``ub``: every sensable atom, after every step).
+
+Everything but the target's choice is deterministic, so a *belief* is a
+finite distribution over hypotheses, kept exact and canonical (sorted).
+
+State abstraction: for goal ``g`` an atom that no observer action, sensor,
+observer goal, goal ``g`` or target action usable for ``g`` ever reads is
+dropped from the hypothesis (e.g. a door the target will never use).  This
+is exact -- nothing that is read depends on it -- and is what keeps the
+corridor at 21 x 22 hypotheses; it is switched off when the observer can
+write the target's planning state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from agr_plan.compile.target import TargetModel
+from agr_plan.errors import OptionError
+from agr_plan.task.task import GroundTask, Operator, bits
+
+VARIANTS = ("agr", "ub", "lb-a", "lb-t")
+#: the paper's "very strong penalty" of the LB variants
+PENALTY = 1e6
+KIND_NAMES = {"P": "A_P (own task)", "O": "A_O (observation)", "D": "A_D (decision)"}
+
+
+@dataclass(frozen=True, slots=True)
+class ObserverAction:
+    """An observer action of P_AGR: ``kind`` is "P", "O" or "D" (DESIGN §4)."""
+
+    index: int
+    name: str
+    kind: str
+    operator: Operator
+    penalty: float
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """What the observer receives after a step: its own atoms, and which
+    hidden atoms were sensed (``sensed``) with their values (``values``)."""
+
+    own: int
+    sensed: int
+    values: int
+
+
+@dataclass(frozen=True, slots=True)
+class Belief:
+    """A distribution over hypotheses: ``entries`` = ((goal, state, p), ...)
+    sorted by (goal, state).  Equality and hashing use ``key`` (probabilities
+    rounded to 12 digits), so beliefs reached along different paths meet."""
+
+    entries: tuple[tuple[int, int, float], ...]
+    key: tuple
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Belief) and self.key == other.key
+
+    @staticmethod
+    def from_weights(weights: dict[tuple[int, int], float]) -> "Belief":
+        total = sum(weights.values())
+        items = sorted(weights.items())
+        entries = tuple((g, s, w / total) for (g, s), w in items)
+        return Belief(entries, tuple((g, s, round(p, 12)) for g, s, p in entries))
+
+    def goal_marginal(self, n_goals: int) -> tuple[float, ...]:
+        m = [0.0] * n_goals
+        for g, _, p in self.entries:
+            m[g] += p
+        return tuple(m)
+
+    def entropy(self, n_goals: int) -> float:
+        """Normalised goal-belief entropy H_g (the paper's Figure 3)."""
+        if n_goals < 2:
+            return 0.0
+        h = -sum(p * math.log(p) for p in self.goal_marginal(n_goals) if p > 0)
+        return max(0.0, h / math.log(n_goals))
+
+    @property
+    def own(self) -> int:
+        return self.entries[0][1]
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """One observation branch of (belief, action): its probability, the
+    observation, the next belief, and the expected immediate reward given
+    this branch."""
+
+    probability: float
+    observation: Observation
+    belief: Belief
+    reward: float
+
+
+@dataclass(frozen=True, slots=True)
+class Transition:
+    """One outcome of a single hypothesis: (probability, next state,
+    reward, observation)."""
+
+    probability: float
+    state: int
+    reward: float
+    observation: Observation
+
+
+class AgrModel:
+    """P_AGR: the narrow interface every solver works against.
+
+    ``initial_belief()``, ``applicable(belief)``, ``outcomes(belief, action)``
+    (the AND branches), and the per-hypothesis ``transitions(state, goal,
+    action)`` used by simulators, brute-force checkers and the POMDP export."""
+
+    def __init__(self, task: GroundTask, target: TargetModel, variant: str, horizon: int,
+                 discount: float, goal_reward: float, observer_goal_reward: float,
+                 prior: tuple[float, ...], observe_schemas: frozenset[str]) -> None:
+        if variant not in VARIANTS:
+            raise OptionError(f"unknown variant {variant!r}; choose one of {', '.join(VARIANTS)}")
+        self.task = task
+        self.target = target
+        self.variant = variant
+        self.horizon = horizon
+        self.discount = discount
+        self.goal_reward = goal_reward
+        self.observer_goal_reward = observer_goal_reward
+        self.prior = prior
+        self.n_goals = len(task.goals)
+        n = len(task.atoms)
+        self.goal_flag = 1 << n
+        self.observer_goal_flag = 1 << (n + 1)
+        self.own_mask = task.observer_mask
+        target_pre = goal_atoms = 0
+        for op in task.target_operators:
+            target_pre |= op.precondition.support
+        for g in task.goals:
+            goal_atoms |= g.support
+        actions = []
+        for i, op in enumerate(task.observer_operators):
+            if op.observes or op.schema in observe_schemas:
+                kind = "O"
+            elif op.written & (target_pre | goal_atoms):
+                kind = "D"
+            else:
+                kind = "P"
+            penalty = 0.0
+            if variant == "lb-a" and kind == "D":
+                penalty = -PENALTY
+            elif variant == "lb-t" and kind == "P" and any(r.amount > 0 for r in op.rewards):
+                penalty = -PENALTY
+            actions.append(ObserverAction(i, op.name, kind, op, penalty))
+        self.actions = tuple(actions)
+        sensable = 0
+        for op in task.observer_operators:
+            sensable |= op.observes
+        for s in task.sensors:
+            sensable |= 1 << s.atom
+        self.sensable = sensable
+        self._keep = self._relevance()
+        self._trans: dict[tuple[int, int, int], tuple[Transition, ...]] = {}
+        self._index_triggers()
+
+    # -- abstraction ---------------------------------------------------------
+    def _relevance(self) -> tuple[int, ...]:
+        task, tm = self.task, self.target
+        full = (1 << (len(task.atoms) + 2)) - 1
+        observer_written = 0
+        base = self.own_mask | self.goal_flag | self.observer_goal_flag | self.sensable
+        for op in task.observer_operators:
+            observer_written |= op.written
+            base |= op.read
+        for s in task.sensors:
+            base |= s.condition.support
+        if task.observer_goal is not None:
+            base |= task.observer_goal.support
+        if observer_written & tm.mask:
+            return tuple(full for _ in task.goals)
+        negatives = 0
+        for op in task.target_operators:
+            for _, neg in op.precondition.clauses:
+                negatives |= neg
+        tm.h(task.init, 0)  # explore the target's space from its start
+        keep = []
+        for g, goal in enumerate(task.goals):
+            m = base | goal.support | negatives
+            for i in tm.chosen_operators(g):
+                m |= tm.relaxed[i].op.read
+            keep.append(m)
+        return tuple(keep)
+
+    # -- dominance: actions that change nothing --------------------------------
+    def _index_triggers(self) -> None:
+        """Index actions by an atom that must hold for any of their effects to
+        fire, so that the actions that can change a state are found from its
+        true atoms; the rest are *inert* there."""
+        by_atom: dict[int, list[int]] = {}
+        always: list[int] = []
+        for a in self.actions:
+            effects = a.operator.effects
+            if not effects:
+                continue
+            anchors = set()
+            for e in effects:
+                cl = e.condition.clauses
+                if len(cl) == 1 and cl[0][0]:
+                    pos = cl[0][0]
+                    anchors.add((pos & -pos).bit_length() - 1)
+                else:
+                    anchors = None
+                    break
+            if anchors is None:
+                always.append(a.index)
+            else:
+                for b in anchors:
+                    by_atom.setdefault(b, []).append(a.index)
+        self._trigger_by_atom = {b: tuple(v) for b, v in by_atom.items()}
+        self._trigger_always = tuple(always)
+        self._constant_reward = tuple(
+            (sum(r.amount for r in a.operator.rewards) + a.penalty)
+            if all(r.condition.is_true for r in a.operator.rewards) else None
+            for a in self.actions)
+
+    def expected_reward(self, belief: "Belief", action: ObserverAction) -> float:
+        c = self._constant_reward[action.index]
+        if c is not None:
+            return c
+        op = action.operator
+        return sum(p * op.reward(s) for _, s, p in belief.entries) + action.penalty
+
+    def candidate_actions(self, belief: "Belief") -> tuple[ObserverAction, ...]:
+        """The applicable actions minus dominated ones, in index order.
+
+        An action is *inert* in a belief when it changes no hypothesis' state;
+        all inert actions with the same explicit ``:observe`` mask lead to the
+        same outcomes (the target moves from the same states, the same atoms
+        are sensed), so only the one with the highest expected reward (the
+        first on ties) is kept.  Exact: the pruned ones cannot be better."""
+        applicable = self.applicable(belief)
+        union = 0
+        for _, s, _ in belief.entries:
+            union |= s
+        maybe = set(self._trigger_always)
+        for b in bits(union):
+            maybe.update(self._trigger_by_atom.get(b, ()))
+        active: list[ObserverAction] = []
+        best_inert: dict[int, tuple[float, ObserverAction]] = {}
+        for a in applicable:
+            if a.index in maybe:
+                op = a.operator
+                if any(op.apply(s) != s for _, s, _ in belief.entries):
+                    active.append(a)
+                    continue
+            key = 0 if self.variant == "ub" else a.operator.observes
+            r = self.expected_reward(belief, a)
+            old = best_inert.get(key)
+            if old is None or r > old[0]:
+                best_inert[key] = (r, a)
+        active.extend(a for _, a in best_inert.values())
+        return tuple(sorted(active, key=lambda a: a.index))
+
+    # -- the model -----------------------------------------------------------
+    def initial_belief(self) -> Belief:
+        weights: dict[tuple[int, int], float] = {}
+        for g, p in enumerate(self.prior):
+            if p <= 0:
+                continue
+            s = self.task.init
+            if self.task.goals[g].holds(s):
+                s |= self.goal_flag
+            og = self.task.observer_goal
+            if og is not None and og.holds(s):
+                s |= self.observer_goal_flag
+            weights[(g, s & self._keep[g])] = p
+        return Belief.from_weights(weights)
+
+    def applicable(self, belief: Belief) -> tuple[ObserverAction, ...]:
+        """Observer actions whose precondition (over its own atoms) holds."""
+        own = belief.own & self.own_mask
+        return tuple(a for a in self.actions if a.operator.precondition.holds(own))
+
+    def observe(self, action: ObserverAction, state: int) -> Observation:
+        if self.variant == "ub":
+            sensed = self.sensable
+        else:
+            sensed = action.operator.observes
+            for s in self.task.sensors:
+                if s.condition.holds(state):
+                    sensed |= 1 << s.atom
+        return Observation(state & self.own_mask, sensed, state & sensed)
+
+    def transitions(self, state: int, goal: int, action: ObserverAction) -> tuple[Transition, ...]:
+        """Every outcome of one step from hypothesis (state, goal)."""
+        key = (state, goal, action.index)
+        cached = self._trans.get(key)
+        if cached is not None:
+            return cached
+        op = action.operator
+        reward = op.reward(state) + action.penalty
+        s1 = op.apply(state)
+        g = self.task.goals[goal]
+        moves = [(1.0, s1)] if g.holds(s1) else self.target.policy(s1, goal)
+        og = self.task.observer_goal
+        out = []
+        keep = self._keep[goal]
+        for q, s2 in moves:
+            r = reward
+            if not s2 & self.goal_flag and g.holds(s2):
+                s2 |= self.goal_flag
+                r += self.goal_reward
+            if og is not None and not s2 & self.observer_goal_flag and og.holds(s2):
+                s2 |= self.observer_goal_flag
+                r += self.observer_goal_reward
+            s2 &= keep
+            out.append(Transition(q, s2, r, self.observe(action, s2)))
+        result = tuple(out)
+        self._trans[key] = result
+        return result
+
+    def outcomes(self, belief: Belief, action: ObserverAction) -> tuple[Outcome, ...]:
+        """The AND branches of (belief, action), one per observation class,
+        sorted by observation."""
+        groups: dict[Observation, dict[tuple[int, int], float]] = {}
+        rewards: dict[Observation, float] = {}
+        for g, s, p in belief.entries:
+            for t in self.transitions(s, g, action):
+                w = p * t.probability
+                if w <= 0.0:
+                    continue
+                bucket = groups.get(t.observation)
+                if bucket is None:
+                    bucket = groups[t.observation] = {}
+                    rewards[t.observation] = 0.0
+                k = (g, t.state)
+                bucket[k] = bucket.get(k, 0.0) + w
+                rewards[t.observation] += w * t.reward
+        out = []
+        for obs in sorted(groups, key=lambda o: (o.own, o.sensed, o.values)):
+            bucket = groups[obs]
+            prob = sum(bucket.values())
+            out.append(Outcome(prob, obs, Belief.from_weights(bucket), rewards[obs] / prob))
+        return tuple(out)
+
+    # -- names ---------------------------------------------------------------
+    def observation_label(self, obs: Observation) -> str:
+        """A readable label: sensed true atoms, or ``none`` when nothing is
+        sensed, ``nothing`` when every sensed atom is false."""
+        if not obs.sensed:
+            return "none"
+        true = [self.task.atoms[i] for i in bits(obs.values)]
+        return " ".join(true) if true else "nothing (" + str(bin(obs.sensed).count("1")) + " atoms false)"
+
+    def state_label(self, state: int) -> str:
+        return " ".join(self.task.atoms[i] for i in bits(state) if i < len(self.task.atoms))
+
+    def counts(self) -> dict[str, int]:
+        kinds = {"P": 0, "O": 0, "D": 0}
+        for a in self.actions:
+            kinds[a.kind] += 1
+        return kinds

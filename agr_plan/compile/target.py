@@ -1,0 +1,197 @@
+"""The target model: cost-to-go h*(s, g) and goal-directed policies (DESIGN §3).
+
+The target plans in its own domain D_T.  Fluents that only the observer can
+change and that the target needs positively (a closed door) are *provided*:
+they are dropped from the target's preconditions when planning, and when the
+target's chosen action is blocked only by such a fluent it waits.
+
+h*(s, g) is computed exactly by a backward Dijkstra over the target's
+reachable (projected) state space; states outside the explored space (e.g.
+reached after an observer intervention) are explored on demand.  Policies:
+
+* ``optimal`` (Ramírez & Geffner 2009): uniform over the actions that start
+  an optimal plan, i.e. ``c(a) + h*(s_a, g) = h*(s, g)``;
+* ``boltzmann`` (Ramírez & Geffner 2010, cost differences):
+  ``π(a | s, g) ∝ exp(-β (c(a) + h*(s_a, g) - h*(s, g)))``.
+
+A target whose goal is unreachable waits.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+
+from agr_plan.errors import CompileError
+from agr_plan.task.task import Condition, GroundTask, Operator, bits
+
+INF = math.inf
+EPS = 1e-9
+TARGET_MODELS = ("optimal", "boltzmann")
+
+
+@dataclass(frozen=True, slots=True)
+class RelaxedOp:
+    """A target operator with provided atoms dropped from its precondition."""
+
+    op: Operator
+    pre: Condition
+
+
+class TargetModel:
+    """h* tables and the policy π_T(a | s, g) of the target.
+
+    ``policy(state, g)`` returns ``((probability, successor_state), ...)``
+    for a full joint state; the table is extended lazily and cached."""
+
+    def __init__(self, task: GroundTask, model: str = "optimal", beta: float = 1.0,
+                 max_states: int = 5_000_000) -> None:
+        if model not in TARGET_MODELS:
+            raise ValueError(model)
+        self.task = task
+        self.model = model
+        self.beta = beta
+        self.max_states = max_states
+        self.goals = task.goals
+        target_written = 0
+        for op in task.target_operators:
+            target_written |= op.written
+        observer_written = 0
+        for op in task.observer_operators:
+            observer_written |= op.written
+        pos_needed = 0
+        for op in task.target_operators:
+            for pos, _ in op.precondition.clauses:
+                pos_needed |= pos
+        #: atoms the target needs but only the observer adds (a door's (open ?p))
+        self.provided = pos_needed & observer_written & ~target_written
+        keep = ~self.provided
+        self.relaxed = tuple(
+            RelaxedOp(op, Condition(tuple(sorted({(p & keep, n) for p, n in op.precondition.clauses}))))
+            for op in task.target_operators)
+        read = 0
+        for r in self.relaxed:
+            read |= r.pre.support
+            for e in r.op.effects:
+                read |= e.condition.support
+        for g in task.goals:
+            read |= g.support
+        #: the atoms that define the target's planning state
+        self.mask = read | target_written
+        self._by_atom: dict[int, list[int]] = defaultdict(list)
+        self._free: list[int] = []
+        for i, r in enumerate(self.relaxed):
+            clauses = r.pre.clauses
+            if len(clauses) == 1 and clauses[0][0]:
+                pos = clauses[0][0]
+                self._by_atom[(pos & -pos).bit_length() - 1].append(i)
+            else:
+                self._free.append(i)
+        self._succ: dict[int, tuple[tuple[int, int], ...]] = {}  # x -> ((op index, x'), ...)
+        self._h: dict[int, tuple[float, ...]] = {}
+        self._policy: dict[tuple[int, int], tuple[tuple[float, int], ...]] = {}
+
+    # -- the explored space ------------------------------------------------
+    def applicable(self, x: int) -> list[int]:
+        cands = list(self._free)
+        for b in bits(x):
+            cands.extend(self._by_atom.get(b, ()))
+        return sorted(i for i in cands if self.relaxed[i].pre.holds(x))
+
+    def _explore(self, roots: list[int]) -> None:
+        stack = [x for x in roots if x not in self._succ]
+        while stack:
+            x = stack.pop()
+            if x in self._succ:
+                continue
+            if len(self._succ) >= self.max_states:
+                raise CompileError(
+                    f"the target's state space exceeds {self.max_states} states (limit); "
+                    f"explored {len(self._succ)} so far")
+            succ = tuple((i, self.relaxed[i].op.apply(x) & self.mask) for i in self.applicable(x))
+            self._succ[x] = succ
+            stack.extend(y for _, y in succ if y not in self._succ)
+        self._compute_h()
+
+    def _compute_h(self) -> None:
+        preds: dict[int, list[tuple[int, float]]] = defaultdict(list)
+        for x, succ in self._succ.items():
+            for i, y in succ:
+                preds[y].append((x, self.relaxed[i].op.cost))
+        columns = []
+        for g in self.goals:
+            dist: dict[int, float] = {}
+            heap = [(0.0, x) for x in self._succ if g.holds(x)]
+            heapq.heapify(heap)
+            while heap:
+                d, x = heapq.heappop(heap)
+                if x in dist:
+                    continue
+                dist[x] = d
+                for p, c in preds.get(x, ()):
+                    if p not in dist:
+                        heapq.heappush(heap, (d + c, p))
+            columns.append(dist)
+        self._h = {x: tuple(col.get(x, INF) for col in columns) for x in self._succ}
+        self._policy.clear()
+
+    def h(self, state: int, g: int) -> float:
+        """h*(state, g): the target's optimal cost-to-go (inf if unreachable)."""
+        x = state & self.mask
+        if x not in self._h:
+            self._explore([x])
+        return self._h[x][g]
+
+    @property
+    def explored_states(self) -> int:
+        return len(self._succ)
+
+    # -- the policy --------------------------------------------------------
+    def action_distribution(self, state: int, g: int) -> tuple[tuple[float, int], ...]:
+        """((π(a | s, g), operator index), ...) over the target's candidate
+        actions in ``state``; empty if the goal holds or cannot be reached."""
+        x = state & self.mask
+        key = (x, g)
+        cached = self._policy.get(key)
+        if cached is not None:
+            return cached
+        if x not in self._h:
+            self._explore([x])
+        hx = self._h[x][g]
+        out: tuple[tuple[float, int], ...] = ()
+        if not self.goals[g].holds(x) and hx < INF:
+            q = [(i, self.relaxed[i].op.cost + self._h[y][g]) for i, y in self._succ[x]]
+            if self.model == "optimal":
+                best = [i for i, v in q if v <= hx + EPS]
+                out = tuple((1.0 / len(best), i) for i in best)
+            else:
+                w = [(i, math.exp(-self.beta * (v - hx))) for i, v in q if v < INF]
+                z = sum(v for _, v in w)
+                out = tuple((v / z, i) for i, v in w if v > 0)
+        self._policy[key] = out
+        return out
+
+    def policy(self, state: int, g: int) -> list[tuple[float, int]]:
+        """Distribution over the full successor state after the target's move:
+        it takes its drawn action if really applicable, else waits."""
+        dist = self.action_distribution(state, g)
+        if not dist:
+            return [(1.0, state)]
+        out: dict[int, float] = {}
+        for p, i in dist:
+            op = self.relaxed[i].op
+            nxt = op.apply(state) if op.precondition.holds(state) else state
+            out[nxt] = out.get(nxt, 0.0) + p
+        return sorted(((p, s) for s, p in out.items()), key=lambda t: t[1])
+
+    def chosen_operators(self, g: int) -> set[int]:
+        """Indices of target operators that can lead to goal g from some
+        explored state (finite c(a) + h*(s_a, g))."""
+        out = set()
+        for x, succ in self._succ.items():
+            for i, y in succ:
+                if self._h[y][g] < INF and not self.goals[g].holds(x):
+                    out.add(i)
+        return out

@@ -1,0 +1,214 @@
+"""Exact AND-OR search over beliefs: depth-first branch and bound (DESIGN §5).
+
+OR node = (t, belief): choose an observer action.  AND node = (belief,
+action): one branch per observation class.  The value is the expected
+discounted return over the remaining horizon (expectimax).
+
+The search is the expectimax analogue of alpha-beta with a transposition
+table: ``_or(t, b, alpha)`` returns bounds ``(lo, hi)`` that are either exact
+(``lo == hi``) or prove ``hi <= alpha`` (the node cannot beat the caller's
+best).  Actions are tried in decreasing order of an admissible upper bound
+(``Q_UB``, from the fully observable value); an action whose ``Q_UB`` does
+not exceed the best value found is pruned, and an AND node stops as soon as
+the exact values of its first branches plus the upper bounds of the rest
+cannot beat the threshold.  Results are memoised on (t, belief), so the plan
+is a DAG.
+
+Anytime: when the node budget or time limit runs out, unexpanded nodes take
+the bounds ``[LB, UB]`` (open-loop greedy value, fully observable value) and
+the root reports valid ``[lower, upper]`` bounds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Outcome
+from agr_plan.contingent.bounds import FullyObservableBound, open_loop_greedy
+
+NEG_INF = -float("inf")
+TOL = 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class SearchLimits:
+    """Budgets; ``None`` means unlimited."""
+
+    max_nodes: int | None = None
+    time_limit: float | None = None
+
+
+@dataclass
+class SearchStats:
+    expanded: int = 0
+    memo_hits: int = 0
+    pruned_actions: int = 0
+    seconds: float = 0.0
+    stopped_by: str | None = None  # "max-nodes" / "time-limit"
+
+
+@dataclass
+class _Entry:
+    lo: float
+    hi: float
+    action: int | None  # index of the best action found (None: none yet)
+    expanded: bool = False
+
+    @property
+    def exact(self) -> bool:
+        return self.hi - self.lo <= TOL * max(1.0, abs(self.hi))
+
+
+@dataclass
+class SearchResult:
+    value: float  # the lower bound: the value of the plan returned
+    lower: float
+    upper: float
+    exact: bool
+    stats: SearchStats
+    memo: dict = field(repr=False)
+
+
+class AndOrSearch:
+    """Solve an :class:`AgrModel` from its initial belief."""
+
+    def __init__(self, model: AgrModel, limits: SearchLimits = SearchLimits(),
+                 progress: Callable[[SearchStats], None] | None = None) -> None:
+        self.model = model
+        self.limits = limits
+        self.progress = progress
+        self.ub = FullyObservableBound(model)
+        self.memo: dict[tuple[int, Belief], _Entry] = {}
+        self._expansions: dict[Belief, tuple[tuple[ObserverAction, tuple[Outcome, ...]], ...]] = {}
+        self.stats = SearchStats()
+        self._start = 0.0
+        self._exhausted = False
+        self._next_progress = 1.0
+
+    # -- budget ----------------------------------------------------------
+    def _budget_left(self) -> bool:
+        if self._exhausted:
+            return False
+        lim = self.limits
+        if lim.max_nodes is not None and self.stats.expanded >= lim.max_nodes:
+            self.stats.stopped_by = "max-nodes"
+        elif lim.time_limit is not None and time.perf_counter() - self._start >= lim.time_limit:
+            self.stats.stopped_by = "time-limit"
+        else:
+            return True
+        self._exhausted = True
+        return False
+
+    def expansion(self, belief: Belief) -> tuple[tuple[ObserverAction, tuple[Outcome, ...]], ...]:
+        """(action, outcomes) for every candidate action of ``belief``."""
+        e = self._expansions.get(belief)
+        if e is None:
+            m = self.model
+            e = tuple((a, m.outcomes(belief, a)) for a in m.candidate_actions(belief))
+            self._expansions[belief] = e
+        return e
+
+    def upper(self, t: int, belief: Belief) -> float:
+        e = self.memo.get((t, belief))
+        if e is not None:
+            return e.hi
+        return self.ub.belief_value(t, belief)
+
+    def _q_upper(self, t: int, outcomes: tuple[Outcome, ...]) -> float:
+        g = self.model.discount
+        return sum(o.probability * (o.reward + g * self.upper(t + 1, o.belief)) for o in outcomes)
+
+    # -- the search ------------------------------------------------------
+    def solve(self) -> SearchResult:
+        self._start = time.perf_counter()
+        root = self.model.initial_belief()
+        lo, hi = self._or(0, root, NEG_INF)
+        self.stats.seconds = time.perf_counter() - self._start
+        exact = hi - lo <= TOL * max(1.0, abs(hi))
+        return SearchResult(lo, lo, hi, exact, self.stats, self.memo)
+
+    def _or(self, t: int, b: Belief, alpha: float) -> tuple[float, float]:
+        m = self.model
+        if t >= m.horizon:
+            return 0.0, 0.0
+        key = (t, b)
+        entry = self.memo.get(key)
+        if entry is not None and (entry.exact or entry.hi <= alpha):
+            self.stats.memo_hits += 1
+            return entry.lo, entry.hi
+        if entry is None:
+            entry = _Entry(NEG_INF, self.ub.belief_value(t, b), None)
+            self.memo[key] = entry
+        if not entry.expanded:
+            if not self._budget_left():
+                if entry.lo == NEG_INF:
+                    entry.lo = open_loop_greedy(m, t, b)
+                return entry.lo, entry.hi
+            entry.expanded = True
+            self.stats.expanded += 1
+            if self.progress is not None and self.stats.expanded % 256 == 0:
+                now = time.perf_counter() - self._start
+                if now >= self._next_progress:
+                    self._next_progress = now + 1.0
+                    self.stats.seconds = now
+                    self.progress(self.stats)
+        scored = sorted(((self._q_upper(t, outs), a.index, outs) for a, outs in self.expansion(b)),
+                        key=lambda x: (-x[0], x[1]))
+        best_lo, best_action = NEG_INF, None
+        hi_other = NEG_INF  # max upper bound of the actions not resolved exactly
+        for i, (q_ub, index, outs) in enumerate(scored):
+            threshold = max(best_lo, alpha)
+            if best_action is not None or alpha > NEG_INF:
+                if q_ub <= threshold + TOL * max(1.0, abs(threshold)):
+                    self.stats.pruned_actions += len(scored) - i
+                    hi_other = max(hi_other, q_ub)
+                    break
+            q_lo, q_hi = self._and(t, b, outs, threshold)
+            if best_action is None or q_lo > best_lo:
+                best_lo, best_action = q_lo, index
+            if q_hi - q_lo > TOL * max(1.0, abs(q_hi)):
+                hi_other = max(hi_other, q_hi)
+        hi = min(max(best_lo, hi_other), entry.hi)
+        if entry.action is not None and entry.lo > best_lo:
+            best_lo, best_action = entry.lo, entry.action
+        entry.lo, entry.hi, entry.action = best_lo, max(hi, best_lo), best_action
+        return entry.lo, entry.hi
+
+    def _and(self, t: int, b: Belief, outs: tuple[Outcome, ...], threshold: float) -> tuple[float, float]:
+        """Bounds on Q(b, a); exact unless they prove Q <= threshold or the
+        budget ran out."""
+        gamma = self.model.discount
+        ubs = [o.probability * (o.reward + gamma * self.upper(t + 1, o.belief)) for o in outs]
+        order = sorted(range(len(outs)), key=lambda i: -outs[i].probability)
+        rest_hi = sum(ubs)
+        acc_lo = acc_hi = 0.0
+        exact = True
+        for i in order:
+            o = outs[i]
+            rest_hi -= ubs[i]
+            if threshold > NEG_INF:
+                alpha = (threshold - acc_hi - rest_hi - o.probability * o.reward) / (o.probability * gamma)
+            else:
+                alpha = NEG_INF
+            lo, hi = self._or(t + 1, o.belief, alpha)
+            acc_lo += o.probability * (o.reward + gamma * lo)
+            acc_hi += o.probability * (o.reward + gamma * hi)
+            if hi - lo > TOL * max(1.0, abs(hi)):
+                exact = False
+                if hi <= alpha and not self._exhausted:
+                    # proved: this action cannot beat the threshold
+                    rest_lo = 0.0
+                    for j in order[order.index(i) + 1:]:
+                        rest_lo += outs[j].probability * (outs[j].reward + gamma * self._lower_known(t + 1, outs[j].belief))
+                    return acc_lo + rest_lo, acc_hi + rest_hi
+        if exact:
+            return acc_lo, acc_lo
+        return acc_lo, acc_hi
+
+    def _lower_known(self, t: int, b: Belief) -> float:
+        if t >= self.model.horizon:
+            return 0.0
+        e = self.memo.get((t, b))
+        return e.lo if e is not None else NEG_INF
