@@ -372,6 +372,17 @@ class AgrModel:
     def state_label(self, state: int) -> str:
         return " ".join(self.task.atoms[i] for i in bits(state) if i < len(self.task.atoms))
 
+    def explored(self) -> tuple[int, int]:
+        """(hypothesis states, observation classes) met by the step function
+        so far -- the part of the joint space a solver actually touched."""
+        states = set()
+        observations = set()
+        for (_, g, _), ts in self._trans.items():
+            for t in ts:
+                states.add((g, t.state))
+                observations.add(t.observation)
+        return len(states), len(observations)
+
     def counts(self) -> dict[str, int]:
         kinds = {"P": 0, "O": 0, "D": 0}
         for a in self.actions:

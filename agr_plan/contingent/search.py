@@ -207,6 +207,10 @@ class AndOrSearch:
             return acc_lo, acc_lo
         return acc_lo, acc_hi
 
+    def lower_bound(self, t: int, b: Belief) -> float:
+        """The open-loop greedy value (a valid lower bound), without search."""
+        return open_loop_greedy(self.model, t, b)
+
     def _lower_known(self, t: int, b: Belief) -> float:
         if t >= self.model.horizon:
             return 0.0

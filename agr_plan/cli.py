@@ -1,0 +1,205 @@
+"""The ``agr-plan`` command.  ``main(argv) -> int`` is the only place that
+maps errors to exit codes (documented in the README):
+
+* 0 -- solved (the value is exact);
+* 2 -- bad input or option (one line on stderr: ``file:line:col: message``);
+* 3 -- stopped by a budget (``--max-nodes`` / ``--time-limit``): the bounds
+  reached so far are printed;
+* 1 -- an internal error (a bug: please report it).
+
+Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
+--goals goals.txt``) and ``generate``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
+from agr_plan.contingent.plantree import PlanNode, build_plan_tree
+from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats
+from agr_plan.errors import AgrError, OptionError
+from agr_plan.generators.corridor import corridor_files
+from agr_plan.pddl.loader import load_agr_problem
+from agr_plan.task.ground import ground
+from agr_plan.viz import render_text, write_tree
+
+SUBCOMMANDS = ("solve", "generate")
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises instead of exiting, so errors stay one line."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise OptionError(f"{self.prog}: {message}")
+
+
+def _add_input(p: argparse.ArgumentParser) -> None:
+    p.add_argument("domain", help="target domain D_T (+ its problem with the start :init)")
+    p.add_argument("observer", help="observer problem P_O (domain + problem)")
+    p.add_argument("--goals", required=True, help="candidate goals, hyps.dat format")
+    p.add_argument("--target-problem", help="the target's problem in its own file (e.g. template.pddl)")
+    p.add_argument("--observer-problem", help="the observer's problem in its own file")
+    p.add_argument("--prior", help="goal prior: one weight per goal line (default uniform)")
+    p.add_argument("--goal-reward", type=float, help="override (= (goal-reward) R) of observer.pddl")
+
+
+def _add_model(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--variant", default="agr", choices=VARIANTS, help="model variant (default agr)")
+    p.add_argument("--horizon", type=int, default=30, help="finite horizon H (default 30)")
+    p.add_argument("--discount", type=float, default=0.95, help="discount in (0, 1] (default 0.95)")
+    p.add_argument("--target-model", default="optimal", choices=TARGET_MODELS,
+                   help="target policy: optimal (R&G 2009) or boltzmann (R&G 2010)")
+    p.add_argument("--beta", type=float, default=1.0, help="Boltzmann rationality (default 1.0)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="agr-plan", description="Active goal recognition as contingent planning.")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    s = sub.add_parser("solve", help="compile and solve P_AGR (the default subcommand)")
+    _add_input(s)
+    _add_model(s)
+    s.add_argument("--max-nodes", type=int, help="stop after expanding this many OR nodes")
+    s.add_argument("--time-limit", type=float, help="stop the search after S seconds")
+    s.add_argument("--tree", action="append", default=[], metavar="FILE",
+                   help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
+    s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
+    s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    g = sub.add_parser("generate", help="write a bundled domain at a chosen size")
+    gsub = g.add_subparsers(dest="domain_kind", parser_class=_Parser, required=True)
+    c = gsub.add_parser("corridor", help="the corridor domain with positions -N..N")
+    c.add_argument("--size", type=int, default=10)
+    c.add_argument("--out", required=True)
+    m = gsub.add_parser("map", help="a map domain (grid, task stations, work station)")
+    m.add_argument("--width", type=int, default=5)
+    m.add_argument("--height", type=int, default=5)
+    m.add_argument("--stations", type=int, default=4)
+    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--out", required=True)
+    return parser
+
+
+def _stage(timings: dict[str, float], name: str, fn, *args, **kwargs):
+    t0 = time.perf_counter()
+    out = fn(*args, **kwargs)
+    timings[name] = time.perf_counter() - t0
+    return out
+
+
+def _progress(stats: SearchStats) -> None:
+    print(f"\r  searching: {stats.expanded} nodes expanded, {stats.seconds:.1f} s", end="",
+          file=sys.stderr, flush=True)
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    check_options(args.horizon, args.discount, args.target_model, args.beta)
+    for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit)):
+        if v is not None and v <= 0:
+            raise OptionError(f"{flag} must be positive, got {v}")
+    timings: dict[str, float] = {}
+    problem = _stage(timings, "parse", load_agr_problem, args.domain, args.observer, args.goals,
+                     target_problem=args.target_problem, observer_problem=args.observer_problem,
+                     prior_path=args.prior, goal_reward=args.goal_reward)
+    task = _stage(timings, "ground", ground, problem)
+    model = _stage(timings, "compile", compile_agr, problem, args.variant, args.horizon, args.discount,
+                   args.target_model, args.beta, task=task)
+    shown = [False]
+
+    def progress(stats: SearchStats) -> None:
+        shown[0] = True
+        _progress(stats)
+
+    search = AndOrSearch(model, SearchLimits(args.max_nodes, args.time_limit),
+                         progress=None if args.json else progress)
+    result = _stage(timings, "search", search.solve)
+    if shown[0]:
+        print(file=sys.stderr)
+    tree = build_plan_tree(search)
+    for path in args.tree:
+        write_tree(tree, task.goal_names, path)
+    n_states, n_observations = model.explored()
+    sizes = {"states": n_states, "actions": len(model.actions), "observations": n_observations,
+             "goals": model.n_goals, "atoms": len(task.atoms), "target_operators": len(task.target_operators),
+             "initial_hypotheses": len(model.initial_belief().entries)}
+    kinds = model.counts()
+    if args.json:
+        out = {
+            "value": result.value, "lower": result.lower, "upper": result.upper, "exact": result.exact,
+            "variant": args.variant, "horizon": args.horizon, "discount": args.discount,
+            "target_model": args.target_model, "beta": args.beta if args.target_model == "boltzmann" else None,
+            "nodes": result.stats.expanded, "seconds": sum(timings.values()),
+            "stage_seconds": timings, "stopped_by": result.stats.stopped_by, "sizes": sizes,
+            "action_kinds": kinds, "first_action": tree.action,
+        }
+        print(json.dumps(out, indent=1, sort_keys=True))
+    else:
+        print(f"agr-plan: {args.domain} + {args.observer}, goals {args.goals}")
+        print(f"  model    {sizes['goals']} goals, {sizes['atoms']} atoms, {len(task.target_operators)} target "
+              f"operators, {len(model.actions)} observer actions ({kinds['P']} A_P / {kinds['O']} A_O / "
+              f"{kinds['D']} A_D), {len(task.sensors)} sensor groundings")
+        print(f"  variant  {args.variant}, horizon {args.horizon}, discount {args.discount}, "
+              f"target {args.target_model}" + (f" (beta {args.beta})" if args.target_model == "boltzmann" else ""))
+        print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
+        print(f"  search   {result.stats.expanded} nodes expanded, {sizes['states']} hypothesis states, "
+              f"{sizes['observations']} observations seen")
+        if result.exact:
+            print(f"  value    {result.value:.4f} (exact)")
+        else:
+            print(f"  value    in [{result.lower:.4f}, {result.upper:.4f}] -- stopped by {result.stats.stopped_by}; "
+                  "the plan below earns at least the lower bound")
+        print(f"  plan (first {args.steps} steps):")
+        text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
+        print("\n".join("    " + line for line in text.splitlines()))
+    return EXIT_OK if result.exact else EXIT_BUDGET
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if args.domain_kind == "corridor":
+        if args.size < 0:
+            raise OptionError(f"--size must be >= 0, got {args.size}")
+        files = corridor_files(args.size)
+    else:
+        from agr_plan.generators.map import map_files
+        files = map_files(args.width, args.height, args.stations, args.seed)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for name, text in sorted(files.items()):
+            (out / name).write_text(text)
+    except OSError as e:
+        raise OptionError(f"cannot write to {out}: {e.strerror}") from None
+    print(f"wrote {', '.join(sorted(files))} to {out}")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
+        argv = ["solve"] + argv
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            build_parser().print_help()
+            return EXIT_INPUT
+        if args.command == "solve":
+            return cmd_solve(args)
+        return cmd_generate(args)
+    except AgrError as e:
+        print(f"agr-plan: error: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("agr-plan: interrupted", file=sys.stderr)
+        return 130
+    except RecursionError:
+        print("agr-plan: internal error: recursion too deep (horizon too large for this build)", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":
+    sys.exit(main())

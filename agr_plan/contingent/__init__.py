@@ -1,0 +1,1 @@
+"""Beliefs, bounds, the AND-OR search, and plan trees."""

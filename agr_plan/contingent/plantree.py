@@ -1,0 +1,153 @@
+"""Plan trees: the observer's contingent plan as an immutable DAG.
+
+A :class:`PlanNode` is an OR node: a time step, a summary of the belief (its
+goal marginal and entropy), the chosen action and the node's value; its
+:class:`PlanEdge` children are the observation branches of that action
+(probability, immediate expected reward, next node).  Equal (time, belief)
+pairs are one node, so identical subtrees are shared.  ``walk()`` visits each
+node once, in a deterministic breadth-first order (the order of ``id``).
+
+Leaves: the horizon (``status == "horizon"``), or, after a budgeted search, a
+``"frontier"`` node that was not expanded; the executor follows the
+open-loop greedy rule there.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Iterator
+
+from agr_plan.compile.model import AgrModel, Belief, Observation
+from agr_plan.contingent.search import AndOrSearch
+
+
+@dataclass(frozen=True, slots=True)
+class PlanEdge:
+    observation: Observation
+    label: str
+    probability: float
+    reward: float
+    child: "PlanNode"
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PlanNode:
+    id: int
+    time: int
+    goal_marginal: tuple[float, ...]
+    entropy: float
+    hypotheses: int
+    action: str | None
+    action_index: int | None
+    value: float
+    lower: float
+    upper: float
+    status: str  # "exact", "bounded", "horizon", "frontier"
+    children: tuple[PlanEdge, ...] = field(default=())
+    belief: Belief | None = field(default=None, repr=False)
+
+    def walk(self) -> Iterator["PlanNode"]:
+        """Every node reachable from here once, breadth first."""
+        seen = {self.id}
+        queue = deque([self])
+        while queue:
+            n = queue.popleft()
+            yield n
+            for e in n.children:
+                if e.child.id not in seen:
+                    seen.add(e.child.id)
+                    queue.append(e.child)
+
+    def child_for(self, observation: Observation) -> "PlanNode":
+        for e in self.children:
+            if e.observation == observation:
+                return e.child
+        raise KeyError(observation)
+
+
+def build_plan_tree(search: AndOrSearch, max_nodes: int | None = None) -> PlanNode:
+    """Extract the plan (the best action at every reachable node) from a
+    finished search; ids are given in breadth-first order."""
+    model = search.model
+    ids: dict[tuple[int, Belief], int] = {}
+    order: list[tuple[int, Belief]] = []
+    root = (0, model.initial_belief())
+    ids[root] = 0
+    order.append(root)
+    edges: dict[tuple[int, Belief], list[tuple[Observation, float, float, tuple[int, Belief]]]] = {}
+    actions: dict[tuple[int, Belief], int | None] = {}
+    i = 0
+    while i < len(order):
+        key = order[i]
+        i += 1
+        t, b = key
+        entry = search.memo.get(key)
+        if t >= model.horizon or entry is None or entry.action is None or not entry.expanded:
+            actions[key] = None
+            continue
+        actions[key] = entry.action
+        outs = next(o for a, o in search.expansion(b) if a.index == entry.action)
+        lst = []
+        for o in outs:
+            ck = (t + 1, o.belief)
+            if ck not in ids:
+                ids[ck] = len(order)
+                order.append(ck)
+            lst.append((o.observation, o.probability, o.reward, ck))
+        edges[key] = lst
+    nodes: dict[tuple[int, Belief], PlanNode] = {}
+    for key in reversed(order):
+        t, b = key
+        entry = search.memo.get(key)
+        a = actions[key]
+        if t >= model.horizon:
+            lo = hi = 0.0
+            status = "horizon"
+        elif a is None:
+            lo = entry.lo if entry is not None and entry.lo > -float("inf") else search.lower_bound(t, b)
+            hi = entry.hi if entry is not None else search.upper(t, b)
+            status = "frontier"
+        else:
+            lo, hi = entry.lo, entry.hi
+            status = "exact" if entry.exact else "bounded"
+        children = tuple(
+            PlanEdge(obs, model.observation_label(obs), p, r, nodes[ck])
+            for obs, p, r, ck in edges.get(key, ()))
+        nodes[key] = PlanNode(
+            ids[key], t, b.goal_marginal(model.n_goals), b.entropy(model.n_goals), len(b.entries),
+            model.actions[a].name if a is not None else None, a, lo, lo, hi, status, children, b)
+    return nodes[root]
+
+
+class PlanExecutor:
+    """Runs a plan tree online: ``action()`` gives the next action index,
+    ``observe(obs)`` moves along the branch.  Off the tree (a frontier node)
+    it falls back to the open-loop greedy choice on the tracked belief."""
+
+    def __init__(self, model: AgrModel, root: PlanNode) -> None:
+        self.model = model
+        self.node: PlanNode | None = root
+        self.time = 0
+        self.belief = root.belief if root.belief is not None else model.initial_belief()
+
+    def action(self) -> int | None:
+        if self.time >= self.model.horizon:
+            return None
+        if self.node is not None and self.node.action_index is not None:
+            return self.node.action_index
+        acts = self.model.candidate_actions(self.belief)
+        best = max(acts, key=lambda a: (self.model.expected_reward(self.belief, a), -a.index))
+        return best.index
+
+    def observe(self, action_index: int, observation: Observation) -> None:
+        a = self.model.actions[action_index]
+        outs = {o.observation: o for o in self.model.outcomes(self.belief, a)}
+        if observation not in outs:
+            raise KeyError(f"observation impossible under the current belief: {observation}")
+        self.belief = outs[observation].belief
+        if self.node is not None and self.node.action_index == action_index and self.node.children:
+            self.node = self.node.child_for(observation)
+        else:
+            self.node = None
+        self.time += 1

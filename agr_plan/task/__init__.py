@@ -1,0 +1,1 @@
+"""The compact grounded task: atoms as bit positions, states as ints, immutable operators."""
