@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from agr_plan.compile.target import TargetModel
 from agr_plan.errors import OptionError
@@ -52,30 +53,38 @@ class ObserverAction:
     penalty: float
 
 
-@dataclass(frozen=True, slots=True)
-class Observation:
+class Observation(NamedTuple):
     """What the observer receives after a step: its own atoms, and which
-    hidden atoms were sensed (``sensed``) with their values (``values``)."""
+    hidden atoms were sensed (``sensed``) with their values (``values``).
+    A tuple, so hashing and ordering are fast and deterministic."""
 
     own: int
     sensed: int
     values: int
 
 
-@dataclass(frozen=True, slots=True)
 class Belief:
     """A distribution over hypotheses: ``entries`` = ((goal, state, p), ...)
     sorted by (goal, state).  Equality and hashing use ``key`` (probabilities
-    rounded to 12 digits), so beliefs reached along different paths meet."""
+    rounded to 12 digits), so beliefs reached along different paths meet; the
+    hash is computed once.  Immutable by convention (slots, no setters)."""
 
-    entries: tuple[tuple[int, int, float], ...]
-    key: tuple
+    __slots__ = ("entries", "key", "_hash")
+
+    def __init__(self, entries: tuple[tuple[int, int, float], ...], key: tuple) -> None:
+        self.entries = entries
+        self.key = key
+        self._hash = hash(key)
 
     def __hash__(self) -> int:
-        return hash(self.key)
+        return self._hash
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, Belief) and self.key == other.key
+        return self is other or (isinstance(other, Belief) and self._hash == other._hash
+                                 and self.key == other.key)
+
+    def __repr__(self) -> str:
+        return f"Belief({len(self.entries)} hypotheses)"
 
     @staticmethod
     def from_weights(weights: dict[tuple[int, int], float]) -> "Belief":
@@ -247,14 +256,9 @@ class AgrModel:
         op = action.operator
         return sum(p * op.reward(s) for _, s, p in belief.entries) + action.penalty
 
-    def candidate_actions(self, belief: "Belief") -> tuple[ObserverAction, ...]:
-        """The applicable actions minus dominated ones, in index order.
-
-        An action is *inert* in a belief when it changes no hypothesis' state;
-        all inert actions with the same explicit ``:observe`` mask lead to the
-        same outcomes (the target moves from the same states, the same atoms
-        are sensed), so only the one with the highest expected reward (the
-        first on ties) is kept.  Exact: the pruned ones cannot be better."""
+    def split_actions(self, belief: "Belief") -> tuple[tuple[ObserverAction, ...], tuple[ObserverAction, ...]]:
+        """(active, inert) applicable actions: an action is *inert* in a
+        belief when it changes no hypothesis' state."""
         applicable = self.applicable(belief)
         union = 0
         for _, s, _ in belief.entries:
@@ -263,20 +267,38 @@ class AgrModel:
         for b in bits(union):
             maybe.update(self._trigger_by_atom.get(b, ()))
         active: list[ObserverAction] = []
-        best_inert: dict[int, tuple[float, ObserverAction]] = {}
+        inert: list[ObserverAction] = []
+        entries = belief.entries
         for a in applicable:
             if a.index in maybe:
-                op = a.operator
-                if any(op.apply(s) != s for _, s, _ in belief.entries):
+                apply = a.operator.apply
+                if any(apply(s) != s for _, s, _ in entries):
                     active.append(a)
                     continue
+            inert.append(a)
+        return tuple(active), tuple(inert)
+
+    def candidate_actions(self, belief: "Belief") -> tuple[ObserverAction, ...]:
+        """The applicable actions minus dominated ones, in index order.
+
+        All inert actions with the same explicit ``:observe`` mask lead to the
+        same outcomes (the target moves from the same states, the same atoms
+        are sensed), so only the one with the highest expected reward (the
+        first on ties) is kept.  Exact: the pruned ones cannot be better."""
+        active, inert = self.split_actions(belief)
+        best_inert: dict[int, tuple[float, ObserverAction]] = {}
+        for a in inert:
             key = 0 if self.variant == "ub" else a.operator.observes
             r = self.expected_reward(belief, a)
             old = best_inert.get(key)
             if old is None or r > old[0]:
                 best_inert[key] = (r, a)
-        active.extend(a for _, a in best_inert.values())
-        return tuple(sorted(active, key=lambda a: a.index))
+        return tuple(sorted(list(active) + [a for _, a in best_inert.values()], key=lambda a: a.index))
+
+    def reward_of(self, state: int, action: ObserverAction) -> float:
+        """The immediate action reward (with the variant's penalty) in ``state``."""
+        c = self._constant_reward[action.index]
+        return c if c is not None else action.operator.reward(state) + action.penalty
 
     # -- the model -----------------------------------------------------------
     def initial_belief(self) -> Belief:
@@ -354,7 +376,7 @@ class AgrModel:
                 bucket[k] = bucket.get(k, 0.0) + w
                 rewards[t.observation] += w * t.reward
         out = []
-        for obs in sorted(groups, key=lambda o: (o.own, o.sensed, o.values)):
+        for obs in sorted(groups):
             bucket = groups[obs]
             prob = sum(bucket.values())
             out.append(Outcome(prob, obs, Belief.from_weights(bucket), rewards[obs] / prob))

@@ -16,42 +16,75 @@
 
 from __future__ import annotations
 
-from agr_plan.compile.model import AgrModel, Belief
+from agr_plan.compile.model import AgrModel, Belief, ObserverAction
 
 
 class FullyObservableBound:
-    """V*_FO(t, s, g) with memo."""
+    """V*_FO(t, s, g) and Q*_FO(t, s, g, a) with memo.
+
+    For a hypothesis, the actions that change nothing share one
+    continuation ``C`` (same target move, same bonuses), so
+    ``Q_FO(a) = r(s, a) + C`` for them; only the others are stored."""
 
     def __init__(self, model: AgrModel) -> None:
         self.model = model
-        self._v: dict[tuple[int, int, int], float] = {}
+        self._info: dict[tuple[int, int, int], tuple[float, float, dict[int, float]]] = {}
 
-    def value(self, t: int, state: int, goal: int) -> float:
-        m = self.model
-        if t >= m.horizon:
-            return 0.0
+    def _node(self, t: int, state: int, goal: int) -> tuple[float, float, dict[int, float]]:
         key = (t, state, goal)
-        v = self._v.get(key)
-        if v is not None:
-            return v
-        single = Belief(((goal, state, 1.0),), ())
-        best = -float("inf")
+        info = self._info.get(key)
+        if info is not None:
+            return info
+        m = self.model
         gamma = m.discount
-        for a in m.candidate_actions(single):
+        single = Belief(((goal, state, 1.0),), ())
+        active, inert = m.split_actions(single)
+        next_t = t + 1
+        last = next_t >= m.horizon
+        q_active: dict[int, float] = {}
+        best = -float("inf")
+        for a in active:
             q = 0.0
             for tr in m.transitions(state, goal, a):
-                q += tr.probability * (tr.reward + gamma * self.value(t + 1, tr.state, goal))
-            if q > best:
-                best = q
-        self._v[key] = best
-        return best
+                q += tr.probability * (tr.reward + (0.0 if last else gamma * self.value(next_t, tr.state, goal)))
+            q_active[a.index] = q
+            best = max(best, q)
+        cont = 0.0
+        if inert:
+            a0 = inert[0]
+            q0 = 0.0
+            for tr in m.transitions(state, goal, a0):
+                q0 += tr.probability * (tr.reward + (0.0 if last else gamma * self.value(next_t, tr.state, goal)))
+            cont = q0 - m.reward_of(state, a0)
+            best = max(best, cont + max(m.reward_of(state, a) for a in inert))
+        info = (best, cont, q_active)
+        self._info[key] = info
+        return info
+
+    def value(self, t: int, state: int, goal: int) -> float:
+        if t >= self.model.horizon:
+            return 0.0
+        return self._node(t, state, goal)[0]
+
+    def q_value(self, t: int, belief: Belief, action: ObserverAction) -> float:
+        """Σ_h b(h) Q*_FO(t, h, a): an admissible bound on Q(t, b, a)."""
+        m = self.model
+        total = 0.0
+        idx = action.index
+        for g, s, p in belief.entries:
+            _, cont, active = self._node(t, s, g)
+            q = active.get(idx)
+            total += p * (q if q is not None else m.reward_of(s, action) + cont)
+        return total
 
     def belief_value(self, t: int, belief: Belief) -> float:
-        return sum(p * self.value(t, s, g) for g, s, p in belief.entries)
+        if t >= self.model.horizon:
+            return 0.0
+        return sum(p * self._node(t, s, g)[0] for g, s, p in belief.entries)
 
     @property
     def size(self) -> int:
-        return len(self._v)
+        return len(self._info)
 
 
 def open_loop_greedy(model: AgrModel, t: int, belief: Belief) -> float:

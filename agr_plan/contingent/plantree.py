@@ -87,7 +87,7 @@ def build_plan_tree(search: AndOrSearch, max_nodes: int | None = None) -> PlanNo
             actions[key] = None
             continue
         actions[key] = entry.action
-        outs = next(o for a, o in search.expansion(b) if a.index == entry.action)
+        outs = search.outcomes(b, model.actions[entry.action])
         lst = []
         for o in outs:
             ck = (t + 1, o.belief)

@@ -81,7 +81,8 @@ class AndOrSearch:
         self.progress = progress
         self.ub = FullyObservableBound(model)
         self.memo: dict[tuple[int, Belief], _Entry] = {}
-        self._expansions: dict[Belief, tuple[tuple[ObserverAction, tuple[Outcome, ...]], ...]] = {}
+        self._candidates: dict[Belief, tuple[ObserverAction, ...]] = {}
+        self._outcomes: dict[tuple[Belief, int], tuple[Outcome, ...]] = {}
         self.stats = SearchStats()
         self._start = 0.0
         self._exhausted = False
@@ -101,14 +102,19 @@ class AndOrSearch:
         self._exhausted = True
         return False
 
-    def expansion(self, belief: Belief) -> tuple[tuple[ObserverAction, tuple[Outcome, ...]], ...]:
-        """(action, outcomes) for every candidate action of ``belief``."""
-        e = self._expansions.get(belief)
-        if e is None:
-            m = self.model
-            e = tuple((a, m.outcomes(belief, a)) for a in m.candidate_actions(belief))
-            self._expansions[belief] = e
-        return e
+    def candidates(self, belief: Belief) -> tuple[ObserverAction, ...]:
+        c = self._candidates.get(belief)
+        if c is None:
+            c = self._candidates[belief] = self.model.candidate_actions(belief)
+        return c
+
+    def outcomes(self, belief: Belief, action: ObserverAction) -> tuple[Outcome, ...]:
+        """The AND branches of (belief, action), computed once."""
+        key = (belief, action.index)
+        o = self._outcomes.get(key)
+        if o is None:
+            o = self._outcomes[key] = self.model.outcomes(belief, action)
+        return o
 
     def upper(self, t: int, belief: Belief) -> float:
         e = self.memo.get((t, belief))
@@ -154,17 +160,25 @@ class AndOrSearch:
                     self._next_progress = now + 1.0
                     self.stats.seconds = now
                     self.progress(self.stats)
-        scored = sorted(((self._q_upper(t, outs), a.index, outs) for a, outs in self.expansion(b)),
+        q_fo = self.ub.q_value
+        scored = sorted(((q_fo(t, b, a), a.index, a) for a in self.candidates(b)),
                         key=lambda x: (-x[0], x[1]))
         best_lo, best_action = NEG_INF, None
         hi_other = NEG_INF  # max upper bound of the actions not resolved exactly
-        for i, (q_ub, index, outs) in enumerate(scored):
+        for i, (q_ub, index, a) in enumerate(scored):
             threshold = max(best_lo, alpha)
-            if best_action is not None or alpha > NEG_INF:
-                if q_ub <= threshold + TOL * max(1.0, abs(threshold)):
-                    self.stats.pruned_actions += len(scored) - i
-                    hi_other = max(hi_other, q_ub)
-                    break
+            bounded = best_action is not None or alpha > NEG_INF
+            if bounded and q_ub <= threshold + TOL * max(1.0, abs(threshold)):
+                self.stats.pruned_actions += len(scored) - i
+                hi_other = max(hi_other, q_ub)
+                break
+            outs = self.outcomes(b, a)
+            if bounded:
+                q_tight = self._q_upper(t, outs)  # children's memoised bounds may be tighter
+                if q_tight <= threshold + TOL * max(1.0, abs(threshold)):
+                    self.stats.pruned_actions += 1
+                    hi_other = max(hi_other, q_tight)
+                    continue
             q_lo, q_hi = self._and(t, b, outs, threshold)
             if best_action is None or q_lo > best_lo:
                 best_lo, best_action = q_lo, index

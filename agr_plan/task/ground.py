@@ -42,6 +42,7 @@ class _Grounder:
     def __init__(self, problem: AgrProblem) -> None:
         self.p = problem
         self.by_type: dict[str, tuple[str, ...]] = {}
+        self._typed_cache: dict[ast.Params, dict[str, frozenset[str]]] = {}
         written: set[str] = set()
         for a in problem.target_actions + problem.observer_actions:
             _written_predicates(a.effects, written)
@@ -111,14 +112,37 @@ class _Grounder:
         return out[0] if len(out) == 1 else (op, tuple(out))
 
     # -- relaxed reachability ------------------------------------------
-    def bindings(self, params: ast.Params, pre: ast.Formula,
-                 facts: dict[str, set[tuple[str, ...]]]) -> Iterator[dict[str, str]]:
-        """Parameter bindings consistent with the positive top-level atoms
-        of ``pre`` (joined against ``facts``) and the parameter types."""
-        types = dict(params)
-        literals = [a for a in _top_atoms(pre) if any(x in types for x in a.args)]
-        literals.sort(key=lambda a: len(facts.get(a.predicate, ())))
-        typed = {v: frozenset(self.objects(t)) for v, t in params}
+    def _unify(self, lit: ast.Atom, tup: tuple[str, ...], b: dict[str, str],
+               types: dict[str, frozenset[str]]) -> dict[str, str] | None:
+        nb = b
+        for x, o in zip(lit.args, tup):
+            if x in types:
+                bound = nb.get(x)
+                if bound is None:
+                    if o not in types[x]:
+                        return None
+                    if nb is b:
+                        nb = dict(b)
+                    nb[x] = o
+                elif bound != o:
+                    return None
+            elif x != o:
+                return None
+        return nb
+
+    def _typed(self, params: ast.Params) -> dict[str, frozenset[str]]:
+        key = params
+        t = self._typed_cache.get(key)
+        if t is None:
+            t = self._typed_cache[key] = {v: frozenset(self.objects(ty)) for v, ty in params}
+        return t
+
+    def bindings(self, params: ast.Params, literals: list[ast.Atom], facts: dict[str, set[tuple[str, ...]]],
+                 start: dict[str, str]) -> Iterator[dict[str, str]]:
+        """Extensions of ``start`` that match every atom of ``literals``
+        against ``facts``; parameters no literal binds range over their type."""
+        typed = self._typed(params)
+        literals = sorted(literals, key=lambda a: len(facts.get(a.predicate, ())))
 
         def rec(i: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
             if i == len(literals):
@@ -127,78 +151,98 @@ class _Grounder:
                     yield {**b, **dict(zip((v for v, _ in free), combo))}
                 return
             lit = literals[i]
-            for tup in facts.get(lit.predicate, ()):
-                nb = b
-                ok = True
-                for x, o in zip(lit.args, tup):
-                    if x in types:
-                        bound = nb.get(x)
-                        if bound is None:
-                            if o not in typed[x]:
-                                ok = False
-                                break
-                            if nb is b:
-                                nb = dict(b)
-                            nb[x] = o
-                        elif bound != o:
-                            ok = False
-                            break
-                    elif x != o:
-                        ok = False
-                        break
-                if ok:
+            for tup in tuple(facts.get(lit.predicate, ())):
+                nb = self._unify(lit, tup, b, typed)
+                if nb is not None:
                     yield from rec(i + 1, nb)
-        return rec(0, {})
-
-    def relaxed_adds(self, effects: tuple[ast.Effect, ...], b: dict[str, str],
-                     reached: set[str]) -> Iterator[str]:
-        for e in effects:
-            if isinstance(e, ast.Literal):
-                if e.positive:
-                    yield atom_name(e.atom.predicate, tuple(b.get(x, x) for x in e.atom.args))
-            elif isinstance(e, ast.When):
-                cond = self.instantiate(e.condition, b)
-                if _relaxed_holds(cond, reached, self):
-                    yield from self.relaxed_adds(e.effects, b, reached)
-            elif isinstance(e, ast.ForallEffect):
-                for combo in self.combos(e.params):
-                    yield from self.relaxed_adds(
-                        e.effects, {**b, **dict(zip((v for v, _ in e.params), combo))}, reached)
+        return rec(0, start)
 
     def reach(self) -> tuple[set[str], list[tuple[str, ast.Action, dict[str, str]]]]:
+        """Semi-naive delete-relaxed fixpoint: every newly reached fact is
+        joined once with each schema atom of its predicate; bindings whose
+        full precondition (or an effect's condition) does not yet hold in
+        the relaxation are re-checked after every round."""
         reached = set(self.init_names)
         facts: dict[str, set[tuple[str, ...]]] = defaultdict(set)
         for a in self.p.init:
             facts[a.predicate].add(a.args)
-        actions = [("target", a) for a in self.p.target_actions] + [("observer", a) for a in self.p.observer_actions]
+        schemas = [("target", a) for a in self.p.target_actions] + [("observer", a) for a in self.p.observer_actions]
+        by_pred: dict[str, list[tuple[str, ast.Action, int, list[ast.Atom]]]] = defaultdict(list)
         seen: dict[tuple[str, tuple[str, ...]], tuple[str, ast.Action, dict[str, str]]] = {}
-        pending_conditional: list[tuple[ast.Action, dict[str, str]]] = []
-        changed = True
-        while changed:
-            changed = False
-            new_atoms: list[str] = []
-            for agent, a in actions:
-                for b in self.bindings(a.params, a.precondition, facts):
-                    key = (a.name, tuple(b[v] for v, _ in a.params))
-                    if key in seen:
+        waiting: dict[tuple[str, tuple[str, ...]], tuple[str, ast.Action, dict[str, str]]] = {}
+        pending: list[tuple[GFormula, tuple[ast.Effect, ...], dict[str, str]]] = []
+        queue: list[tuple[str, tuple[str, ...]]] = []
+
+        def add(name: str) -> None:
+            if name not in reached:
+                reached.add(name)
+                pred, *args = name[1:-1].split(" ")
+                facts[pred].add(tuple(args))
+                queue.append((pred, tuple(args)))
+
+        def effects(effs: tuple[ast.Effect, ...], b: dict[str, str]) -> None:
+            for e in effs:
+                if isinstance(e, ast.Literal):
+                    if e.positive:
+                        add(atom_name(e.atom.predicate, tuple(b.get(x, x) for x in e.atom.args)))
+                elif isinstance(e, ast.When):
+                    cond = self.instantiate(e.condition, b)
+                    if _relaxed_holds(cond, reached, self):
+                        effects(e.effects, b)
+                    else:
+                        pending.append((cond, e.effects, b))
+                elif isinstance(e, ast.ForallEffect):
+                    for combo in self.combos(e.params):
+                        effects(e.effects, {**b, **dict(zip((v for v, _ in e.params), combo))})
+
+        def fire(agent: str, a: ast.Action, b: dict[str, str]) -> None:
+            key = (a.name, tuple(b[v] for v, _ in a.params))
+            if key in seen:
+                return
+            if not _relaxed_holds(self.instantiate(a.precondition, b), reached, self):
+                waiting[key] = (agent, a, b)
+                return
+            waiting.pop(key, None)
+            seen[key] = (agent, a, b)
+            if len(seen) > MAX_OPERATORS:
+                raise GroundingError(
+                    f"more than {MAX_OPERATORS} ground actions (limit); reached {len(reached)} atoms so far")
+            effects(a.effects, b)
+
+        typed_of = {a.name: {v: frozenset(self.objects(t)) for v, t in a.params} for _, a in schemas}
+        for agent, a in schemas:
+            types = dict(a.params)
+            lits = [x for x in _top_atoms(a.precondition) if any(v in types for v in x.args)]
+            if not lits:
+                for b in self.bindings(a.params, [], facts, {}):
+                    fire(agent, a, b)
+            for i, lit in enumerate(lits):
+                by_pred[lit.predicate].append((agent, a, i, lits))
+            # ground literals (no parameter) only filter; checked in fire()
+        for a in self.p.init:
+            queue.append((a.predicate, a.args))
+        while True:
+            while queue:
+                pred, tup = queue.pop()
+                for agent, a, i, lits in by_pred.get(pred, ()):
+                    typed = typed_of[a.name]
+                    start = self._unify(lits[i], tup, {}, typed)
+                    if start is None:
                         continue
-                    if not _relaxed_holds(self.instantiate(a.precondition, b), reached, self):
-                        continue
-                    seen[key] = (agent, a, b)
-                    if len(seen) > MAX_OPERATORS:
-                        raise GroundingError(
-                            f"more than {MAX_OPERATORS} ground actions (limit); reached {len(reached)} atoms so far")
-                    pending_conditional.append((a, b))
-                    new_atoms.extend(self.relaxed_adds(a.effects, b, reached))
-            # conditional effects of known actions may fire once more atoms are reached
-            for a, b in pending_conditional:
-                new_atoms.extend(self.relaxed_adds(a.effects, b, reached))
-            for name in new_atoms:
-                if name not in reached:
-                    reached.add(name)
-                    pred, *args = name[1:-1].split(" ")
-                    facts[pred].add(tuple(args))
-                    changed = True
+                    for b in self.bindings(a.params, lits[:i] + lits[i + 1:], facts, start):
+                        fire(agent, a, b)
+            before = len(reached)
+            for agent, a, b in list(waiting.values()):
+                fire(agent, a, b)
+            still = []
+            for cond, effs, b in pending:
+                if _relaxed_holds(cond, reached, self):
+                    effects(effs, b)
+                else:
+                    still.append((cond, effs, b))
+            pending[:] = still
+            if not queue and len(reached) == before:
+                break
         return reached, sorted(seen.values(), key=lambda x: (
             x[0] != "target", natural_key(atom_name(x[1].name, tuple(x[2][v] for v, _ in x[1].params)))))
 
