@@ -27,7 +27,7 @@ from agr_plan.errors import AgrError, OptionError
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.task.ground import ground
-from agr_plan.viz import render_text, write_tree
+from agr_plan.viz import FORMATS, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
@@ -102,6 +102,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit)):
         if v is not None and v <= 0:
             raise OptionError(f"{flag} must be positive, got {v}")
+    for path in args.tree:
+        if Path(path).suffix.lower() not in FORMATS:
+            raise OptionError(f"--tree {path}: unknown format {Path(path).suffix!r}; use one of {', '.join(FORMATS)}")
     timings: dict[str, float] = {}
     problem = _stage(timings, "parse", load_agr_problem, args.domain, args.observer, args.goals,
                      target_problem=args.target_problem, observer_problem=args.observer_problem,

@@ -1,0 +1,105 @@
+"""Benchmark the contingent search: corridor sizes 10..160 and generated maps.
+
+Prints a table: states (hypothesis states touched), OR nodes expanded,
+search seconds, peak memory of the whole run (its own process), whether the
+value is exact, and -- where it finishes within its cap -- the naive
+memoised expectimax baseline's seconds and the speed-up ratio.
+
+Each instance runs in a fresh subprocess so that peak memory is its own.
+Machines are shared and noisy: compare ratios within one run.
+
+    python bench/bench_search.py [--quick] [--baseline-cap 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+WORKER = r"""
+import json, resource, sys, time
+from agr_plan.pddl.loader import load_agr_problem
+from agr_plan.compile import compile_agr
+from agr_plan.contingent.search import AndOrSearch
+from agr_plan.contingent.baseline import naive_value
+from agr_plan.errors import SearchError
+d, cap = sys.argv[1], float(sys.argv[2])
+p = load_agr_problem(d + "/domain.pddl", d + "/observer.pddl", d + "/goals.txt")
+m = compile_agr(p)
+t0 = time.perf_counter(); r = AndOrSearch(m).solve(); t1 = time.perf_counter()
+states, obs = m.explored()
+out = {"value": r.value, "exact": r.exact, "nodes": r.stats.expanded, "seconds": t1 - t0,
+       "states": states, "goals": m.n_goals}
+out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+if cap > 0:
+    m2 = compile_agr(p)
+    t0 = time.perf_counter()
+    try:
+        v, n = naive_value(m2, time_limit=cap)
+        out["naive_seconds"] = time.perf_counter() - t0
+        out["naive_value"] = v
+    except SearchError:
+        out["naive_seconds"] = None
+print(json.dumps(out))
+"""
+
+
+def run(directory: Path, cap: float) -> dict:
+    proc = subprocess.run([sys.executable, "-c", WORKER, str(directory), str(cap)],
+                          capture_output=True, text=True, timeout=3600)
+    if proc.returncode != 0:
+        return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else str(proc.returncode)}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="corridor sizes 10, 20, 40 and one map only")
+    ap.add_argument("--baseline-cap", type=float, default=60.0,
+                    help="seconds the naive baseline may take per instance (0: skip it)")
+    args = ap.parse_args()
+    from agr_plan.generators.corridor import corridor_files
+    instances: list[tuple[str, dict[str, str]]] = []
+    for n in ((10, 20, 40) if args.quick else (10, 20, 40, 80, 160)):
+        instances.append((f"corridor-{n}", corridor_files(n)))
+    try:
+        from agr_plan.generators.map import map_files, paper_map_files
+        instances.append(("map-paper", paper_map_files()))
+        for w, h, k in (((6, 6, 3),) if args.quick else ((6, 6, 3), (7, 7, 4), (9, 9, 4))):
+            instances.append((f"map-{w}x{h}-k{k}", map_files(w, h, k, 0)))
+    except ImportError:
+        pass
+    header = ("instance", "goals", "states", "nodes", "search s", "peak MB", "exact", "value",
+              "naive s", "speed-up")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, files in instances:
+            d = Path(tmp, name)
+            d.mkdir()
+            for fname, text in files.items():
+                (d / fname).write_text(text)
+            r = run(d, args.baseline_cap if name != "corridor-160" else 0.0)
+            if "error" in r:
+                rows.append((name, "-", "-", "-", "-", "-", "-", r["error"][:40], "-", "-"))
+                continue
+            naive = r.get("naive_seconds")
+            rows.append((name, str(r["goals"]), str(r["states"]), str(r["nodes"]), f"{r['seconds']:.3f}",
+                         f"{r['peak_mb']:.0f}", "yes" if r["exact"] else "no", f"{r['value']:.3f}",
+                         "-" if naive is None else f"{naive:.3f}",
+                         "-" if naive is None else f"{naive / max(r['seconds'], 1e-9):.1f}x"))
+            print(" ".join(rows[-1]), file=sys.stderr, flush=True)
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    line = "| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |"
+    print(line)
+    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
+    for r in rows:
+        print("| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

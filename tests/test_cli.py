@@ -1,0 +1,137 @@
+"""The agr-plan command end to end: exit codes, JSON output, plan-tree files,
+one-line errors, generate."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from agr_plan.cli import main
+from agr_plan.generators.corridor import corridor_files
+
+ROOT = Path(__file__).resolve().parents[1]
+CORRIDOR = [str(ROOT / "domains/corridor/domain.pddl"), str(ROOT / "domains/corridor/observer.pddl"),
+            "--goals", str(ROOT / "domains/corridor/goals.txt")]
+
+
+def write(tmp_path: Path, files: dict[str, str]) -> list[str]:
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    return [str(tmp_path / "domain.pddl"), str(tmp_path / "observer.pddl"), "--goals", str(tmp_path / "goals.txt")]
+
+
+def run_json(capsys, argv: list[str]) -> tuple[int, dict]:
+    code = main(argv + ["--json"])
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_json_output_has_the_documented_keys(capsys):
+    code, out = run_json(capsys, CORRIDOR + ["--variant", "lb-a"])
+    assert code == 0
+    for key in ("value", "lower", "upper", "exact", "variant", "horizon", "discount", "nodes", "seconds", "sizes"):
+        assert key in out
+    assert set(out["sizes"]) >= {"states", "actions", "observations", "goals"}
+    assert out["sizes"]["actions"] == 24 and out["sizes"]["goals"] == 21
+    assert out["exact"] is True and out["lower"] == out["upper"] == out["value"]
+    assert out["value"] == pytest.approx(200 * (1 - 0.95 ** 30), abs=1e-3)
+
+
+def test_horizon_and_discount_reach_the_model(capsys):
+    # LB-A works every step: 10 * sum_{t<H} g^t, a closed form for any H and g
+    code, out = run_json(capsys, CORRIDOR + ["--variant", "lb-a", "--horizon", "7", "--discount", "0.5"])
+    assert code == 0
+    assert out["value"] == pytest.approx(10 * (1 - 0.5 ** 7) / 0.5, abs=1e-9)
+    assert out["horizon"] == 7 and out["discount"] == 0.5
+
+
+def test_budget_exit_code_and_valid_bounds(capsys):
+    _, exact = run_json(capsys, CORRIDOR)
+    code, out = run_json(capsys, CORRIDOR + ["--max-nodes", "40"])
+    assert code == 3
+    assert out["exact"] is False and out["stopped_by"] == "max-nodes"
+    assert out["lower"] <= exact["value"] + 1e-9 <= out["upper"] + 2e-9
+    assert out["lower"] < out["upper"]
+
+
+def test_time_limit_is_honoured(capsys, tmp_path):
+    argv = write(tmp_path, corridor_files(40))
+    code, out = run_json(capsys, argv + ["--time-limit", "0.05"])
+    assert code == 3 and out["stopped_by"] == "time-limit"
+    assert out["lower"] <= out["upper"]
+
+
+def test_tree_files(tmp_path, capsys):
+    files = [tmp_path / "plan.txt", tmp_path / "plan.json", tmp_path / "plan.dot"]
+    argv = CORRIDOR + ["--variant", "ub"]
+    for f in files:
+        argv += ["--tree", str(f)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    tree = json.loads(files[1].read_text())
+    nodes = {n["id"]: n for n in tree["nodes"]}
+    root = nodes[tree["root"]]
+    assert root["time"] == 0 and root["action"] is not None
+    # every edge points at a node; branch probabilities of a node sum to 1
+    for n in nodes.values():
+        if n["children"]:
+            assert sum(c["probability"] for c in n["children"]) == pytest.approx(1.0)
+            for c in n["children"]:
+                assert c["node"] in nodes and nodes[c["node"]]["time"] == n["time"] + 1
+    # the value of a node is the expectation of its branches (Bellman backup)
+    for n in nodes.values():
+        if n["children"]:
+            backup = sum(c["probability"] * (c["reward"] + 0.95 * nodes[c["node"]]["value"]) for c in n["children"])
+            assert n["value"] == pytest.approx(backup, abs=1e-6)
+    dot = files[2].read_text()
+    assert dot.startswith("digraph contingent_plan {") and "shape=box" in dot and dot.rstrip().endswith("}")
+    text = files[0].read_text()
+    assert text.startswith("#0 t=0 ")
+
+
+def test_text_output_shows_stages_and_value(capsys):
+    assert main(CORRIDOR + ["--variant", "lb-a"]) == 0
+    out = capsys.readouterr().out
+    for word in ("parse", "ground", "compile", "search", "(exact)", "24 observer actions", "2 A_P / 1 A_O / 21 A_D"):
+        assert word in out
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--horizon", "-1"], "--horizon"),
+    (["--discount", "0"], "--discount"),
+    (["--discount", "1.01"], "--discount"),
+    (["--beta", "-2"], "--beta"),
+    (["--variant", "best"], "--variant"),
+    (["--max-nodes", "0"], "--max-nodes"),
+    (["--tree", "plan.svg"], ".svg"),
+])
+def test_bad_options_give_one_line_and_exit_2(capsys, extra, needle):
+    code = main(CORRIDOR + extra)
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and needle in err and "Traceback" not in err
+
+
+def test_bad_input_file_is_one_line_with_location(tmp_path, capsys):
+    files = corridor_files(1)
+    files["observer.pddl"] = files["observer.pddl"].replace("(increase (reward) 10)", "(increase (reward) 10")
+    argv = write(tmp_path, files)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "observer.pddl:" in err and "')'" in err
+
+
+def test_generate_corridor_matches_the_bundled_domain(tmp_path, capsys):
+    assert main(["generate", "corridor", "--size", "10", "--out", str(tmp_path)]) == 0
+    for name in ("domain.pddl", "observer.pddl", "goals.txt"):
+        assert (tmp_path / name).read_text() == (ROOT / "domains/corridor" / name).read_text()
+
+
+def test_console_script_runs_in_a_fresh_process():
+    proc = subprocess.run([sys.executable, "-m", "agr_plan.cli", *CORRIDOR, "--variant", "lb-a", "--json"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["value"] == pytest.approx(157.0722, abs=1e-3)
