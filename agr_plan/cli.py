@@ -8,12 +8,13 @@ maps errors to exit codes (documented in the README):
 * 1 -- an internal error (a bug: please report it).
 
 Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
---goals goals.txt``) and ``generate``.
+--goals goals.txt``), ``evaluate``, ``reproduce`` and ``generate``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -24,12 +25,15 @@ from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
 from agr_plan.contingent.plantree import PlanNode, build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats
 from agr_plan.errors import AgrError, OptionError
+from agr_plan.evaluate.report import returns_markdown
+from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
+from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.task.ground import ground
 from agr_plan.viz import FORMATS, render_text, write_tree
 
-SUBCOMMANDS = ("solve", "generate")
+SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
 
 
@@ -71,6 +75,24 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    e = sub.add_parser("evaluate", help="simulate episodes per variant: returns table and entropy plots")
+    _add_input(e)
+    _add_model(e)
+    e.add_argument("--episodes", type=int, default=1000, help="episodes per variant (default 1000)")
+    e.add_argument("--seed", type=int, default=0, help="seed of the episodes (default 0)")
+    e.add_argument("--variants", default="agr,ub,lb-a,lb-t", help="comma-separated variants")
+    e.add_argument("--policy", default="tree", choices=("tree", "sarsop"),
+                   help="the observer's policy: our plan tree, or SARSOP's (needs pomdpsol)")
+    e.add_argument("--workers", type=int, help="worker processes (default: the cores, at most 8)")
+    e.add_argument("--max-nodes", type=int, help="search budget per variant")
+    e.add_argument("--time-limit", type=float, help="search time limit per variant (s)")
+    e.add_argument("--out", default="agr-eval", help="output folder (default ./agr-eval)")
+    e.add_argument("--json", action="store_true", help="print the returns table as JSON")
+    r = sub.add_parser("reproduce", help="the paper's Table 1 and Figure 3 on the bundled corridor and map")
+    r.add_argument("--episodes", type=int, default=1000)
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--workers", type=int)
+    r.add_argument("--out", default="docs", help="folder for reproduction.md and figures (default docs)")
     g = sub.add_parser("generate", help="write a bundled domain at a chosen size")
     gsub = g.add_subparsers(dest="domain_kind", parser_class=_Parser, required=True)
     c = gsub.add_parser("corridor", help="the corridor domain with positions -N..N")
@@ -181,6 +203,46 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _variants(text: str) -> tuple[str, ...]:
+    names = tuple(v.strip() for v in text.split(",") if v.strip())
+    bad = [v for v in names if v not in VARIANTS]
+    if bad or not names:
+        raise OptionError(f"--variants: unknown variant(s) {', '.join(bad) or '(none given)'}; "
+                          f"choose from {', '.join(VARIANTS)}")
+    return names
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    check_options(args.horizon, args.discount, args.target_model, args.beta)
+    if args.episodes < 2:
+        raise OptionError(f"--episodes must be at least 2, got {args.episodes}")
+    if args.workers is not None and args.workers < 1:
+        raise OptionError(f"--workers must be positive, got {args.workers}")
+    if args.policy == "sarsop":
+        raise OptionError("--policy sarsop needs the SARSOP bridge (agr_plan.pomdp), not available in this build")
+    problem = load_agr_problem(args.domain, args.observer, args.goals, target_problem=args.target_problem,
+                               observer_problem=args.observer_problem, prior_path=args.prior,
+                               goal_reward=args.goal_reward)
+    config = EvalConfig(_variants(args.variants), args.horizon, args.discount, args.target_model, args.beta,
+                        args.episodes, args.seed, args.workers, args.max_nodes, args.time_limit)
+    result = evaluate(problem, ground(problem), config, progress=lambda v: progress_bar(f"{v:5s}"))
+    paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
+    if args.json:
+        print(json.dumps([dataclasses.asdict(r) for r in result.rows], indent=1))
+    else:
+        print(returns_markdown(list(result.rows)), end="")
+        print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_OK if all(result.exact.values()) else EXIT_BUDGET
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from agr_plan.evaluate.reproduce import reproduce
+    path = reproduce(Path(args.out), args.episodes, args.seed, args.workers,
+                     progress=lambda v: progress_bar(v))
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
@@ -190,9 +252,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             build_parser().print_help()
             return EXIT_INPUT
-        if args.command == "solve":
-            return cmd_solve(args)
-        return cmd_generate(args)
+        commands = {"solve": cmd_solve, "generate": cmd_generate, "evaluate": cmd_evaluate,
+                    "reproduce": cmd_reproduce}
+        return commands[args.command](args)
     except AgrError as e:
         print(f"agr-plan: error: {e}", file=sys.stderr)
         return e.exit_code

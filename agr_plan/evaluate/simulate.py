@@ -1,0 +1,171 @@
+"""Simulated episodes of an observer policy against the target (DESIGN §7).
+
+An episode draws the true goal from the prior, starts in the initial state,
+and for ``t = 0 .. H-1`` lets the observer pick an action from its policy,
+samples one outcome of the step (the target's move under its policy; under
+the Boltzmann model a real draw), pays the reward and hands the observation
+back to the policy.  It records the discounted return and the normalised
+goal-belief entropy H_g(t) of the observer's belief for ``t = 0 .. H``.
+
+Randomness: episode ``i`` of seed ``s`` uses its own generator
+``random.Random(f"agr-plan:{s}:{i}")`` (string seeds are hashed with SHA-512,
+so they do not depend on PYTHONHASHSEED), hence results are identical
+whatever the number of worker processes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import random
+import sys
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+from agr_plan.compile.model import AgrModel, Belief, Observation
+from agr_plan.contingent.plantree import PlanNode
+
+
+class Policy(Protocol):
+    """An observer policy that tracks its own belief."""
+
+    def reset(self) -> None: ...
+    def action(self) -> int: ...
+    def update(self, action: int, observation: Observation) -> None: ...
+    @property
+    def belief(self) -> Belief: ...
+
+
+class TreePolicy:
+    """Follow a plan tree; off the tree (a frontier node after a budgeted
+    search) fall back to the greedy choice on the tracked belief."""
+
+    def __init__(self, model: AgrModel, root: PlanNode) -> None:
+        self.model = model
+        self.root = root
+        self.reset()
+
+    def reset(self) -> None:
+        self.node: PlanNode | None = self.root
+        self._belief = self.root.belief if self.root.belief is not None else self.model.initial_belief()
+        self.time = 0
+
+    @property
+    def belief(self) -> Belief:
+        return self._belief
+
+    def action(self) -> int:
+        n = self.node
+        if n is not None and n.action_index is not None:
+            return n.action_index
+        m = self.model
+        acts = m.candidate_actions(self._belief)
+        return max(acts, key=lambda a: (m.expected_reward(self._belief, a), -a.index)).index
+
+    def update(self, action: int, observation: Observation) -> None:
+        n = self.node
+        if n is not None and n.action_index == action and n.children:
+            for e in n.children:
+                if e.observation == observation:
+                    self.node = e.child
+                    self._belief = e.child.belief  # type: ignore[assignment]
+                    self.time += 1
+                    return
+            raise KeyError(f"observation not in the plan tree: {observation}")
+        self.node = None
+        outs = {o.observation: o for o in self.model.outcomes(self._belief, self.model.actions[action])}
+        self._belief = outs[observation].belief
+        self.time += 1
+
+
+@dataclass(frozen=True, slots=True)
+class Episode:
+    goal: int
+    discounted_return: float
+    entropy: tuple[float, ...]  # H_g(t) for t = 0 .. H
+    actions: tuple[int, ...]
+
+
+def run_episode(model: AgrModel, policy: Policy, rng: random.Random) -> Episode:
+    """One episode (see the module docstring)."""
+    goals = [g for g, p in enumerate(model.prior) if p > 0]
+    goal = rng.choices(goals, weights=[model.prior[g] for g in goals])[0]
+    init = model.initial_belief()
+    state = next(s for g, s, _ in init.entries if g == goal)
+    policy.reset()
+    n = model.n_goals
+    entropy = [policy.belief.entropy(n)]
+    total, scale = 0.0, 1.0
+    actions = []
+    for _ in range(model.horizon):
+        a = policy.action()
+        trans = model.transitions(state, goal, model.actions[a])
+        if len(trans) == 1:
+            tr = trans[0]
+        else:
+            tr = rng.choices(trans, weights=[t.probability for t in trans])[0]
+        total += scale * tr.reward
+        scale *= model.discount
+        state = tr.state
+        policy.update(a, tr.observation)
+        entropy.append(policy.belief.entropy(n))
+        actions.append(a)
+    return Episode(goal, total, tuple(entropy), tuple(actions))
+
+
+def episode_rng(seed: int, index: int) -> random.Random:
+    return random.Random(f"agr-plan:{seed}:{index}")
+
+
+_WORKER: tuple[AgrModel, Callable[[], Policy]] | None = None  # set in each worker process only
+
+
+def _init_worker(model: AgrModel, make_policy: Callable[[], Policy]) -> None:
+    global _WORKER
+    _WORKER = (model, make_policy)
+
+
+def _run_chunk(args: tuple[int, range]) -> list[Episode]:
+    seed, indices = args
+    assert _WORKER is not None
+    model, make_policy = _WORKER
+    policy = make_policy()
+    return [run_episode(model, policy, episode_rng(seed, i)) for i in indices]
+
+
+def simulate(model: AgrModel, make_policy: Callable[[], Policy], episodes: int, seed: int = 0,
+             workers: int | None = None,
+             progress: Callable[[int, int], None] | None = None) -> list[Episode]:
+    """Run ``episodes`` episodes; ``workers`` processes (default: the cores,
+    at most 8); results are in episode order and independent of ``workers``."""
+    workers = workers if workers is not None else min(8, os.cpu_count() or 1)
+    chunk = max(1, min(100, episodes // max(1, workers * 4)))
+    chunks = [(seed, range(i, min(episodes, i + chunk))) for i in range(0, episodes, chunk)]
+    out: list[Episode] = []
+    if workers <= 1 or episodes < 2 * chunk or "fork" not in multiprocessing.get_all_start_methods():
+        policy = make_policy()
+        for i in range(episodes):
+            out.append(run_episode(model, policy, episode_rng(seed, i)))
+            if progress is not None and (i + 1) % 25 == 0 and i + 1 < episodes:
+                progress(i + 1, episodes)
+    else:
+        ctx = multiprocessing.get_context("fork")
+        with ctx.Pool(workers, initializer=_init_worker, initargs=(model, make_policy)) as pool:
+            for part in pool.imap(_run_chunk, chunks):
+                out.extend(part)
+                if progress is not None and len(out) < episodes:
+                    progress(len(out), episodes)
+    if progress is not None:
+        progress(episodes, episodes)
+    return out
+
+
+def progress_bar(label: str) -> Callable[[int, int], None]:
+    """A one-line progress bar on stderr."""
+    def show(done: int, total: int) -> None:
+        width = 30
+        filled = width * done // max(1, total)
+        end = "\n" if done >= total else ""
+        print(f"\r  {label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}", end=end,
+              file=sys.stderr, flush=True)
+    return show
