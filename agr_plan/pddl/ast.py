@@ -140,6 +140,8 @@ class Domain:
     actions: tuple[Action, ...]
     sensors: tuple[Sensor, ...]
     loc: Location = field(compare=False, hash=False, repr=False)
+    type_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
+    constant_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,3 +154,5 @@ class Problem:
     goal_node: object  # raw S-expression (sexpr.Node) or None; read after merging
     metric: tuple[str, str] | None  # ("maximize"|"minimize", function)
     loc: Location = field(compare=False, hash=False, repr=False)
+    object_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
+    numeric_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)

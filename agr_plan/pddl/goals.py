@@ -8,6 +8,7 @@ Names are case-insensitive.
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -17,53 +18,84 @@ from agr_plan.pddl.parser import Scope, parse_atom
 from agr_plan.pddl.problem import GoalHypothesis
 from agr_plan.pddl.sexpr import SList, Symbol
 
-_ATOM = re.compile(r"\(([^()]*)\)")
+_WORD = re.compile(r"[^\s,()]+")
+_SEPARATORS = " \t\r\f\v,"
 
 
 def _read_lines(path: Path, what: str) -> list[str]:
     try:
-        return path.read_text(encoding="utf-8", errors="replace").splitlines()
+        return path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
     except OSError as e:
         raise GoalsError(f"cannot read {what}: {e.strerror}", Location(str(path))) from None
 
 
+def _at(loc: Location, offset: int) -> Location:
+    return Location(loc.file, loc.line, loc.column + offset)
+
+
 def parse_atom_list(text: str, loc: Location, scope: Scope | None) -> tuple[Atom, ...]:
     """``(p a b), (q c)`` → atoms, each checked against ``scope`` (predicate,
-    arity, objects) when a scope is given."""
+    arity, objects and their types) when a scope is given.  ``loc`` is the
+    position of ``text[0]``; every error points at the offending character."""
     atoms: list[Atom] = []
-    pos = 0
-    for m in _ATOM.finditer(text):
-        gap = text[pos:m.start()]
-        if gap.strip(" \t,"):
-            raise GoalsError(f"unexpected text {gap.strip()!r} between atoms",
-                             Location(loc.file, loc.line, loc.column + pos))
-        pos = m.end()
-        col = loc.column + m.start()
-        here = Location(loc.file, loc.line, col)
-        words = m.group(1).lower().split()
-        if not words:
-            raise GoalsError("empty atom '()'", here)
-        node = SList((Symbol(words[0], here),) + tuple(
-            Symbol(w, Location(loc.file, loc.line, col + 1)) for w in words[1:]), here, here)
-        if scope is None:
-            atoms.append(Atom(words[0], tuple(words[1:]), here))
+    pos, n = 0, len(text)
+    while pos < n:
+        c = text[pos]
+        if c in _SEPARATORS:
+            pos += 1
             continue
-        try:
-            atoms.append(parse_atom(node, scope))
-        except PddlSemanticError as e:
-            raise GoalsError(e.message, e.location) from None
-    rest = text[pos:]
-    if "(" in rest or ")" in rest:
-        raise GoalsError("unbalanced parentheses",
-                         Location(loc.file, loc.line, loc.column + pos + max(rest.find("("), rest.find(")"))))
-    if rest.strip(" \t,"):
-        raise GoalsError(f"unexpected text {rest.strip()!r} (atoms are written '(pred arg ...)')",
-                         Location(loc.file, loc.line, loc.column + pos))
+        if c == ")":
+            raise GoalsError("unbalanced ')': no '(' is open here", _at(loc, pos))
+        if c != "(":
+            end = text.find("(", pos)
+            junk = text[pos:end if end >= 0 else n].rstrip(_SEPARATORS)
+            where = "between atoms" if end >= 0 and atoms else "(atoms are written '(pred arg ...)')"
+            raise GoalsError(f"unexpected text {junk!r} {where}", _at(loc, pos))
+        close = text.find(")", pos + 1)
+        inner = text.find("(", pos + 1)
+        if 0 <= inner < close or (close < 0 and inner >= 0):
+            raise GoalsError("nested '(' inside a goal atom: arguments are object names",
+                             _at(loc, inner))
+        if close < 0:
+            raise GoalsError("missing ')': the goal atom opened here is never closed", _at(loc, pos))
+        atoms.append(_goal_atom(text, pos, close, loc, scope))
+        pos = close + 1
     return tuple(atoms)
 
 
+def _goal_atom(text: str, start: int, close: int, loc: Location, scope: Scope | None) -> Atom:
+    """The atom ``text[start:close + 1]`` (``(`` … ``)``), checked as a ground atom."""
+    here = _at(loc, start)
+    words = [(m.group().lower(), _at(loc, m.start()))
+             for m in _WORD.finditer(text, start + 1, close)]
+    if not words:
+        raise GoalsError("empty atom '()'", here)
+    comma = text.find(",", start, close)
+    if comma >= 0:
+        raise GoalsError("',' inside a goal atom: write '(pred arg ...)' and separate atoms by ','",
+                         _at(loc, comma))
+    for w, wl in words[1:]:
+        if w.startswith("?"):
+            raise GoalsError(f"variable {w} in a goal: goal atoms are ground", wl)
+    node = SList(tuple(Symbol(w, wl) for w, wl in words), here, _at(loc, close))
+    if scope is None:
+        return Atom(words[0][0], tuple(w for w, _ in words[1:]), here)
+    try:
+        atom = parse_atom(node, scope)
+    except PddlSemanticError as e:
+        raise GoalsError(e.message, e.location) from None
+    sig = scope.domain.predicates[atom.predicate]
+    objects = scope.domain.objects or {}
+    for (w, wl), want in zip(words[1:], sig):
+        have = objects.get(w, "object")
+        if not scope.domain.is_subtype(have, want):
+            raise GoalsError(f"type mismatch in {atom}: {w!r} is a {have}, expected {want}", wl)
+    return atom
+
+
 def parse_goals(path: str | Path, scope: Scope) -> tuple[GoalHypothesis, ...]:
-    """Read goal hypotheses; refuses an empty file and duplicate goals."""
+    """Read goal hypotheses; refuses an empty file and duplicate goals (the
+    same set of atoms, in any order, on two lines)."""
     path = Path(path)
     goals: list[GoalHypothesis] = []
     seen: dict[frozenset[Atom], int] = {}
@@ -76,11 +108,12 @@ def parse_goals(path: str | Path, scope: Scope) -> tuple[GoalHypothesis, ...]:
             raise GoalsError("no atom on this line", Location(str(path), i, 1))
         key = frozenset(atoms)
         if key in seen:
-            raise GoalsError(f"duplicate goal: the same atoms as line {seen[key]}", Location(str(path), i, 1))
+            raise GoalsError(f"duplicate goal: the same atoms as line {seen[key]}", atoms[0].loc)
         seen[key] = i
         goals.append(GoalHypothesis(tuple(atoms), i))
     if not goals:
-        raise GoalsError("empty goals file: no goal hypothesis found", Location(str(path)))
+        raise GoalsError("empty goals file: no goal hypothesis found (only blank lines and comments)",
+                         Location(str(path), 1, 1))
     return tuple(goals)
 
 
@@ -89,21 +122,27 @@ def parse_prior(path: str | Path, n_goals: int) -> tuple[float, ...]:
     normalised to sum to 1."""
     path = Path(path)
     weights: list[float] = []
-    for i, raw in enumerate(_read_lines(path, "prior file"), start=1):
-        line = raw.split(";", 1)[0].strip()
+    where: list[Location] = []
+    lines = _read_lines(path, "prior file")
+    for i, raw in enumerate(lines, start=1):
+        text = raw.split(";", 1)[0]
+        line = text.strip()
         if not line:
             continue
+        here = Location(str(path), i, len(text) - len(text.lstrip()) + 1)
         try:
             w = float(line)
         except ValueError:
-            raise GoalsError(f"expected a number, found {line!r}", Location(str(path), i, 1)) from None
-        if not w >= 0 or w == float("inf"):
-            raise GoalsError(f"a prior weight must be finite and non-negative, found {line}",
-                             Location(str(path), i, 1))
+            raise GoalsError(f"expected a number (a prior weight), found {line!r}", here) from None
+        if not math.isfinite(w) or w < 0:
+            raise GoalsError(f"a prior weight must be finite and non-negative, found {line}", here)
         weights.append(w)
+        where.append(here)
     if len(weights) != n_goals:
-        raise GoalsError(f"the prior has {len(weights)} weight(s) for {n_goals} goal(s)", Location(str(path)))
+        # too many: point at the first extra weight; too few: at the end of the file
+        loc = where[n_goals] if len(weights) > n_goals else Location(str(path), max(len(lines), 1), 1)
+        raise GoalsError(f"the prior has {len(weights)} weight(s) for {n_goals} goal(s)", loc)
     total = sum(weights)
     if total <= 0:
-        raise GoalsError("the prior weights sum to 0", Location(str(path)))
+        raise GoalsError("the prior weights sum to 0", where[0] if where else Location(str(path), 1, 1))
     return tuple(w / total for w in weights)

@@ -26,16 +26,16 @@ from agr_plan.pddl.problem import AgrProblem
 def _domain_and_problem(path: str, problem_path: str | None, role: str) -> tuple[Domain, Problem | None, str]:
     domains, problems = parse_pddl_file(path)
     if len(domains) != 1:
+        where = domains[1].loc if domains else (problems[0].loc if problems else Location(path, 1, 1))
         raise PddlSyntaxError(
-            f"the {role} file must hold exactly one (define (domain ...)), found {len(domains)}",
-            Location(path))
+            f"the {role} file must hold exactly one (define (domain ...)), found {len(domains)}", where)
     ppath = path
     if problem_path is not None:
         if problems:
             raise PddlSemanticError(
                 f"the {role} problem is given twice: in this file and in {problem_path}",
                 problems[0].loc)
-        pdomains, problems = parse_pddl_file(problem_path)
+        pdomains, problems = parse_pddl_file(problem_path, domains[0])
         if pdomains:
             raise PddlSyntaxError("a problem file must not define a domain", pdomains[0].loc)
         ppath = problem_path
@@ -52,8 +52,10 @@ def _merge_vocabulary(target: Domain, observer: Domain, problems: list[Problem])
                 continue
             old = v.types.get(t)
             if old is not None and old != parent and dom is observer:
+                there = target.type_locs.get(t, target.loc)
                 raise PddlSemanticError(
-                    f"type {t!r} has parent {parent!r} here but {old!r} in {target.loc.file}", dom.loc)
+                    f"type {t!r} has parent {parent!r} here but {old!r} at {there}",
+                    observer.type_locs.get(t, observer.loc))
             v.types[t] = parent
     for name, sig in target.predicates.items():
         v.predicates[name] = sig
@@ -68,15 +70,20 @@ def _merge_vocabulary(target: Domain, observer: Domain, problems: list[Problem])
         v.predicate_locs.setdefault(name, observer.predicate_locs[name])
     objects: dict[str, str] = {}
     where: dict[str, Location] = {}
-    sources = [(target.constants, target.loc), (observer.constants, observer.loc)]
-    sources += [(p.objects, p.loc) for p in problems]
-    for table, loc in sources:
+    # target file first (its constants, then its problem), then the observer's
+    sources = [(target.constants, target.constant_locs, target.loc)]
+    sources += [(p.objects, p.object_locs, p.loc) for p in problems[:1]]
+    sources += [(observer.constants, observer.constant_locs, observer.loc)]
+    sources += [(p.objects, p.object_locs, p.loc) for p in problems[1:]]
+    for table, locs, default in sources:
         for o, t in table.items():
+            loc = locs.get(o, default)
             if t not in v.types:
-                raise PddlSemanticError(f"unknown type {t!r} for object {o!r}", loc)
+                raise PddlSemanticError(f"unknown type {t!r} of object {o!r}", loc)
             if o in objects and objects[o] != t:
+                what = "constant" if table is observer.constants else "object"
                 raise PddlSemanticError(
-                    f"object {o!r} is a {t} here but a {objects[o]} in {where[o]}", loc)
+                    f"{what} {o!r} is a {t} here but a {objects[o]} at {where[o]}", loc)
             objects[o] = t
             where.setdefault(o, loc)
     v.constants = {}
@@ -126,13 +133,16 @@ def load_agr_problem(
     if tprob is None:
         raise PddlSyntaxError(
             "no target problem: add (define (problem ...) (:init ...)) after the domain, "
-            "or pass --target-problem", Location(dpath))
+            "or pass --target-problem", tdom.loc)
     if tdom.sensors:
-        raise PddlSemanticError("a (:sensor ...) belongs in the observer's file", tdom.sensors[0].loc)
+        raise PddlSemanticError(
+            f"(:sensor {tdom.sensors[0].name} ...) in the target's file: sensors belong in the observer's file",
+            tdom.sensors[0].loc)
     for a in tdom.actions:
         if a.observes:
             raise PddlSemanticError(
-                f"target action {a.name!r} has :observe; sensing belongs to observer actions", a.loc)
+                f"target action {a.name!r} has :observe; sensing belongs to observer actions",
+                a.observes[0].atom.loc)
     for a in tdom.actions:
         if any(a.name == b.name for b in odom.actions):
             b = next(b for b in odom.actions if b.name == a.name)
@@ -150,7 +160,8 @@ def load_agr_problem(
             observer_goal = parse_formula(oprob.goal_node, scope)  # type: ignore[arg-type]
     for key in ("goal-reward", "observer-goal-reward"):
         if key in tprob.numeric_init:
-            raise PddlSemanticError(f"(= ({key}) ...) belongs in the observer's :init", tprob.loc)
+            raise PddlSemanticError(f"(= ({key}) ...) belongs in the observer's :init, not the target's",
+                                    tprob.numeric_locs.get(key, tprob.loc))
     goals = parse_goals(gpath, scope)
     prior = parse_prior(prior_path, len(goals)) if prior_path else tuple(1.0 / len(goals) for _ in goals)
     gr = goal_reward if goal_reward is not None else numeric.get("goal-reward", 0.0)

@@ -17,6 +17,7 @@ checked by ``loader.py`` once both files are merged.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from agr_plan.errors import Location, PddlSemanticError, PddlSyntaxError
@@ -57,14 +58,45 @@ def _expect_symbol(node: Node, what: str) -> str:
 def _number(node: Node, what: str) -> float:
     text = _expect_symbol(node, what)
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise PddlSemanticError(f"expected a number for {what}, found {text!r}", node.loc) from None
+    if not math.isfinite(value):
+        raise PddlSemanticError(f"expected a finite number for {what}, found {text!r}", node.loc)
+    return value
 
 
-def parse_typed_list(items: tuple[Node, ...], what: str) -> list[tuple[str, str, Location]]:
-    """``a b - t c`` → [(a, t), (b, t), (c, object)]; ``either`` is refused."""
-    out: list[tuple[str, str, Location]] = []
+def _section_head(sec: SList, what: str) -> str:
+    """The keyword of a ``(:keyword ...)`` section."""
+    head = sec.head()
+    if head is None:
+        example = "(:action ...)" if what == "domain" else "(:init ...)"
+        raise PddlSyntaxError(f"expected a {what} section such as {example}, found "
+                              + ("'()'" if not sec.items else "a list starting with '('"), sec.loc)
+    return head
+
+
+def _header_name(header: SList, kind: str) -> str:
+    """``NAME`` of ``(domain NAME)`` / ``(problem NAME)``."""
+    if len(header) < 2:
+        raise PddlSyntaxError(f"({kind}) needs a name: ({kind} NAME)", header.loc)
+    return _expect_symbol(header.items[1], f"a {kind} name")
+
+
+def _item_name(lst: SList, kind: str) -> str:
+    """``NAME`` of ``(:action NAME ...)`` / ``(:sensor NAME ...)``."""
+    node = lst.items[1] if len(lst) > 1 else None
+    if node is None or (isinstance(node, Symbol) and (node.is_keyword or node.is_variable)):
+        raise PddlSyntaxError(f"({kind}) needs a name before its fields: ({kind} NAME ...)",
+                              node.loc if node is not None else lst.loc)
+    return _expect_symbol(node, f"the {kind[1:]} name")
+
+
+def parse_typed_list(items: tuple[Node, ...], what: str) -> list[tuple[str, str, Location, Location]]:
+    """``a b - t c`` → [(a, t), (b, t), (c, object)], each with the location
+    of the name and of its type (the name's own for an implicit ``object``);
+    ``either`` is refused."""
+    out: list[tuple[str, str, Location, Location]] = []
     pending: list[Symbol] = []
     i = 0
     while i < len(items):
@@ -78,7 +110,7 @@ def parse_typed_list(items: tuple[Node, ...], what: str) -> list[tuple[str, str,
                     "unsupported construct '(either ...)' types", typ.loc)
             if not pending:
                 raise PddlSyntaxError(f"type '- {typ.text}' with no names before it", item.loc)
-            out.extend((p.text, typ.text, p.loc) for p in pending)
+            out.extend((p.text, typ.text, p.loc, typ.loc) for p in pending)
             pending = []
             i += 2
             continue
@@ -86,7 +118,7 @@ def parse_typed_list(items: tuple[Node, ...], what: str) -> list[tuple[str, str,
             raise PddlSyntaxError(f"unexpected '(' in the {what} list", item.loc)
         pending.append(item)
         i += 1
-    out.extend((p.text, "object", p.loc) for p in pending)
+    out.extend((p.text, "object", p.loc, p.loc) for p in pending)
     return out
 
 
@@ -141,20 +173,22 @@ class Vocabulary:
             child = self.types.get(child, "object")
         return parent == "object"
 
-    def check_type(self, name: str, loc: Location) -> None:
+    def check_type(self, name: str, loc: Location, of: str = "") -> None:
         if name not in self.types:
-            raise PddlSemanticError(f"unknown type {name!r}", loc)
+            raise PddlSemanticError(f"unknown type {name!r}" + (f" of {of}" if of else ""), loc)
 
 
 def _params(node: Node, builder: Vocabulary, what: str) -> Params:
     lst = _expect_list(node, f"the {what} parameter list")
-    out = []
-    for var, typ, loc in parse_typed_list(lst.items, f"{what} parameter"):
+    out: dict[str, str] = {}
+    for var, typ, loc, tloc in parse_typed_list(lst.items, f"{what} parameter"):
         if not var.startswith("?"):
             raise PddlSyntaxError(f"parameter {var!r} must be a variable (?name)", loc)
-        builder.check_type(typ, loc)
-        out.append((var, typ))
-    return tuple(out)
+        if var in out:
+            raise PddlSyntaxError(f"parameter {var} given twice in the {what} parameter list", loc)
+        builder.check_type(typ, tloc, f"parameter {var}")
+        out[var] = typ
+    return tuple(out.items())
 
 
 def parse_atom(node: SList, scope: Scope) -> Atom:
@@ -313,9 +347,7 @@ def _keyword_fields(lst: SList, start: int, what: str, allowed: tuple[str, ...])
 
 
 def _parse_action(lst: SList, builder: Vocabulary) -> Action:
-    name = _expect_symbol(lst.items[1], "an action name") if len(lst) > 1 else None
-    if name is None:
-        raise PddlSyntaxError("(:action) needs a name", lst.loc)
+    name = _item_name(lst, ":action")
     what = f"action {name!r}"
     f = _keyword_fields(lst, 2, what, (":parameters", ":precondition", ":effect", ":observe"))
     params = _params(f[":parameters"], builder, what) if ":parameters" in f else ()
@@ -327,9 +359,7 @@ def _parse_action(lst: SList, builder: Vocabulary) -> Action:
 
 
 def _parse_sensor(lst: SList, builder: Vocabulary) -> Sensor:
-    name = _expect_symbol(lst.items[1], "a sensor name") if len(lst) > 1 else None
-    if name is None:
-        raise PddlSyntaxError("(:sensor) needs a name", lst.loc)
+    name = _item_name(lst, ":sensor")
     what = f"sensor {name!r}"
     f = _keyword_fields(lst, 2, what, (":parameters", ":condition", ":sense"))
     if ":sense" not in f:
@@ -344,14 +374,16 @@ def _parse_sensor(lst: SList, builder: Vocabulary) -> Sensor:
 def parse_domain(lst: SList) -> Domain:
     """``(define (domain NAME) ...)``."""
     header = _expect_list(lst.items[1], "(domain NAME)")
-    name = _expect_symbol(header.items[1], "a domain name") if len(header) > 1 else "unnamed"
+    name = _header_name(header, "domain")
     b = Vocabulary()
+    type_locs: dict[str, Location] = {}
+    constant_locs: dict[str, Location] = {}
     reqs: list[str] = []
     actions: list[Action] = []
     sensors: list[Sensor] = []
     for sec in lst.items[2:]:
         sec = _expect_list(sec, "a domain section")
-        head = sec.head()
+        head = _section_head(sec, "domain")
         if head == ":requirements":
             for r in sec.items[1:]:
                 req = _expect_symbol(r, "a requirement")
@@ -359,14 +391,20 @@ def parse_domain(lst: SList) -> Domain:
                     raise PddlSemanticError(f"unsupported requirement {req}", r.loc)
                 reqs.append(req)
         elif head == ":types":
-            for t, parent, loc in parse_typed_list(sec.items[1:], "types"):
+            for t, parent, loc, _ in parse_typed_list(sec.items[1:], "types"):
                 if parent not in b.types and parent != "object":
                     b.types.setdefault(parent, "object")
+                    type_locs.setdefault(parent, loc)
                 b.types[t] = parent
+                type_locs[t] = loc
         elif head == ":constants":
-            for c, t, loc in parse_typed_list(sec.items[1:], "constants"):
-                b.check_type(t, loc)
+            for c, t, loc, tloc in parse_typed_list(sec.items[1:], "constants"):
+                b.check_type(t, tloc, f"constant {c!r}")
+                if b.constants.get(c, t) != t:
+                    raise PddlSemanticError(
+                        f"constant {c!r} is a {t} here but a {b.constants[c]} at {constant_locs[c]}", loc)
                 b.constants[c] = t
+                constant_locs.setdefault(c, loc)
         elif head == ":predicates":
             for p in sec.items[1:]:
                 p = _expect_list(p, "a predicate declaration")
@@ -374,10 +412,14 @@ def parse_domain(lst: SList) -> Domain:
                 if pname is None:
                     raise PddlSyntaxError("expected a predicate name", p.loc)
                 if pname in b.predicates:
-                    raise PddlSemanticError(f"predicate {pname!r} declared twice", p.loc)
+                    raise PddlSemanticError(
+                        f"predicate {pname!r} declared twice (first at {b.predicate_locs[pname]})", p.loc)
                 sig = []
-                for var, t, loc in parse_typed_list(p.items[1:], f"predicate {pname!r}"):
-                    b.check_type(t, loc)
+                for var, t, loc, tloc in parse_typed_list(p.items[1:], f"predicate {pname!r}"):
+                    if not var.startswith("?"):
+                        raise PddlSyntaxError(
+                            f"parameter {var!r} of predicate {pname!r} must be a variable (?name)", loc)
+                    b.check_type(t, tloc, f"{var} in predicate {pname!r}")
                     sig.append(t)
                 b.predicates[pname] = tuple(sig)
                 b.predicate_locs[pname] = p.loc
@@ -392,7 +434,7 @@ def parse_domain(lst: SList) -> Domain:
                 fname = fn.head()
                 if fname not in SPECIAL_FUNCTIONS or len(fn) != 1:
                     raise PddlSemanticError(
-                        f"unsupported construct: numeric function ({fname} ...); only "
+                        f"unsupported construct: numeric function ({fname or ''} ...); only "
                         + ", ".join(f"({x})" for x in SPECIAL_FUNCTIONS) + " are supported",
                         fn.loc)
                 b.functions.append(fname)
@@ -411,23 +453,25 @@ def parse_domain(lst: SList) -> Domain:
         seen[a.name] = a
     return Domain(name, tuple(reqs), dict(b.types), dict(b.constants), dict(b.predicates),
                   dict(b.predicate_locs), tuple(b.functions), tuple(actions), tuple(sensors),
-                  lst.loc)
+                  lst.loc, type_locs, constant_locs)
 
 
 def parse_problem(lst: SList, domain: Domain | None) -> Problem:
     """``(define (problem NAME) ...)``; atoms are checked later, after
     merging (the problem may use predicates of either file)."""
     header = _expect_list(lst.items[1], "(problem NAME)")
-    name = _expect_symbol(header.items[1], "a problem name") if len(header) > 1 else "unnamed"
+    name = _header_name(header, "problem")
     dom_name = ""
     objects: dict[str, str] = {}
+    object_locs: dict[str, Location] = {}
+    numeric_locs: dict[str, Location] = {}
     init_nodes: list[SList] = []
     numeric: dict[str, float] = {}
     goal_node: Node | None = None
     metric: tuple[str, str] | None = None
     for sec in lst.items[2:]:
         sec = _expect_list(sec, "a problem section")
-        head = sec.head()
+        head = _section_head(sec, "problem")
         if head == ":domain":
             dom_name = _expect_symbol(sec.items[1], "a domain name") if len(sec) > 1 else ""
         elif head == ":requirements":
@@ -435,10 +479,14 @@ def parse_problem(lst: SList, domain: Domain | None) -> Problem:
                 if _expect_symbol(r, "a requirement") not in SUPPORTED_REQUIREMENTS:
                     raise PddlSemanticError(f"unsupported requirement {r.text}", r.loc)  # type: ignore[union-attr]
         elif head == ":objects":
-            for o, t, loc in parse_typed_list(sec.items[1:], "objects"):
+            for o, t, loc, tloc in parse_typed_list(sec.items[1:], "objects"):
                 if domain is not None and t not in domain.types:
-                    raise PddlSemanticError(f"unknown type {t!r}", loc)
+                    raise PddlSemanticError(f"unknown type {t!r} of object {o!r}", tloc)
+                if objects.get(o, t) != t:
+                    raise PddlSemanticError(
+                        f"object {o!r} is a {t} here but a {objects[o]} at {object_locs[o]}", loc)
                 objects[o] = t
+                object_locs.setdefault(o, loc)
         elif head == ":init":
             for fact in sec.items[1:]:
                 fact = _expect_list(fact, "an initial fact")
@@ -450,6 +498,7 @@ def parse_problem(lst: SList, domain: Domain | None) -> Problem:
                             + ", ".join(f"(= ({x}) N)" for x in SPECIAL_FUNCTIONS) + " are supported",
                             fact.loc)
                     numeric[fn.head()] = _number(fact.items[2], f"(= ({fn.head()}) ...)")  # type: ignore[index]
+                    numeric_locs[fn.head()] = fact.loc  # type: ignore[index]
                 elif fact.head() in ("not", "oneof", "unknown", "or"):
                     raise PddlSemanticError(f"unsupported construct ({fact.head()} ...) in :init", fact.loc)
                 else:
@@ -469,7 +518,7 @@ def parse_problem(lst: SList, domain: Domain | None) -> Problem:
         else:
             raise PddlSyntaxError(f"unknown problem section {head!r}", sec.loc)
     return Problem(name, dom_name, objects, tuple(_raw_atom(n) for n in init_nodes), numeric,
-                   goal_node, metric, lst.loc)
+                   goal_node, metric, lst.loc, object_locs, numeric_locs)
 
 
 def _raw_atom(node: SList) -> Atom:
@@ -484,18 +533,20 @@ def _raw_atom(node: SList) -> Atom:
     return Atom(head, tuple(a.text for a in node.items[1:]), node.loc)  # type: ignore[union-attr]
 
 
-def parse_pddl_file(path: str | Path) -> tuple[list[Domain], list[Problem]]:
+def parse_pddl_file(path: str | Path, domain: Domain | None = None) -> tuple[list[Domain], list[Problem]]:
     """Read every ``(define ...)`` in a file: domains first, then problems
-    (a problem is checked against a domain of the same file if there is one)."""
+    (a problem is checked against a domain of the same file if there is one,
+    else against ``domain``, the one of a separate domain file)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
+        text = path.read_text(encoding="utf-8-sig", errors="replace")
     except OSError as e:
         raise PddlSyntaxError(f"cannot read file: {e.strerror}", Location(str(path))) from None
-    return parse_pddl_text(text, str(path))
+    return parse_pddl_text(text, str(path), domain)
 
 
-def parse_pddl_text(text: str, filename: str) -> tuple[list[Domain], list[Problem]]:
+def parse_pddl_text(text: str, filename: str,
+                    domain: Domain | None = None) -> tuple[list[Domain], list[Problem]]:
     domains: list[Domain] = []
     problems: list[Problem] = []
     tops = read_sexprs(text, filename)
@@ -508,7 +559,7 @@ def parse_pddl_text(text: str, filename: str) -> tuple[list[Domain], list[Proble
         if kind == "domain":
             domains.append(parse_domain(top))
         elif kind == "problem":
-            problems.append(parse_problem(top, domains[0] if domains else None))
+            problems.append(parse_problem(top, domains[0] if domains else domain))
         else:
             raise PddlSyntaxError(f"expected (domain NAME) or (problem NAME), found ({kind} ...)", top.items[1].loc)
     return domains, problems

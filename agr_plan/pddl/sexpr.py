@@ -52,23 +52,45 @@ class SList:
 Node = Union[Symbol, SList]
 
 
+class _Open:
+    """A ``(`` still waiting for its ``)`` while the text is read."""
+
+    __slots__ = ("loc", "items", "indent", "has_body")
+
+    def __init__(self, loc: Location, indent: int | None) -> None:
+        self.loc = loc
+        self.items: list[Node] = []
+        self.indent = indent  # its column if it starts its line, else None
+        self.has_body = False  # a later line inside it starts further right
+
+
+def _head_text(items: list[Node]) -> str:
+    return f"'({items[0].text} ...'" if items and isinstance(items[0], Symbol) else "'('"
+
+
 def read_sexprs(text: str, filename: str) -> list[SList]:
     """Read every top-level list of ``text``.
 
     Raises :class:`PddlSyntaxError` naming the position of an unclosed ``(``,
-    a stray ``)`` or a top-level token outside any list.
+    a stray ``)`` or a top-level token outside any list.  Both messages add a
+    hint: for an unclosed ``(``, the first list that by indentation looks
+    unclosed (an indented list still open when a later line starts at or left
+    of its column); for a stray ``)``, where the last top-level list closed.
     """
-    stack: list[tuple[Location, list[Node]]] = []
+    stack: list[_Open] = []
     top: list[SList] = []
+    suspect: Location | None = None
     line, col = 1, 1
+    line_start = True  # only blanks so far on this line
     i, n = 0, len(text)
     while i < n:
         c = text[i]
         if c == "\n":
             line, col = line + 1, 1
+            line_start = True
             i += 1
             continue
-        if c in " \t\r\f\v":
+        if c in " \t\r\f\v\ufeff":
             i += 1
             col += 1
             continue
@@ -77,18 +99,28 @@ def read_sexprs(text: str, filename: str) -> list[SList]:
                 i += 1
             continue
         here = Location(filename, line, col)
+        first_on_line = line_start
+        line_start = False
+        if first_on_line:
+            for frame in stack[1:]:  # top-level lists are often written flush left
+                if frame.indent is None:
+                    continue
+                if col > frame.indent:
+                    frame.has_body = True
+                elif frame.has_body and suspect is None:
+                    suspect = frame.loc
         if c == "(":
-            stack.append((here, []))
+            stack.append(_Open(here, col if first_on_line else None))
             i += 1
             col += 1
             continue
         if c == ")":
             if not stack:
-                raise PddlSyntaxError("unbalanced ')': no '(' is open here", here)
-            start, items = stack.pop()
-            node = SList(tuple(items), start, here)
+                raise PddlSyntaxError(f"unbalanced ')': no '(' is open here{_closed_hint(top)}", here)
+            frame = stack.pop()
+            node = SList(tuple(frame.items), frame.loc, here)
             if stack:
-                stack[-1][1].append(node)
+                stack[-1].items.append(node)
             else:
                 top.append(node)
             i += 1
@@ -99,14 +131,29 @@ def read_sexprs(text: str, filename: str) -> list[SList]:
             j += 1
         token = text[i:j]
         if not stack:
-            raise PddlSyntaxError(f"unexpected token {token!r} outside any '(...)'", here)
-        stack[-1][1].append(Symbol(token.lower(), here))
+            raise PddlSyntaxError(
+                f"unexpected token {token!r} outside any '(...)'{_closed_hint(top)}", here)
+        stack[-1].items.append(Symbol(token.lower(), here))
         col += j - i
         i = j
     if stack:
-        start, _ = stack[-1]
+        frame = stack[-1]
+        hint = ""
+        if suspect is not None and suspect != frame.loc:
+            hint = f"; by indentation, the list opened at {suspect.line}:{suspect.column} looks unclosed"
         raise PddlSyntaxError(
-            f"missing ')': the '(' opened here is never closed ({len(stack)} open at end of file)",
-            start,
+            f"missing ')': the {_head_text(frame.items)} opened here is never closed "
+            f"({len(stack)} open at end of file){hint}",
+            frame.loc,
         )
     return top
+
+
+def _closed_hint(top: list[SList]) -> str:
+    """Where the last top-level ``(define ...`` (else the last top-level
+    list) was closed: an extra ``)`` inside it shows up as a stray one later."""
+    if not top:
+        return ""
+    last = next((t for t in reversed(top) if t.head() == "define"), top[-1])
+    return (f" (the top-level {_head_text(list(last.items))} opened at {last.loc.line}:{last.loc.column} "
+            f"was closed at {last.end.line}:{last.end.column})")

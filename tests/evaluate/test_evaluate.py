@@ -1,0 +1,121 @@
+"""Simulation against exact values, determinism across workers, entropy
+behaviour, and the written files (issue: evaluation)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from agr_plan.compile import compile_agr
+from agr_plan.contingent.plantree import build_plan_tree
+from agr_plan.contingent.search import AndOrSearch
+from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
+from agr_plan.evaluate.simulate import TreePolicy, simulate
+from agr_plan.generators.corridor import corridor_files
+from agr_plan.pddl.loader import load_agr_problem
+from agr_plan.task.ground import ground
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def load_dir(d: Path):
+    return load_agr_problem(d / "domain.pddl", d / "observer.pddl", d / "goals.txt")
+
+
+@pytest.fixture(scope="module")
+def corridor():
+    p = load_dir(ROOT / "domains/corridor")
+    return p, ground(p)
+
+
+@pytest.fixture(scope="module")
+def corridor_eval(corridor):
+    p, task = corridor
+    return evaluate(p, task, EvalConfig(episodes=1000, seed=7, workers=2))
+
+
+def test_sample_means_lie_within_four_standard_errors_of_the_exact_values(corridor_eval):
+    for row in corridor_eval.rows:
+        assert corridor_eval.exact[row.variant]
+        if row.std < 1e-6:  # deterministic returns (LB-A): equal up to rounding
+            assert row.mean == pytest.approx(row.exact, abs=1e-6)
+        else:
+            assert abs(row.mean - row.exact) <= 4 * row.std / math.sqrt(row.episodes), row
+
+
+def test_deterministic_domain_executor_earns_the_tree_value_per_goal(corridor):
+    """Optimal target, corridor: each goal's episode is deterministic, so the
+    average of the per-goal returns (uniform prior) is the plan's value."""
+    p, task = corridor
+    for variant in ("agr", "ub", "lb-t"):
+        model = compile_agr(p, variant, task=task)
+        search = AndOrSearch(model)
+        value = search.solve().value
+        tree = build_plan_tree(search)
+        eps = simulate(model, lambda: TreePolicy(model, tree), 400, seed=1, workers=1)
+        per_goal: dict[int, set[float]] = {}
+        for e in eps:
+            per_goal.setdefault(e.goal, set()).add(round(e.discounted_return, 9))
+        assert len(per_goal) == 21 and all(len(v) == 1 for v in per_goal.values())
+        mean = sum(next(iter(v)) for v in per_goal.values()) / 21
+        assert mean == pytest.approx(value, abs=1e-6)
+
+
+def test_bit_identical_with_one_and_two_workers(tmp_path):
+    files = corridor_files(3)
+    for k, v in files.items():
+        (tmp_path / k).write_text(v)
+    p = load_dir(tmp_path)
+    task = ground(p)
+    cfg = dict(variants=("agr",), episodes=300, seed=11, target_model="boltzmann", beta=1.0, horizon=12)
+    one = evaluate(p, task, EvalConfig(workers=1, **cfg))
+    two = evaluate(p, task, EvalConfig(workers=2, **cfg))
+    assert one.episodes["agr"] == two.episodes["agr"]
+    # the Boltzmann target is really stochastic: the same goal gives different returns
+    by_goal: dict[int, set[float]] = {}
+    for e in one.episodes["agr"]:
+        by_goal.setdefault(e.goal, set()).add(e.discounted_return)
+    assert any(len(v) > 1 for v in by_goal.values())
+
+
+def _mean_entropy(episodes):
+    n = len(episodes[0].entropy)
+    return [sum(e.entropy[t] for e in episodes) / len(episodes) for t in range(n)]
+
+
+def test_mean_goal_entropy_is_non_increasing_and_converges_where_the_paper_says(corridor_eval):
+    for v, eps in corridor_eval.episodes.items():
+        h = _mean_entropy(eps)
+        assert all(b <= a + 1e-9 for a, b in zip(h, h[1:])), v
+        assert h[0] == pytest.approx(1.0)
+    assert _mean_entropy(corridor_eval.episodes["ub"])[-1] == pytest.approx(0.0, abs=1e-9)
+    assert _mean_entropy(corridor_eval.episodes["lb-t"])[-1] == pytest.approx(0.0, abs=1e-9)
+    assert _mean_entropy(corridor_eval.episodes["lb-a"])[-1] > 0.5
+
+
+def test_map_entropy_is_non_increasing():
+    pytest.importorskip("agr_plan.generators.map")
+    p = load_dir(ROOT / "domains/map")
+    res = evaluate(p, ground(p), EvalConfig(variants=("agr", "ub"), episodes=200, seed=3, workers=1))
+    for v, eps in res.episodes.items():
+        h = _mean_entropy(eps)
+        assert all(b <= a + 1e-9 for a, b in zip(h, h[1:])), v
+
+
+def test_output_files(corridor_eval, tmp_path):
+    paths = write_outputs(corridor_eval, tmp_path, "corridor")
+    assert all(p.exists() for p in paths)
+    rows = json.loads((tmp_path / "returns.json").read_text())
+    assert [r["variant"] for r in rows] == ["agr", "ub", "lb-a", "lb-t"]
+    assert set(rows[0]) == {"variant", "episodes", "mean", "std", "min", "max", "exact"}
+    csv_lines = (tmp_path / "entropy.csv").read_text().splitlines()
+    assert csv_lines[0] == "variant,t,mean,min,max" and len(csv_lines) == 1 + 4 * 31
+    import matplotlib.image as mpimg
+    img = mpimg.imread(tmp_path / "entropy.png")
+    assert img.shape[0] > 200 and img.shape[1] > 300
+    # not a blank canvas: many distinct colours
+    flat = img.reshape(-1, img.shape[-1])
+    assert len({tuple(px) for px in flat[:: max(1, len(flat) // 20000)]}) > 20
