@@ -121,33 +121,48 @@ def build_plan_tree(search: AndOrSearch, max_nodes: int | None = None) -> PlanNo
 
 
 class PlanExecutor:
-    """Runs a plan tree online: ``action()`` gives the next action index,
-    ``observe(obs)`` moves along the branch.  Off the tree (a frontier node)
-    it falls back to the open-loop greedy choice on the tracked belief."""
+    """Runs a plan tree online (the simulator's observer policy).
+
+    ``action()`` gives the next action index and ``update(action,
+    observation)`` follows the matching branch, keeping the belief of the
+    node reached.  Off the tree (a frontier node of a budgeted search) it
+    tracks the belief itself and takes the greedy action: the one with the
+    highest expected immediate reward."""
 
     def __init__(self, model: AgrModel, root: PlanNode) -> None:
         self.model = model
-        self.node: PlanNode | None = root
+        self.root = root
+        self.reset()
+
+    def reset(self) -> None:
+        self.node: PlanNode | None = self.root
+        self._belief = self.root.belief if self.root.belief is not None else self.model.initial_belief()
         self.time = 0
-        self.belief = root.belief if root.belief is not None else model.initial_belief()
 
-    def action(self) -> int | None:
-        if self.time >= self.model.horizon:
-            return None
-        if self.node is not None and self.node.action_index is not None:
-            return self.node.action_index
-        acts = self.model.candidate_actions(self.belief)
-        best = max(acts, key=lambda a: (self.model.expected_reward(self.belief, a), -a.index))
-        return best.index
+    @property
+    def belief(self) -> Belief:
+        return self._belief
 
-    def observe(self, action_index: int, observation: Observation) -> None:
-        a = self.model.actions[action_index]
-        outs = {o.observation: o for o in self.model.outcomes(self.belief, a)}
+    def action(self) -> int:
+        n = self.node
+        if n is not None and n.action_index is not None:
+            return n.action_index
+        m = self.model
+        acts = m.candidate_actions(self._belief)
+        return max(acts, key=lambda a: (m.expected_reward(self._belief, a), -a.index)).index
+
+    def update(self, action: int, observation: Observation) -> None:
+        n = self.node
+        self.time += 1
+        if n is not None and n.action_index == action and n.children:
+            for e in n.children:
+                if e.observation == observation:
+                    self.node = e.child
+                    self._belief = e.child.belief  # type: ignore[assignment]
+                    return
+            raise KeyError(f"observation not in the plan tree: {observation}")
+        self.node = None
+        outs = {o.observation: o for o in self.model.outcomes(self._belief, self.model.actions[action])}
         if observation not in outs:
             raise KeyError(f"observation impossible under the current belief: {observation}")
-        self.belief = outs[observation].belief
-        if self.node is not None and self.node.action_index == action_index and self.node.children:
-            self.node = self.node.child_for(observation)
-        else:
-            self.node = None
-        self.time += 1
+        self._belief = outs[observation].belief

@@ -13,7 +13,8 @@ from agr_plan.contingent.search import AndOrSearch, SearchLimits
 from agr_plan.errors import ExportError
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import ReturnsRow, returns_row, write_entropy_csv, write_returns
-from agr_plan.evaluate.simulate import Episode, TreePolicy, simulate
+from agr_plan.contingent.plantree import PlanExecutor
+from agr_plan.evaluate.simulate import Episode, simulate
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.task.task import GroundTask
 
@@ -48,7 +49,7 @@ def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
         search = AndOrSearch(model, SearchLimits(config.max_nodes, config.time_limit))
         result = search.solve()
         tree = build_plan_tree(search)
-        eps = simulate(model, lambda m=model, r=tree: TreePolicy(m, r), config.episodes, config.seed,
+        eps = simulate(model, lambda m=model, r=tree: PlanExecutor(m, r), config.episodes, config.seed,
                        config.workers, progress(v) if progress else None)
         per_variant[v] = eps
         rows.append(returns_row(v, eps, result.value))

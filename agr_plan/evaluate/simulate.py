@@ -23,59 +23,20 @@ from dataclasses import dataclass
 from typing import Callable, Protocol
 
 from agr_plan.compile.model import AgrModel, Belief, Observation
-from agr_plan.contingent.plantree import PlanNode
+
+__all__ = ["Episode", "PlanExecutor", "Policy", "run_episode", "simulate", "progress_bar"]
+from agr_plan.contingent.plantree import PlanExecutor
 
 
 class Policy(Protocol):
-    """An observer policy that tracks its own belief."""
+    """An observer policy that tracks its own belief (e.g.
+    :class:`~agr_plan.contingent.plantree.PlanExecutor`)."""
 
     def reset(self) -> None: ...
     def action(self) -> int: ...
     def update(self, action: int, observation: Observation) -> None: ...
     @property
     def belief(self) -> Belief: ...
-
-
-class TreePolicy:
-    """Follow a plan tree; off the tree (a frontier node after a budgeted
-    search) fall back to the greedy choice on the tracked belief."""
-
-    def __init__(self, model: AgrModel, root: PlanNode) -> None:
-        self.model = model
-        self.root = root
-        self.reset()
-
-    def reset(self) -> None:
-        self.node: PlanNode | None = self.root
-        self._belief = self.root.belief if self.root.belief is not None else self.model.initial_belief()
-        self.time = 0
-
-    @property
-    def belief(self) -> Belief:
-        return self._belief
-
-    def action(self) -> int:
-        n = self.node
-        if n is not None and n.action_index is not None:
-            return n.action_index
-        m = self.model
-        acts = m.candidate_actions(self._belief)
-        return max(acts, key=lambda a: (m.expected_reward(self._belief, a), -a.index)).index
-
-    def update(self, action: int, observation: Observation) -> None:
-        n = self.node
-        if n is not None and n.action_index == action and n.children:
-            for e in n.children:
-                if e.observation == observation:
-                    self.node = e.child
-                    self._belief = e.child.belief  # type: ignore[assignment]
-                    self.time += 1
-                    return
-            raise KeyError(f"observation not in the plan tree: {observation}")
-        self.node = None
-        outs = {o.observation: o for o in self.model.outcomes(self._belief, self.model.actions[action])}
-        self._belief = outs[observation].belief
-        self.time += 1
 
 
 @dataclass(frozen=True, slots=True)

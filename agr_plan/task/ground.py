@@ -48,6 +48,30 @@ class _Grounder:
             _written_predicates(a.effects, written)
         self.fluent_predicates = frozenset(written)
         self.init_names = frozenset(atom_name(a.predicate, a.args) for a in problem.init)
+        self.static_facts: dict[str, set[tuple[str, ...]]] = defaultdict(set)
+        for a in problem.init:
+            if a.predicate not in self.fluent_predicates:
+                self.static_facts[a.predicate].add(a.args)
+
+    def quantified(self, params: ast.Params, condition: ast.Formula | None,
+                   b: dict[str, str]) -> Iterator[dict[str, str]]:
+        """Bindings of ``params`` (extending ``b``) for a ``forall`` effect,
+        observe or sensor: joined against the static facts of the positive
+        top-level atoms of ``condition`` (a binding that fails them could
+        never fire), the remaining parameters ranging over their types."""
+        names = {v for v, _ in params}
+        lits = []
+        if condition is not None:
+            for a in _top_atoms(condition):
+                if a.predicate not in self.fluent_predicates and any(x in names for x in a.args):
+                    lits.append(ast.Atom(a.predicate, tuple(b.get(x, x) if x not in names else x
+                                                            for x in a.args), a.loc))
+        for nb in self.bindings(params, lits, self.static_facts, {}):
+            yield {**b, **nb}
+
+    def forall_bindings(self, e: ast.ForallEffect, b: dict[str, str]) -> Iterator[dict[str, str]]:
+        cond = e.effects[0].condition if len(e.effects) == 1 and isinstance(e.effects[0], ast.When) else None
+        return self.quantified(e.params, cond, b)
 
     def objects(self, typ: str) -> tuple[str, ...]:
         if typ not in self.by_type:
@@ -192,8 +216,8 @@ class _Grounder:
                     else:
                         pending.append((cond, e.effects, b))
                 elif isinstance(e, ast.ForallEffect):
-                    for combo in self.combos(e.params):
-                        effects(e.effects, {**b, **dict(zip((v for v, _ in e.params), combo))})
+                    for nb in self.forall_bindings(e, b):
+                        effects(e.effects, nb)
 
         def fire(agent: str, a: ast.Action, b: dict[str, str]) -> None:
             key = (a.name, tuple(b[v] for v, _ in a.params))
@@ -358,8 +382,8 @@ def ground(problem: AgrProblem) -> GroundTask:
             observer_ops.append(Operator(name, a.name, args, pre, tuple(effects), tuple(rewards), 0.0, observes))
     sensors: list[Sensor] = []
     for s in problem.sensors:
-        for combo in g.combos(s.params):
-            b = dict(zip((v for v, _ in s.params), combo))
+        for b in g.quantified(s.params, s.condition, {}):
+            combo = tuple(b[v] for v, _ in s.params)
             n = atom_name(s.sense.predicate, tuple(b.get(x, x) for x in s.sense.args))
             if n not in index:
                 continue  # never true: sensing it tells nothing
@@ -401,8 +425,8 @@ def _ground_effects(g: _Grounder, effects: tuple[ast.Effect, ...], b: dict[str, 
             if not c.is_false:
                 _ground_effects(g, e.effects, b, c, out, rewards, costs, index, reached, what)
         elif isinstance(e, ast.ForallEffect):
-            for combo in g.combos(e.params):
-                _ground_effects(g, e.effects, {**b, **dict(zip((v for v, _ in e.params), combo))},
+            for nb in g.forall_bindings(e, b):
+                _ground_effects(g, e.effects, nb,
                                 condition, out, rewards, costs, index, reached, what)
     if adds or dels:
         out.append(Effect(condition, adds, dels))

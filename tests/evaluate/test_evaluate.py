@@ -13,7 +13,8 @@ from agr_plan.compile import compile_agr
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.search import AndOrSearch
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
-from agr_plan.evaluate.simulate import TreePolicy, simulate
+from agr_plan.contingent.plantree import PlanExecutor
+from agr_plan.evaluate.simulate import simulate
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.task.ground import ground
@@ -55,7 +56,7 @@ def test_deterministic_domain_executor_earns_the_tree_value_per_goal(corridor):
         search = AndOrSearch(model)
         value = search.solve().value
         tree = build_plan_tree(search)
-        eps = simulate(model, lambda: TreePolicy(model, tree), 400, seed=1, workers=1)
+        eps = simulate(model, lambda: PlanExecutor(model, tree), 400, seed=1, workers=1)
         per_goal: dict[int, set[float]] = {}
         for e in eps:
             per_goal.setdefault(e.goal, set()).add(round(e.discounted_return, 9))
