@@ -2,7 +2,9 @@
 
 A room on a grid: free cells and walls, K task stations (the target's task),
 work stations (the observer's task).  The target starts at a fixed cell and
-visits every task station in any order, its goal station last; there it
+visits every task station in any order (walking onto a station does its
+task; the paper's target "moves towards its closest next viable task
+station"), its goal station last; there it
 waits until the observer helps, then it leaves the grid.  The observer walks
 the same grid (``move-left/right/up/down``, -1, a move into a wall leaves it
 in place), ``work`` (+5 at a work station, -10 elsewhere), ``idle`` (0) and
@@ -27,8 +29,8 @@ A 5x3 ring of 12 cells around a wall block, with the work station in a niche
 below the ring.  Cell ``cX_Y`` is column X, row Y; ``up`` is y-1.  From the
 work station the observer sees only its own cell and ``c2_2`` (the target
 crosses it only on the bottom edge); from a ring cell it sees its row and/or
-column of the ring.  Shortest target tours (moves + visits, before waiting
-for help): 13 steps for goals s1, s2 (top corners), 15 for s3, s4.
+column of the ring.  Shortest target tours (moves before waiting for help):
+10 steps for goals s1, s2 (top corners), 12 for s3, s4.
 
 Line of sight (:func:`visibility`): cell ``o`` sees cell ``p`` iff the segment
 between their centres touches no wall cell (a wall is a closed unit square,
@@ -282,17 +284,12 @@ _TARGET_DOMAIN = """\
   (:predicates (at ?c - cell) (adj ?c ?d - cell) (station-at ?s - station ?c - cell)
                (visited ?s - station) (offered ?c - cell) (helped ?s - station))
 
+  ; Walking onto a task station does its task (any order).
   (:action move
     :parameters (?from ?to - cell)
     :precondition (and (at ?from) (adj ?from ?to))
-    :effect (and (not (at ?from)) (at ?to)))
-
-  ; Do the task of a station the target stands at (any order).
-  (:action visit
-    :parameters (?s - station)
-    :precondition (and (not (visited ?s))
-                       (exists (?c - cell) (and (at ?c) (station-at ?s ?c))))
-    :effect (visited ?s))
+    :effect (and (not (at ?from)) (at ?to)
+                 (forall (?s - station) (when (station-at ?s ?to) (visited ?s)))))
 
   ; The goal station, last: every other station visited and help offered on
   ; its cell.  (offered ?c) is added only by the observer: the target waits

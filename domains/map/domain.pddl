@@ -15,17 +15,12 @@
   (:predicates (at ?c - cell) (adj ?c ?d - cell) (station-at ?s - station ?c - cell)
                (visited ?s - station) (offered ?c - cell) (helped ?s - station))
 
+  ; Walking onto a task station does its task (any order).
   (:action move
     :parameters (?from ?to - cell)
     :precondition (and (at ?from) (adj ?from ?to))
-    :effect (and (not (at ?from)) (at ?to)))
-
-  ; Do the task of a station the target stands at (any order).
-  (:action visit
-    :parameters (?s - station)
-    :precondition (and (not (visited ?s))
-                       (exists (?c - cell) (and (at ?c) (station-at ?s ?c))))
-    :effect (visited ?s))
+    :effect (and (not (at ?from)) (at ?to)
+                 (forall (?s - station) (when (station-at ?s ?to) (visited ?s)))))
 
   ; The goal station, last: every other station visited and help offered on
   ; its cell.  (offered ?c) is added only by the observer: the target waits

@@ -141,16 +141,17 @@ def _shortest_tour(task, goal) -> int:
 
 def test_shortest_target_tours(bundled):
     _, task = bundled
-    # moves + visits before waiting at the goal station, plus the final complete
-    assert [_shortest_tour(task, g) - 1 for g in task.goals] == [13, 13, 15, 15]
+    # moves before waiting at the goal station (walking onto a station does its
+    # task), plus the final complete; by hand on the ring: s1/s2 10, s3/s4 12
+    assert [_shortest_tour(task, g) - 1 for g in task.goals] == [10, 10, 12, 12]
 
 
 def test_help_offers_only_at_the_goal_station_when_all_else_is_done(bundled):
     _, task = bundled
     state = task.init
     # the target visits s1 (c0_0) then s3 (c0_2), walking the left side
-    for op in ["(move c2_0 c1_0)", "(move c1_0 c0_0)", "(visit s1)", "(move c0_0 c0_1)",
-               "(move c0_1 c0_2)", "(visit s3)"]:
+    for op in ["(move c2_0 c1_0)", "(move c1_0 c0_0)", "(move c0_0 c0_1)",
+               "(move c0_1 c0_2)"]:
         state, _ = _run(task, state, op)
     # the observer walks to c0_2 and helps: the target is there but s2, s4 are not done
     for op in ["(move-left)", "(move-left)"]:
@@ -159,7 +160,7 @@ def test_help_offers_only_at_the_goal_station_when_all_else_is_done(bundled):
     assert r == -100 and "(offered c0_2)" not in task.state_atoms(state)
     # the target visits s4 (c4_2) and waits at s2 (c4_0)
     for op in ["(move c0_2 c1_2)", "(move c1_2 c2_2)", "(move c2_2 c3_2)", "(move c3_2 c4_2)",
-               "(visit s4)", "(move c4_2 c4_1)", "(move c4_1 c4_0)"]:
+               "(move c4_2 c4_1)", "(move c4_1 c4_0)"]:
         state, _ = _run(task, state, op)
     complete = next(o for o in task.target_operators if o.name == "(complete s2 c4_0)")
     assert not complete.applicable(state)  # waits for the observer
