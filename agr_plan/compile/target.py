@@ -25,7 +25,8 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 from agr_plan.errors import CompileError
-from agr_plan.task.task import Condition, GroundTask, Operator, bits
+from agr_plan.task.successors import SuccessorGenerator
+from agr_plan.task.task import Condition, GroundTask, Operator
 
 INF = math.inf
 EPS = 1e-9
@@ -80,25 +81,15 @@ class TargetModel:
             read |= g.support
         #: the atoms that define the target's planning state
         self.mask = read | target_written
-        self._by_atom: dict[int, list[int]] = defaultdict(list)
-        self._free: list[int] = []
-        for i, r in enumerate(self.relaxed):
-            clauses = r.pre.clauses
-            if len(clauses) == 1 and clauses[0][0]:
-                pos = clauses[0][0]
-                self._by_atom[(pos & -pos).bit_length() - 1].append(i)
-            else:
-                self._free.append(i)
+        self._generator = SuccessorGenerator([r.pre for r in self.relaxed])
         self._succ: dict[int, tuple[tuple[int, int], ...]] = {}  # x -> ((op index, x'), ...)
         self._h: dict[int, tuple[float, ...]] = {}
         self._policy: dict[tuple[int, int], tuple[tuple[float, int], ...]] = {}
 
     # -- the explored space ------------------------------------------------
     def applicable(self, x: int) -> list[int]:
-        cands = list(self._free)
-        for b in bits(x):
-            cands.extend(self._by_atom.get(b, ()))
-        return sorted(i for i in cands if self.relaxed[i].pre.holds(x))
+        """Relaxed target operators applicable in the projected state x."""
+        return self._generator.applicable(x)
 
     def _explore(self, roots: list[int]) -> None:
         stack = [x for x in roots if x not in self._succ]

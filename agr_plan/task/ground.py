@@ -38,6 +38,42 @@ def atom_name(pred: str, args: tuple[str, ...]) -> str:
     return f"({' '.join((pred, *args))})"
 
 
+class FactStore:
+    """Reached facts by predicate, with hash indices on one argument position
+    built on demand and kept up to date as facts are added (so a join looks
+    up ``adj c3_4 ?`` instead of scanning every ``adj`` fact)."""
+
+    def __init__(self) -> None:
+        self.by_pred: dict[str, set[tuple[str, ...]]] = defaultdict(set)
+        self._index: dict[tuple[str, int], dict[str, list[tuple[str, ...]]]] = {}
+        self._positions: dict[str, list[int]] = defaultdict(list)
+
+    def add(self, pred: str, tup: tuple[str, ...]) -> bool:
+        facts = self.by_pred[pred]
+        if tup in facts:
+            return False
+        facts.add(tup)
+        for pos in self._positions.get(pred, ()):
+            self._index[(pred, pos)].setdefault(tup[pos], []).append(tup)
+        return True
+
+    def size(self, pred: str) -> int:
+        return len(self.by_pred.get(pred, ()))
+
+    def candidates(self, pred: str, pos: int | None, value: str | None) -> tuple[tuple[str, ...], ...]:
+        """Facts of ``pred`` (whose argument ``pos`` equals ``value``)."""
+        if pos is None:
+            return tuple(self.by_pred.get(pred, ()))
+        key = (pred, pos)
+        idx = self._index.get(key)
+        if idx is None:
+            idx = self._index[key] = {}
+            for tup in self.by_pred.get(pred, ()):
+                idx.setdefault(tup[pos], []).append(tup)
+            self._positions[pred].append(pos)
+        return tuple(idx.get(value, ()))
+
+
 class _Grounder:
     def __init__(self, problem: AgrProblem) -> None:
         self.p = problem
@@ -48,10 +84,10 @@ class _Grounder:
             _written_predicates(a.effects, written)
         self.fluent_predicates = frozenset(written)
         self.init_names = frozenset(atom_name(a.predicate, a.args) for a in problem.init)
-        self.static_facts: dict[str, set[tuple[str, ...]]] = defaultdict(set)
+        self.static_facts = FactStore()
         for a in problem.init:
             if a.predicate not in self.fluent_predicates:
-                self.static_facts[a.predicate].add(a.args)
+                self.static_facts.add(a.predicate, a.args)
 
     def quantified(self, params: ast.Params, condition: ast.Formula | None,
                    b: dict[str, str]) -> Iterator[dict[str, str]]:
@@ -161,12 +197,12 @@ class _Grounder:
             t = self._typed_cache[key] = {v: frozenset(self.objects(ty)) for v, ty in params}
         return t
 
-    def bindings(self, params: ast.Params, literals: list[ast.Atom], facts: dict[str, set[tuple[str, ...]]],
+    def bindings(self, params: ast.Params, literals: list[ast.Atom], facts: FactStore,
                  start: dict[str, str]) -> Iterator[dict[str, str]]:
         """Extensions of ``start`` that match every atom of ``literals``
         against ``facts``; parameters no literal binds range over their type."""
         typed = self._typed(params)
-        literals = sorted(literals, key=lambda a: len(facts.get(a.predicate, ())))
+        literals = sorted(literals, key=lambda a: facts.size(a.predicate))
 
         def rec(i: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
             if i == len(literals):
@@ -175,7 +211,13 @@ class _Grounder:
                     yield {**b, **dict(zip((v for v, _ in free), combo))}
                 return
             lit = literals[i]
-            for tup in tuple(facts.get(lit.predicate, ())):
+            pos = value = None
+            for k, x in enumerate(lit.args):
+                v = b.get(x) if x in typed else x
+                if v is not None:
+                    pos, value = k, v
+                    break
+            for tup in facts.candidates(lit.predicate, pos, value):
                 nb = self._unify(lit, tup, b, typed)
                 if nb is not None:
                     yield from rec(i + 1, nb)
@@ -187,9 +229,9 @@ class _Grounder:
         full precondition (or an effect's condition) does not yet hold in
         the relaxation are re-checked after every round."""
         reached = set(self.init_names)
-        facts: dict[str, set[tuple[str, ...]]] = defaultdict(set)
+        facts = FactStore()
         for a in self.p.init:
-            facts[a.predicate].add(a.args)
+            facts.add(a.predicate, a.args)
         schemas = [("target", a) for a in self.p.target_actions] + [("observer", a) for a in self.p.observer_actions]
         by_pred: dict[str, list[tuple[str, ast.Action, int, list[ast.Atom]]]] = defaultdict(list)
         seen: dict[tuple[str, tuple[str, ...]], tuple[str, ast.Action, dict[str, str]]] = {}
@@ -201,7 +243,7 @@ class _Grounder:
             if name not in reached:
                 reached.add(name)
                 pred, *args = name[1:-1].split(" ")
-                facts[pred].add(tuple(args))
+                facts.add(pred, tuple(args))
                 queue.append((pred, tuple(args)))
 
         def effects(effs: tuple[ast.Effect, ...], b: dict[str, str]) -> None:
