@@ -2,8 +2,9 @@
 
 Prints a table: states (hypothesis states touched), OR nodes expanded,
 search seconds, peak memory of the whole run (its own process), whether the
-value is exact, and -- where it finishes within its cap -- the naive
-memoised expectimax baseline's seconds and the speed-up ratio.
+value is exact, and -- on the small instances, where it finishes within its
+cap -- the naive memoised expectimax baseline's seconds and the speed-up
+ratio (the baseline grows ~10x per corridor size: size 10 is out of reach).
 
 Each instance runs in a fresh subprocess so that peak memory is its own.
 Machines are shared and noisy: compare ratios within one run.
@@ -64,7 +65,7 @@ def main() -> int:
     args = ap.parse_args()
     from agr_plan.generators.corridor import corridor_files
     instances: list[tuple[str, dict[str, str]]] = []
-    for n in ((10, 20, 40) if args.quick else (10, 20, 40, 80, 160)):
+    for n in ((2, 3, 10, 20, 40) if args.quick else (2, 3, 4, 10, 20, 40, 80, 160)):
         instances.append((f"corridor-{n}", corridor_files(n)))
     try:
         from agr_plan.generators.map import map_files, paper_map_files
@@ -82,7 +83,8 @@ def main() -> int:
             d.mkdir()
             for fname, text in files.items():
                 (d / fname).write_text(text)
-            r = run(d, args.baseline_cap if name != "corridor-160" else 0.0)
+            big = name.startswith("corridor-") and int(name.split("-")[1]) >= 10
+            r = run(d, 0.0 if big else args.baseline_cap)
             if "error" in r:
                 rows.append((name, "-", "-", "-", "-", "-", "-", r["error"][:40], "-", "-"))
                 continue
