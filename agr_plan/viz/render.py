@@ -42,7 +42,7 @@ def render_text(root: PlanNode, goal_names: tuple[str, ...], max_depth: int | No
 
     def rec(n: PlanNode, depth: int) -> None:
         pad = "  " * depth
-        if n.id in printed and n.children:
+        if n.id in printed:
             lines.append(f"{pad}-> see #{n.id}")
             return
         printed.add(n.id)
