@@ -135,3 +135,48 @@ def test_console_script_runs_in_a_fresh_process():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["value"] == pytest.approx(157.0722, abs=1e-3)
+
+
+def _line_of(text: str, needle: str) -> int:
+    return next(i for i, line in enumerate(text.splitlines(), start=1) if needle in line)
+
+
+def test_observer_precondition_over_a_hidden_fluent_is_refused(tmp_path, capsys):
+    files = corridor_files(1)
+    files["observer.pddl"] = files["observer.pddl"].replace(
+        "  (:action work\n    :parameters ()\n",
+        "  (:action work\n    :parameters (?p - pos)\n    :precondition (at ?p)\n")
+    argv = write(tmp_path, files)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    line = _line_of(files["observer.pddl"], ":precondition (at ?p)")
+    assert len(err.splitlines()) == 1
+    assert f"observer.pddl:{line}:" in err and "hidden fluent (at ?p)" in err and "'work'" in err
+
+
+def test_sensor_over_an_observer_owned_fluent_is_refused(tmp_path, capsys):
+    files = corridor_files(1)
+    obs = files["observer.pddl"]
+    obs = obs.replace("(:predicates (at ?p - pos) (open ?p - pos))",
+                      "(:predicates (at ?p - pos) (open ?p - pos) (busy))")
+    obs = obs.replace("  (:action idle", "  (:sensor self :parameters () :condition (and) :sense (busy))\n\n  (:action idle")
+    files["observer.pddl"] = obs
+    argv = write(tmp_path, files)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert f"observer.pddl:{_line_of(obs, ':sense (busy)')}:" in err and "observer-owned" in err
+
+
+def test_a_plain_classical_observer_loads(tmp_path, capsys):
+    """No :observe, no sensor, no reward declarations: P_O is classical."""
+    files = corridor_files(1)
+    files["observer.pddl"] = """(define (domain plain)
+  (:requirements :strips)
+  (:predicates (ready))
+  (:action rest :parameters () :precondition (ready) :effect (ready)))
+(define (problem plain-task) (:domain plain) (:init (ready)) (:goal (ready)))
+"""
+    argv = write(tmp_path, files)
+    code, out = run_json(capsys, argv)
+    assert code == 0 and out["value"] == 0.0 and out["sizes"]["actions"] == 1
