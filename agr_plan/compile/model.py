@@ -185,6 +185,11 @@ class AgrModel:
         for s in task.sensors:
             sensable |= 1 << s.atom
         self.sensable = sensable
+        support = 0
+        for sensor in task.sensors:
+            support |= sensor.condition.support
+        self._sensor_support = support
+        self._sensed_cache: dict[int, int] = {}
         self._keep = self._relevance()
         self._trans: dict[tuple[int, int, int], tuple[Transition, ...]] = {}
         self._index_triggers()
@@ -320,14 +325,24 @@ class AgrModel:
         own = belief.own & self.own_mask
         return tuple(a for a in self.actions if a.operator.precondition.holds(own))
 
+    def sensed_by_sensors(self, state: int) -> int:
+        """Mask of the atoms the implicit sensors sense in ``state``; cached
+        on the atoms their conditions read (usually the observer's own)."""
+        key = state & self._sensor_support
+        m = self._sensed_cache.get(key)
+        if m is None:
+            m = 0
+            for s in self.task.sensors:
+                if s.condition.holds(state):
+                    m |= 1 << s.atom
+            self._sensed_cache[key] = m
+        return m
+
     def observe(self, action: ObserverAction, state: int) -> Observation:
         if self.variant == "ub":
             sensed = self.sensable
         else:
-            sensed = action.operator.observes
-            for s in self.task.sensors:
-                if s.condition.holds(state):
-                    sensed |= 1 << s.atom
+            sensed = action.operator.observes | self.sensed_by_sensors(state)
         return Observation(state & self.own_mask, sensed, state & sensed)
 
     def transitions(self, state: int, goal: int, action: ObserverAction) -> tuple[Transition, ...]:
