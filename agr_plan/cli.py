@@ -3,7 +3,8 @@ maps errors to exit codes (documented in the README):
 
 * 0 -- solved (the value is exact);
 * 2 -- bad input or option (one line on stderr: ``file:line:col: message``);
-* 3 -- stopped by a budget (``--max-nodes`` / ``--time-limit``): the bounds
+* 3 -- stopped by a budget (``--max-nodes`` / ``--time-limit`` /
+  ``--max-memory``): the bounds
   reached so far are printed;
 * 1 -- an internal error (a bug: please report it).
 
@@ -23,7 +24,7 @@ from typing import Sequence
 
 from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
 from agr_plan.contingent.plantree import PlanNode, build_plan_tree
-from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats
+from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats, peak_memory_mb
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.evaluate.report import returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
@@ -71,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model(s)
     s.add_argument("--max-nodes", type=int, help="stop after expanding this many OR nodes")
     s.add_argument("--time-limit", type=float, help="stop the search after S seconds")
+    s.add_argument("--max-memory", type=float, metavar="MB",
+                   help="stop the search when the process's peak memory reaches MB")
     s.add_argument("--tree", action="append", default=[], metavar="FILE",
                    help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
@@ -115,13 +118,15 @@ def _stage(timings: dict[str, float], name: str, fn, *args, **kwargs):
 
 
 def _progress(stats: SearchStats) -> None:
-    print(f"\r  searching: {stats.expanded} nodes expanded, {stats.seconds:.1f} s", end="",
+    print(f"\r  searching: {stats.expanded} nodes expanded, {stats.seconds:.1f} s, "
+          f"{peak_memory_mb():.0f} MB", end="",
           file=sys.stderr, flush=True)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     check_options(args.horizon, args.discount, args.target_model, args.beta)
-    for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit)):
+    for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit),
+                    ("--max-memory", args.max_memory)):
         if v is not None and v <= 0:
             raise OptionError(f"{flag} must be positive, got {v}")
     for path in args.tree:
@@ -140,7 +145,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         shown[0] = True
         _progress(stats)
 
-    search = AndOrSearch(model, SearchLimits(args.max_nodes, args.time_limit),
+    search = AndOrSearch(model, SearchLimits(args.max_nodes, args.time_limit, args.max_memory),
                          progress=None if args.json else progress)
     result = _stage(timings, "search", search.solve)
     if shown[0]:

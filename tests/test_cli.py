@@ -180,3 +180,10 @@ def test_a_plain_classical_observer_loads(tmp_path, capsys):
     argv = write(tmp_path, files)
     code, out = run_json(capsys, argv)
     assert code == 0 and out["value"] == 0.0 and out["sizes"]["actions"] == 1
+
+
+def test_memory_budget_stops_with_bounds(capsys):
+    _, exact = run_json(capsys, CORRIDOR)
+    code, out = run_json(capsys, CORRIDOR + ["--max-memory", "1"])  # already above 1 MB
+    assert code == 3 and out["stopped_by"] == "max-memory"
+    assert out["lower"] <= exact["value"] + 1e-9 <= out["upper"] + 2e-9

@@ -21,6 +21,7 @@ the root reports valid ``[lower, upper]`` bounds.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -29,6 +30,16 @@ from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Outcome
 from agr_plan.contingent.bounds import FullyObservableBound, open_loop_greedy
 
 NEG_INF = -float("inf")
+
+
+def peak_memory_mb() -> float:
+    """Peak resident memory of this process in MiB (0 where unknown)."""
+    try:
+        import resource
+    except ImportError:  # not on this platform
+        return 0.0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
 TOL = 1e-9
 
 
@@ -38,6 +49,7 @@ class SearchLimits:
 
     max_nodes: int | None = None
     time_limit: float | None = None
+    max_memory_mb: float | None = None  # peak resident memory of the process
 
 
 @dataclass
@@ -46,7 +58,7 @@ class SearchStats:
     memo_hits: int = 0
     pruned_actions: int = 0
     seconds: float = 0.0
-    stopped_by: str | None = None  # "max-nodes" / "time-limit"
+    stopped_by: str | None = None  # "max-nodes" / "time-limit" / "max-memory"
 
 
 @dataclass
@@ -97,6 +109,9 @@ class AndOrSearch:
             self.stats.stopped_by = "max-nodes"
         elif lim.time_limit is not None and time.perf_counter() - self._start >= lim.time_limit:
             self.stats.stopped_by = "time-limit"
+        elif (lim.max_memory_mb is not None and self.stats.expanded % 64 == 0
+              and peak_memory_mb() >= lim.max_memory_mb):
+            self.stats.stopped_by = "max-memory"
         else:
             return True
         self._exhausted = True
