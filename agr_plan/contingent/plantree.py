@@ -8,8 +8,10 @@ pairs are one node, so identical subtrees are shared.  ``walk()`` visits each
 node once, in a deterministic breadth-first order (the order of ``id``).
 
 Leaves: the horizon (``status == "horizon"``), or, after a budgeted search, a
-``"frontier"`` node that was not expanded; the executor follows the
-open-loop greedy rule there.
+``"frontier"`` node (not expanded, or one where the greedy continuation was
+worth more than the partly searched actions); the executor follows the
+open-loop greedy policy from there, whose value the search used as the
+node's lower bound.
 """
 
 from __future__ import annotations
@@ -125,9 +127,11 @@ class PlanExecutor:
 
     ``action()`` gives the next action index and ``update(action,
     observation)`` follows the matching branch, keeping the belief of the
-    node reached.  Off the tree (a frontier node of a budgeted search) it
-    tracks the belief itself and takes the greedy action: the one with the
-    highest expected immediate reward."""
+    node reached.  At a frontier node (a budgeted search) it switches to the
+    policy whose value the search used there: open-loop greedy -- the action
+    with the highest expected immediate reward under a mixture that is split
+    only by the observer's own atoms -- so it earns exactly the node's lower
+    bound.  ``belief`` is always the observer's true posterior."""
 
     def __init__(self, model: AgrModel, root: PlanNode) -> None:
         self.model = model
@@ -137,6 +141,7 @@ class PlanExecutor:
     def reset(self) -> None:
         self.node: PlanNode | None = self.root
         self._belief = self.root.belief if self.root.belief is not None else self.model.initial_belief()
+        self._mixture: Belief | None = None if self.root.action_index is not None else self._belief
         self.time = 0
 
     @property
@@ -148,21 +153,31 @@ class PlanExecutor:
         if n is not None and n.action_index is not None:
             return n.action_index
         m = self.model
-        acts = m.candidate_actions(self._belief)
-        return max(acts, key=lambda a: (m.expected_reward(self._belief, a), -a.index)).index
+        b = self._mixture if self._mixture is not None else self._belief
+        acts = m.candidate_actions(b)
+        return max(acts, key=lambda a: (m.expected_reward(b, a), -a.index)).index
 
     def update(self, action: int, observation: Observation) -> None:
         n = self.node
         self.time += 1
-        if n is not None and n.action_index == action and n.children:
-            for e in n.children:
-                if e.observation == observation:
-                    self.node = e.child
-                    self._belief = e.child.belief  # type: ignore[assignment]
-                    return
-            raise KeyError(f"observation not in the plan tree: {observation}")
-        self.node = None
-        outs = {o.observation: o for o in self.model.outcomes(self._belief, self.model.actions[action])}
+        m = self.model
+        a = m.actions[action]
+        outs = {o.observation: o for o in m.outcomes(self._belief, a)}
         if observation not in outs:
             raise KeyError(f"observation impossible under the current belief: {observation}")
         self._belief = outs[observation].belief
+        if self._mixture is not None:
+            weights: dict[tuple[int, int], float] = {}
+            for o in m.outcomes(self._mixture, a):
+                if o.observation.own == observation.own:
+                    for g, st, p in o.belief.entries:
+                        weights[(g, st)] = weights.get((g, st), 0.0) + o.probability * p
+            self._mixture = Belief.from_weights(weights)
+            return
+        if n is not None and n.action_index == action and n.children:
+            self.node = n.child_for(observation)
+            if self.node.action_index is None and self.node.status == "frontier":
+                self._mixture = self._belief
+        else:
+            self.node = None
+            self._mixture = self._belief

@@ -95,6 +95,7 @@ class AndOrSearch:
         self.memo: dict[tuple[int, Belief], _Entry] = {}
         self._candidates: dict[Belief, tuple[ObserverAction, ...]] = {}
         self._outcomes: dict[tuple[Belief, int], tuple[Outcome, ...]] = {}
+        self._greedy: dict[tuple[int, Belief], float] = {}
         self.stats = SearchStats()
         self._start = 0.0
         self._exhausted = False
@@ -165,7 +166,7 @@ class AndOrSearch:
         if not entry.expanded:
             if not self._budget_left():
                 if entry.lo == NEG_INF:
-                    entry.lo = open_loop_greedy(m, t, b)
+                    entry.lo = self.lower_bound(t, b)
                 return entry.lo, entry.hi
             entry.expanded = True
             self.stats.expanded += 1
@@ -200,8 +201,16 @@ class AndOrSearch:
             if q_hi - q_lo > TOL * max(1.0, abs(q_hi)):
                 hi_other = max(hi_other, q_hi)
         hi = min(max(best_lo, hi_other), entry.hi)
-        if entry.action is not None and entry.lo > best_lo:
+        if entry.lo > best_lo:  # an earlier pass proved more (with its action, or greedy)
             best_lo, best_action = entry.lo, entry.action
+        if self._exhausted and hi - best_lo > TOL * max(1.0, abs(hi)):
+            # the budget ran out below this node: the greedy continuation may
+            # be better than the partly searched actions; the plan then
+            # follows it from here (a frontier node), so the value stays the
+            # value of the plan returned
+            g = self.lower_bound(t, b)
+            if g > best_lo:
+                best_lo, best_action = g, None
         entry.lo, entry.hi, entry.action = best_lo, max(hi, best_lo), best_action
         return entry.lo, entry.hi
 
@@ -237,8 +246,29 @@ class AndOrSearch:
         return acc_lo, acc_hi
 
     def lower_bound(self, t: int, b: Belief) -> float:
-        """The open-loop greedy value (a valid lower bound), without search."""
-        return open_loop_greedy(self.model, t, b)
+        """The value of the open-loop greedy policy from (t, b) -- the
+        policy the executor follows at a frontier node -- memoised.  Once the
+        time limit is overrun by 10 % (and half a second), the remaining
+        frontier nodes get the cruder bound of the worst possible rewards,
+        which every policy earns, so the search stops on time."""
+        key = (t, b)
+        v = self._greedy.get(key)
+        if v is None:
+            lim = self.limits.time_limit
+            late = lim is not None and time.perf_counter() - self._start > 1.1 * lim + 0.5
+            v = self._worst_case(t) if late else open_loop_greedy(self.model, t, b)
+            self._greedy[key] = v
+        return v
+
+    def _worst_case(self, t: int) -> float:
+        """Σ_k γ^k · (worst action reward) + any negative goal rewards."""
+        m = self.model
+        worst = min(sum(min(0.0, r.amount) for r in a.operator.rewards) + a.penalty for a in m.actions) \
+            if m.actions else 0.0
+        steps = m.horizon - t
+        g = m.discount
+        total = worst * (steps if g == 1.0 else (1 - g ** steps) / (1 - g))
+        return total + min(0.0, m.goal_reward) + min(0.0, m.observer_goal_reward)
 
     def _lower_known(self, t: int, b: Belief) -> float:
         if t >= self.model.horizon:

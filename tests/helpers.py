@@ -1,0 +1,322 @@
+"""Small builders shared by the task / compile / contingent tests.
+
+Everything here is plain construction (write files, load, ground, compile)
+plus a few independent hand-written utilities (BFS, PDDL fact scraping);
+no expected value is computed by calling the code under test.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+from collections import deque
+from pathlib import Path
+
+import pytest
+
+from agr_plan.compile import compile_agr
+from agr_plan.generators.corridor import corridor_files, position_name
+from agr_plan.pddl.loader import load_agr_problem
+
+REPO = Path(__file__).resolve().parent.parent
+DOMAINS = REPO / "domains"
+FILE_NAMES = ("domain.pddl", "observer.pddl", "goals.txt")
+
+
+# --------------------------------------------------------------------------- files
+
+
+def write_files(directory: Path, files: dict[str, str]) -> tuple[Path, Path, Path]:
+    """Write the three input texts into ``directory``; return their paths."""
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name in FILE_NAMES:
+        p = directory / name
+        p.write_text(files[name], encoding="utf-8")
+        paths.append(p)
+    return tuple(paths)  # type: ignore[return-value]
+
+
+def load_files(directory: Path, files: dict[str, str]):
+    """Write ``files`` into ``directory`` and load the AGR problem."""
+    return load_agr_problem(*write_files(directory, files))
+
+
+def corridor_problem(directory: Path, n: int):
+    """The AGR problem of a corridor with positions -n..n, written into
+    ``directory / f"corridor{n}"``."""
+    return load_files(directory / f"corridor{n}", corridor_files(n))
+
+
+def compile_corridor(directory: Path, n: int, **kw):
+    """``compile_agr`` of a corridor of size n (keyword options passed on)."""
+    return compile_agr(corridor_problem(directory, n), **kw)
+
+
+def bundled_paths(name: str) -> tuple[Path, Path, Path]:
+    d = DOMAINS / name
+    paths = tuple(d / f for f in FILE_NAMES)
+    missing = [str(p) for p in paths if not p.exists()]
+    if missing:
+        pytest.skip(f"bundled domain {name!r} not present: {', '.join(missing)}")
+    return paths  # type: ignore[return-value]
+
+
+def load_bundled(name: str):
+    """The AGR problem of ``domains/<name>/`` (skips when it is absent)."""
+    return load_agr_problem(*bundled_paths(name))
+
+
+def map_generator():
+    """``agr_plan.generators.map`` if it exists and offers the documented
+    API, else skip the calling test."""
+    try:
+        mod = importlib.import_module("agr_plan.generators.map")
+    except ImportError as e:  # pragma: no cover - depends on the tree
+        pytest.skip(f"map generator not available: {e}")
+    for fn in ("map_files", "paper_map_files"):
+        if not hasattr(mod, fn):
+            pytest.skip(f"agr_plan.generators.map has no {fn}()")
+    return mod
+
+
+# --------------------------------------------------------------------------- corridor facts
+
+
+def positions(n: int) -> list[str]:
+    """Object names of the corridor positions -n..n, left to right."""
+    return [position_name(i) for i in range(-n, n + 1)]
+
+
+def corridor_atoms(n: int) -> set[str]:
+    """The fluent atoms of a corridor, derived by hand: the target's
+    position, the doors and the passed flags (adj is static)."""
+    out = set()
+    for p in positions(n):
+        out |= {f"(at {p})", f"(open {p})", f"(passed {p})"}
+    return out
+
+
+def action_by_name(model, name: str):
+    for a in model.actions:
+        if a.name == name:
+            return a
+    raise KeyError(name)
+
+
+def goal_index(model, name: str) -> int:
+    return list(model.task.goal_names).index(name)
+
+
+def state_of(task, atoms) -> int:
+    """The state whose true atoms are exactly ``atoms`` (names)."""
+    s = 0
+    for a in atoms:
+        s |= 1 << task.index[a]
+    return s
+
+
+def true_atoms(task, state: int) -> set[str]:
+    """Names of the true PDDL atoms of a (possibly flagged) joint state."""
+    return {a for i, a in enumerate(task.atoms) if state >> i & 1}
+
+
+# --------------------------------------------------------------------------- graphs
+
+
+def bfs_distances(adj: dict, start) -> dict:
+    """Unit-cost BFS distances from ``start`` over the adjacency dict."""
+    dist = {start: 0}
+    todo = deque([start])
+    while todo:
+        x = todo.popleft()
+        for y in adj.get(x, ()):
+            if y not in dist:
+                dist[y] = dist[x] + 1
+                todo.append(y)
+    return dist
+
+
+def facts(text: str, predicate: str) -> list[tuple[str, ...]]:
+    """Argument tuples of every ``(predicate a b ...)`` in a PDDL text
+    (comments stripped; variables, i.e. ``?x`` arguments, are skipped)."""
+    text = re.sub(r";[^\n]*", "", text)
+    out = []
+    for m in re.finditer(r"\(\s*" + re.escape(predicate) + r"((?:\s+[^\s()]+)*)\s*\)", text):
+        args = tuple(m.group(1).split())
+        if any(a.startswith("?") for a in args):
+            continue
+        out.append(args)
+    return out
+
+
+def grid_files(width: int, height: int, walls: frozenset = frozenset(), start=(0, 0),
+               goal_cells=((-1, -1),)) -> tuple[dict[str, str], set]:
+    """A plain grid navigation problem: the target moves between 4-adjacent
+    free cells, the observer can only ``idle``.  Returns (files, free cells).
+    ``goal_cells`` may use negative coordinates (counted from the far end)."""
+    free = {(x, y) for x in range(width) for y in range(height)} - set(walls)
+    name = lambda c: f"c{c[0]}_{c[1]}"  # noqa: E731
+    adj = []
+    for (x, y) in sorted(free):
+        for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            if (x + dx, y + dy) in free:
+                adj.append(f"(adj {name((x, y))} {name((x + dx, y + dy))})")
+    goals = [(gx % width, gy % height) for gx, gy in goal_cells]
+    domain = f"""(define (domain grid-target)
+  (:requirements :strips :typing)
+  (:types cell)
+  (:predicates (at ?c - cell) (adj ?c ?d - cell))
+  (:action move
+    :parameters (?from ?to - cell)
+    :precondition (and (at ?from) (adj ?from ?to))
+    :effect (and (not (at ?from)) (at ?to))))
+(define (problem grid-start)
+  (:domain grid-target)
+  (:objects {' '.join(name(c) for c in sorted(free))} - cell)
+  (:init (at {name(start)})
+    {' '.join(adj)}))
+"""
+    observer = """(define (domain grid-observer)
+  (:requirements :strips)
+  (:predicates)
+  (:action idle :parameters ()))
+(define (problem grid-observer-task)
+  (:domain grid-observer)
+  (:init))
+"""
+    goals_txt = "".join(f"(at {name(g)})\n" for g in goals)
+    return {"domain.pddl": domain, "observer.pddl": observer, "goals.txt": goals_txt}, free
+
+
+# --------------------------------------------------------------------------- an independent corridor model
+
+
+class CorridorSpec:
+    """The corridor of the paper written out by hand (DESIGN §2-4), with no
+    use of the code under test: a hypothesis is ``(g, pos, door_open)`` with
+    ``g`` and ``pos`` integers in -n..n (``pos`` None once the target has
+    passed) and ``door_open`` whether the goal door is open (other doors
+    never matter: the target passes only its own door).
+
+    One step: the observer's action (open-door d opens d iff the target is at
+    d), then the target's move in the resulting state, then rewards (action
+    reward, the variant's 1e6 penalty, +200 when the target passes)."""
+
+    REWARD = {"idle": 0.0, "work": 10.0, "observe": -2.0, "open-door": -100.0}
+
+    def __init__(self, n: int, variant: str = "agr", target_model: str = "optimal", beta: float = 1.0,
+                 goal_reward: float = 200.0) -> None:
+        import math
+        self.n = n
+        self.variant = variant
+        self.target_model = target_model
+        self.beta = beta
+        self.goal_reward = goal_reward
+        self._exp = math.exp
+        self.actions = ["(idle)", "(work)", "(observe)"] + [f"(open-door {position_name(d)})"
+                                                            for d in range(-n, n + 1)]
+        self._steps: dict = {}
+
+    @staticmethod
+    def door(action: str) -> int | None:
+        if not action.startswith("(open-door "):
+            return None
+        name = action[len("(open-door "):-1]
+        return int(name[1:]) if name[0] == "p" else -int(name[1:])
+
+    def reward(self, action: str) -> float:
+        schema = action[1:-1].split()[0]
+        r = self.REWARD[schema]
+        if self.variant == "lb-a" and schema == "open-door":
+            r -= 1e6
+        if self.variant == "lb-t" and schema == "work":
+            r -= 1e6
+        return r
+
+    def h(self, pos: int | None, g: int) -> float:
+        return 0.0 if pos is None else abs(pos - g) + 1.0
+
+    def target_moves(self, g: int, pos: int | None, door_open: bool) -> list[tuple[float, int | None]]:
+        """[(probability, next position)] -- None = passed."""
+        if pos is None:
+            return [(1.0, None)]
+        n = self.n
+        if self.target_model == "optimal":
+            if pos == g:
+                return [(1.0, None if door_open else pos)]
+            return [(1.0, pos + (1 if g > pos else -1))]
+        # boltzmann over the relaxed actions (door assumed open), cost differences
+        cands = []  # (delta, outcome)
+        for q in (pos - 1, pos + 1):
+            if -n <= q <= n:
+                cands.append((1.0 + self.h(q, g) - self.h(pos, g), q))
+        if pos == g:
+            cands.append((0.0, None if door_open else pos))  # pass, or wait at the closed door
+        w = [(self._exp(-self.beta * d), q) for d, q in cands]
+        z = sum(x for x, _ in w)
+        out: dict = {}
+        for x, q in w:
+            out[q] = out.get(q, 0.0) + x / z
+        return [(p, q) for q, p in out.items()]
+
+    def step(self, hyp: tuple, action: str) -> list[tuple[float, tuple, float, object]]:
+        """[(probability, next hypothesis, reward, observation)] where the
+        observation is None (nothing sensed), or the target's position
+        (an int, or "passed")."""
+        cached = self._steps.get((hyp, action))
+        if cached is None:
+            cached = self._steps[(hyp, action)] = self._step(hyp, action)
+        return cached
+
+    def _step(self, hyp: tuple, action: str) -> list[tuple[float, tuple, float, object]]:
+        g, pos, door_open = hyp
+        d = self.door(action)
+        if d is not None and pos == d and d == g:
+            door_open = True
+        out = []
+        for p, q in self.target_moves(g, pos, door_open):
+            r = self.reward(action)
+            if pos is not None and q is None:
+                r += self.goal_reward
+            sensed = self.variant == "ub" or action == "(observe)"
+            obs = ("passed" if q is None else q) if sensed else None
+            out.append((p, (g, q, door_open), r, obs))
+        return out
+
+    def initial_belief(self) -> dict:
+        k = 2 * self.n + 1
+        return {(g, 0, False): 1.0 / k for g in range(-self.n, self.n + 1)}
+
+    def value(self, horizon: int, discount: float) -> float:
+        """Exact expectimax over beliefs (memoised on (t, belief))."""
+        memo: dict = {}
+
+        def key(b: dict) -> tuple:
+            return tuple(sorted(((g, -10**9 if pos is None else pos, o), round(p, 12))
+                                for (g, pos, o), p in b.items()))
+
+        def v(t: int, b: dict) -> float:
+            if t >= horizon:
+                return 0.0
+            k = (t, key(b))
+            if k in memo:
+                return memo[k]
+            best = -float("inf")
+            for a in self.actions:
+                groups: dict = {}
+                q = 0.0
+                for hyp, p in b.items():
+                    for pr, nh, r, obs in self.step(hyp, a):
+                        w = p * pr
+                        q += w * r
+                        bucket = groups.setdefault(obs, {})
+                        bucket[nh] = bucket.get(nh, 0.0) + w
+                for bucket in groups.values():
+                    mass = sum(bucket.values())
+                    q += discount * mass * v(t + 1, {h: w / mass for h, w in bucket.items()})
+                best = max(best, q)
+            memo[k] = best
+            return best
+
+        return v(0, self.initial_belief())
