@@ -31,6 +31,8 @@ from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.pddl.loader import load_agr_problem
+from agr_plan.pomdp import command as pomdp_command
+from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.task.ground import ground
 from agr_plan.viz import FORMATS, render_text, write_tree
 
@@ -78,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    pomdp_command.add_arguments(s)
     e = sub.add_parser("evaluate", help="simulate episodes per variant: returns table and entropy plots")
     _add_input(e)
     _add_model(e)
@@ -86,6 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--variants", default="agr,ub,lb-a,lb-t", help="comma-separated variants")
     e.add_argument("--policy", default="tree", choices=("tree", "sarsop"),
                    help="the observer's policy: our plan tree, or SARSOP's (needs pomdpsol)")
+    e.add_argument("--pomdpsol", metavar="PATH", help="with --policy sarsop: the pomdpsol binary (default: PATH)")
+    e.add_argument("--sarsop-timeout", type=float, default=60.0, metavar="S", help="SARSOP's time limit (default 60)")
     e.add_argument("--workers", type=int, help="worker processes (default: the cores, at most 8)")
     e.add_argument("--max-nodes", type=int, help="search budget per variant")
     e.add_argument("--time-limit", type=float, help="search time limit per variant (s)")
@@ -129,6 +134,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
                     ("--max-memory", args.max_memory)):
         if v is not None and v <= 0:
             raise OptionError(f"{flag} must be positive, got {v}")
+    pomdp_command.check_options(args)
     for path in args.tree:
         if Path(path).suffix.lower() not in FORMATS:
             raise OptionError(f"--tree {path}: unknown format {Path(path).suffix!r}; use one of {', '.join(FORMATS)}")
@@ -153,6 +159,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     tree = build_plan_tree(search)
     for path in args.tree:
         write_tree(tree, task.goal_names, path)
+    pomdp = (_stage(timings, "pomdp", pomdp_command.run, args, model, result.value if result.exact else None)
+             if pomdp_command.requested(args) else {})
     n_states, n_observations = model.explored()
     sizes = {"states": n_states, "actions": len(model.actions), "observations": n_observations,
              "goals": model.n_goals, "atoms": len(task.atoms), "target_operators": len(task.target_operators),
@@ -167,6 +175,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             "stage_seconds": timings, "stopped_by": result.stats.stopped_by, "sizes": sizes,
             "action_kinds": kinds, "first_action": tree.action,
         }
+        out.update(pomdp)
         print(json.dumps(out, indent=1, sort_keys=True))
     else:
         print(f"agr-plan: {args.domain} + {args.observer}, goals {args.goals}")
@@ -183,6 +192,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         else:
             print(f"  value    in [{result.lower:.4f}, {result.upper:.4f}] -- stopped by {result.stats.stopped_by}; "
                   "the plan below earns at least the lower bound")
+        for line in pomdp_command.render_text(pomdp):
+            print(line)
         print(f"  plan (first {args.steps} steps):")
         text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
         print("\n".join("    " + line for line in text.splitlines()))
@@ -224,12 +235,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise OptionError(f"--workers must be positive, got {args.workers}")
     if args.policy == "sarsop":
-        raise OptionError("--policy sarsop needs the SARSOP bridge (agr_plan.pomdp), not available in this build")
+        find_pomdpsol(args.pomdpsol)  # fail before solving anything
     problem = load_agr_problem(args.domain, args.observer, args.goals, target_problem=args.target_problem,
                                observer_problem=args.observer_problem, prior_path=args.prior,
                                goal_reward=args.goal_reward)
     config = EvalConfig(_variants(args.variants), args.horizon, args.discount, args.target_model, args.beta,
-                        args.episodes, args.seed, args.workers, args.max_nodes, args.time_limit)
+                        args.episodes, args.seed, args.workers, args.max_nodes, args.time_limit,
+                        args.policy, args.pomdpsol, args.sarsop_timeout)
     result = evaluate(problem, ground(problem), config, progress=lambda v: progress_bar(f"{v:5s}"))
     paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:

@@ -1,0 +1,154 @@
+"""Writer of Cassandra's ``.pomdp`` format, the one SARSOP's ``pomdpsol``
+reads (spec: SARSOP's ``doc/POMDP/PomdpFileFormat.html``, after Tony
+Cassandra's ``pomdp-solve``).
+
+The file is a preamble (``discount``, ``values: reward``, name lists of
+states, actions and observations), a dense ``start:`` distribution, then one
+explicit line per non-zero entry, in index order::
+
+    T: <action> : <state> : <next state> <probability>
+    O: <action> : <next state> : <observation> <probability>
+    R: <action> : <state> : <next state> : * <reward>
+    R: <action> : <state> : * : * <reward>
+
+Rewards are written per ``(s, a, s')`` with the observation wildcard because
+the AGR goal reward depends on the next state; a row whose next states all
+share one reward is written once with the next-state wildcard (the same
+model: the other next states have probability 0).  That is not only shorter:
+SARSOP's ``.pomdp`` loader is quadratic in the number of ``R:`` entries with
+an explicit next state (15 s against 1 s for the time-indexed corridor).
+Numbers are Python's
+shortest round-trip repr, written positionally with a decimal point (the
+format asks for a digit on both sides of the point), so a file reads back
+to the very same floats.  Nothing depends on hash order: two runs -- with
+any ``PYTHONHASHSEED`` -- write the same bytes.
+"""
+
+from __future__ import annotations
+
+from decimal import Decimal
+from pathlib import Path
+from typing import IO, Iterable, Iterator
+
+from agr_plan.errors import ExportError
+from agr_plan.pomdp.flat import FlatPomdp, IndexMaps, valid_name
+
+#: words the format reserves; none may be used as a name
+RESERVED = frozenset({"discount", "values", "states", "actions", "observations", "T", "O", "R", "uniform",
+                      "identity", "reward", "cost", "start", "include", "exclude", "reset"})
+#: lines of name lists and the start distribution are wrapped at this width
+WIDTH = 100
+
+
+def format_number(x: float) -> str:
+    """``x`` as a decimal literal with a point: ``1.0``, ``0.05``,
+    ``0.000001`` (never an exponent), that reads back to ``x`` exactly."""
+    r = repr(float(x))
+    if r in ("inf", "-inf", "nan"):
+        raise ExportError(f"cannot write the number {r}")
+    if "e" in r or "E" in r:
+        r = format(Decimal(r), "f")
+    return r if "." in r else r + ".0"
+
+
+def wrap(words: Iterable[str], first: str, width: int = WIDTH) -> Iterator[str]:
+    """Lines ``first word word ...`` no wider than ``width`` (at least one
+    word a line); continuation lines are indented."""
+    line = first
+    empty = True
+    for w in words:
+        if not empty and len(line) + 1 + len(w) > width:
+            yield line
+            line, empty = "   ", True
+        line += " " + w
+        empty = False
+    yield line
+
+
+def check_names(pomdp: FlatPomdp) -> None:
+    """Raise :class:`ExportError` unless every name is a valid, unreserved
+    mnemonic, unique within its list."""
+    for kind, names in (("state", pomdp.states), ("action", pomdp.actions), ("observation", pomdp.observations)):
+        seen: set[str] = set()
+        for n in names:
+            if not valid_name(n) or n in RESERVED:
+                raise ExportError(f"{kind} name {n!r} is not a valid POMDP mnemonic")
+            if n in seen:
+                raise ExportError(f"{kind} name {n!r} appears twice")
+            seen.add(n)
+
+
+def cassandra_lines(pomdp: FlatPomdp) -> Iterator[str]:
+    """The lines of the ``.pomdp`` text of a checked model."""
+    S, A, O = pomdp.states, pomdp.actions, pomdp.observations
+    for c in pomdp.comments:
+        yield f"# {c}"
+    yield f"discount: {format_number(pomdp.discount)}"
+    yield "values: reward"
+    yield from wrap(S, "states:")
+    yield from wrap(A, "actions:")
+    yield from wrap(O, "observations:")
+    dense = ["0.0"] * len(S)
+    for s, p in pomdp.start:
+        dense[s] = format_number(p)
+    yield from wrap(dense, "start:")
+    yield ""
+    for a, rows in enumerate(pomdp.transitions):
+        name = A[a]
+        for s, row in enumerate(rows):
+            head = f"T: {name} : {S[s]} : "
+            for s2, p, _ in row:
+                if p > 0.0:
+                    yield f"{head}{S[s2]} {format_number(p)}"
+    yield ""
+    for a, rows in enumerate(pomdp.emissions):
+        name = A[a]
+        for s2, row in enumerate(rows):
+            head = f"O: {name} : {S[s2]} : "
+            for o, p in row:
+                if p > 0.0:
+                    yield f"{head}{O[o]} {format_number(p)}"
+    yield ""
+    for a, rows in enumerate(pomdp.transitions):
+        name = A[a]
+        for s, row in enumerate(rows):
+            head = f"R: {name} : {S[s]} : "
+            rewards = {r for _, p, r in row if p > 0.0}
+            if len(rewards) == 1:  # the same for every next state
+                r = rewards.pop()
+                if r != 0.0:
+                    yield f"{head}* : * {format_number(r)}"
+                continue
+            for s2, p, r in row:
+                if p > 0.0 and r != 0.0:
+                    yield f"{head}{S[s2]} : * {format_number(r)}"
+
+
+def write_cassandra(pomdp: FlatPomdp, out: str | Path | IO[str]) -> IndexMaps:
+    """Write ``pomdp`` as a ``.pomdp`` file (a path or a text stream).
+
+    Refuses (:class:`ExportError`) a model whose transition or observation
+    rows or start belief do not sum to 1, or whose names are not valid
+    mnemonics.  Returns the index maps the file uses."""
+    pomdp.check()
+    check_names(pomdp)
+    if isinstance(out, (str, Path)):
+        try:
+            with open(out, "w", encoding="utf-8", newline="\n") as f:
+                _write(f, pomdp)
+        except OSError as e:
+            raise ExportError(f"cannot write {out}: {e.strerror}") from None
+    else:
+        _write(out, pomdp)
+    return pomdp.index_maps()
+
+
+def _write(f: IO[str], pomdp: FlatPomdp) -> None:
+    chunk: list[str] = []
+    for line in cassandra_lines(pomdp):
+        chunk.append(line)
+        if len(chunk) >= 4096:
+            f.write("\n".join(chunk) + "\n")
+            chunk.clear()
+    if chunk:
+        f.write("\n".join(chunk) + "\n")

@@ -1,0 +1,205 @@
+"""Alpha-vector policies: SARSOP's policy files, read back.
+
+``pomdpsol`` writes its lower bound as a set of alpha vectors (the XML
+format of SARSOP's ``AlphaPlanePoolSet::writeToFile``)::
+
+    <Policy version="0.1" type="value" model="..." ...>
+    <AlphaVector vectorLength="N" numObsValue="K" numVectors="M">
+    <Vector action="a" obsValue="x">v_0 v_1 ... v_{N-1} </Vector>
+    <SparseVector action="a" obsValue="x"><Entry>i v_i</Entry>...</SparseVector>
+    </AlphaVector> </Policy>
+
+``obsValue`` is the value of SARSOP's fully observable state part (always 0
+for a ``.pomdp`` file or our flat ``.pomdpx``, whose one state variable is
+hidden); each vector is over the ``N`` other states.  The policy maps a
+belief ``b`` to the action of the vector with the largest ``alpha . b`` (the
+first such vector, as SARSOP does); that inner product is a lower bound on
+the belief's value.
+
+:class:`AlphaVectorPolicy` works on flat beliefs (state index ->
+probability); :class:`ModelPolicy` applies it to :class:`Belief` objects of
+the AGR model through the export's :class:`IndexMaps`, for simulators.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+from agr_plan.compile.model import Belief
+from agr_plan.errors import ExportError
+from agr_plan.pomdp.flat import IndexMaps
+
+
+@dataclass(frozen=True, slots=True)
+class AlphaVector:
+    """One plane: the action index, SARSOP's observed-state value, and the
+    coefficients over the (hidden) states."""
+
+    action: int
+    obs_value: int
+    values: tuple[float, ...]
+
+
+#: a flat belief: a mapping state -> probability, a sequence of
+#: (state, probability) pairs, or a dense sequence of probabilities
+FlatBelief = Mapping[int, float] | Sequence[tuple[int, float]] | Sequence[float]
+
+
+def _pairs(belief: FlatBelief, n: int) -> list[tuple[int, float]]:
+    if isinstance(belief, Mapping):
+        pairs = list(belief.items())
+    else:
+        items = list(belief)
+        if items and isinstance(items[0], (tuple, list)):
+            pairs = [(int(s), float(p)) for s, p in items]
+        else:
+            if len(items) != n:
+                raise ExportError(f"a dense belief needs {n} probabilities, got {len(items)}")
+            pairs = [(s, float(p)) for s, p in enumerate(items) if p]
+    for s, _ in pairs:
+        if not 0 <= s < n:
+            raise ExportError(f"belief state {s} outside the policy's {n} states")
+    return pairs
+
+
+class AlphaVectorPolicy:
+    """A set of alpha vectors over ``n_states`` flat states."""
+
+    def __init__(self, vectors: Sequence[AlphaVector], n_states: int, n_obs_values: int = 1,
+                 model: str | None = None) -> None:
+        if not vectors:
+            raise ExportError("an alpha-vector policy needs at least one vector")
+        for v in vectors:
+            if len(v.values) != n_states:
+                raise ExportError(f"an alpha vector has {len(v.values)} entries, expected {n_states}")
+            if not 0 <= v.obs_value < n_obs_values:
+                raise ExportError(f"obsValue {v.obs_value} outside 0..{n_obs_values - 1}")
+        self.vectors = tuple(vectors)
+        self.n_states = n_states
+        self.n_obs_values = n_obs_values
+        self.model = model
+
+    def __repr__(self) -> str:
+        return f"AlphaVectorPolicy({len(self.vectors)} vectors over {self.n_states} states)"
+
+    # -- queries ------------------------------------------------------------
+    def best(self, belief: FlatBelief, obs_value: int = 0) -> tuple[int, float]:
+        """(action index, value lower bound) of the best vector at ``belief``."""
+        pairs = _pairs(belief, self.n_states)
+        best_value = -math.inf
+        best_action = None
+        for v in self.vectors:
+            if v.obs_value != obs_value:
+                continue
+            values = v.values
+            x = sum(p * values[s] for s, p in pairs)
+            if x > best_value:
+                best_value, best_action = x, v.action
+        if best_action is None:
+            raise ExportError(f"the policy has no vector for obsValue {obs_value}")
+        return best_action, best_value
+
+    def action(self, belief: FlatBelief, obs_value: int = 0) -> int:
+        return self.best(belief, obs_value)[0]
+
+    def value(self, belief: FlatBelief, obs_value: int = 0) -> float:
+        return self.best(belief, obs_value)[1]
+
+    def __call__(self, belief: FlatBelief, steps_to_go: int = 0) -> int:
+        """The action at ``belief`` (the signature
+        :func:`~agr_plan.pomdp.evaluate.policy_value` expects)."""
+        return self.action(belief)
+
+    # -- files ----------------------------------------------------------------
+    @classmethod
+    def parse(cls, text: str, name: str = "<string>") -> "AlphaVectorPolicy":
+        """Parse the text of a SARSOP policy file."""
+        try:
+            root = ET.fromstring(text)
+        except ET.ParseError as e:
+            raise ExportError(f"{name}: not a SARSOP policy file (XML error: {e})") from None
+        if root.tag != "Policy":
+            raise ExportError(f"{name}: expected a <Policy> element, found <{root.tag}>")
+        av = root.find("AlphaVector")
+        if av is None:
+            raise ExportError(f"{name}: the policy has no <AlphaVector> element")
+        try:
+            n = int(av.get("vectorLength", ""))
+            k = int(av.get("numObsValue", "1"))
+            declared = int(av.get("numVectors", "-1"))
+        except ValueError:
+            raise ExportError(f"{name}: <AlphaVector> needs integer vectorLength/numObsValue/numVectors") from None
+        vectors = []
+        for el in av:
+            try:
+                action = int(el.get("action", ""))
+                obs_value = int(el.get("obsValue", ""))
+                if el.tag == "Vector":
+                    values = tuple(float(x) for x in (el.text or "").split())
+                elif el.tag == "SparseVector":
+                    dense = [0.0] * n
+                    for entry in el.findall("Entry"):
+                        i, x = (entry.text or "").split()
+                        dense[int(i)] = float(x)
+                    values = tuple(dense)
+                else:
+                    raise ExportError(f"{name}: unexpected <{el.tag}> in <AlphaVector>")
+            except (ValueError, IndexError):
+                raise ExportError(f"{name}: malformed <{el.tag}> (vector {len(vectors) + 1})") from None
+            if len(values) != n:
+                raise ExportError(f"{name}: vector {len(vectors) + 1} has {len(values)} entries, "
+                                  f"vectorLength is {n}")
+            vectors.append(AlphaVector(action, obs_value, values))
+        if declared >= 0 and declared != len(vectors):
+            raise ExportError(f"{name}: numVectors is {declared} but the file has {len(vectors)} vectors")
+        return cls(vectors, n, k, root.get("model"))
+
+    @classmethod
+    def read(cls, path: str | Path) -> "AlphaVectorPolicy":
+        """Read a SARSOP policy file (``out.policy``)."""
+        try:
+            text = Path(path).read_text(encoding="ISO-8859-1")
+        except OSError as e:
+            raise ExportError(f"cannot read the policy file {path}: {e.strerror}") from None
+        return cls.parse(text, str(path))
+
+
+class ModelPolicy:
+    """An :class:`AlphaVectorPolicy` of an export, applied to beliefs of the
+    AGR model it was exported from: ``action(belief, t)`` is the
+    ``ObserverAction.index`` to take at step ``t``.
+
+    ``index`` are the maps the writer returned; for a time-indexed export
+    the state keys are ``(t, goal, state)``, else ``(goal, state)``."""
+
+    def __init__(self, policy: AlphaVectorPolicy, index: IndexMaps, time_indexed: bool) -> None:
+        if policy.n_states != len(index.states):
+            raise ExportError(f"the policy has {policy.n_states} states, the export {len(index.states)}")
+        self.policy = policy
+        self.index = index
+        self.time_indexed = time_indexed
+        self._action_of = {i: key for key, i in index.actions.items()}
+
+    def flat_belief(self, belief: Belief, t: int = 0) -> list[tuple[int, float]]:
+        states = self.index.states
+        out = []
+        for g, s, p in belief.entries:
+            key = (t, g, s) if self.time_indexed else (g, s)
+            i = states.get(key)
+            if i is None:
+                raise ExportError(f"hypothesis {key} is not a state of the export"
+                                  + (" (past its horizon?)" if self.time_indexed else ""))
+            out.append((i, p))
+        return out
+
+    def action(self, belief: Belief, t: int = 0) -> int:
+        return self._action_of[self.policy.action(self.flat_belief(belief, t))]
+
+    def value(self, belief: Belief, t: int = 0) -> float:
+        """SARSOP's lower bound at ``belief`` (infinite-horizon for a
+        stationary export, the remaining ``H - t`` steps for a time-indexed one)."""
+        return self.policy.value(self.flat_belief(belief, t))

@@ -1,0 +1,147 @@
+"""Writer of the ``.pomdpx`` format (SARSOP's XML format; spec:
+``doc/POMDPX/PomdpxFileFormat-v1.0.pdf`` and ``pomdpx.xsd`` of SARSOP).
+
+The model is written flat, as in the ``.pomdp`` export: one state variable
+``state`` (``state_0`` before the step, ``state_1`` after, not fully
+observable), one observation variable ``obs``, one action variable
+``action`` and one reward variable ``reward``; every table is a ``TBL`` of
+explicit entries in index order::
+
+    <Entry><Instance>a s s'</Instance><ProbTable>p</ProbTable></Entry>
+
+The reward function has the parents ``action state_0 state_1`` when the
+reward of some transition depends on its next state (the AGR goal reward
+can: it is paid when the goal first holds), else ``action state_0`` -- the
+same model, and much faster for SARSOP to load than next-state wildcards,
+which its parser expands over every state.  Byte-identical across runs and
+hash seeds, like the ``.pomdp`` writer.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import IO, Iterator
+
+from agr_plan.errors import ExportError
+from agr_plan.pomdp.cassandra import check_names, format_number, wrap
+from agr_plan.pomdp.flat import FlatPomdp, IndexMaps
+
+STATE, STATE_PREV, STATE_NEXT = "state", "state_0", "state_1"
+OBS, ACTION, REWARD = "obs", "action", "reward"
+
+
+def _xml_text(s: str) -> str:
+    return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def pomdpx_lines(pomdp: FlatPomdp) -> Iterator[str]:
+    """The lines of the ``.pomdpx`` text of a checked model."""
+    S, A, O = pomdp.states, pomdp.actions, pomdp.observations
+    yield '<?xml version="1.0" encoding="ISO-8859-1"?>'
+    yield ('<pomdpx version="0.1" id="agr-plan" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+           'xsi:noNamespaceSchemaLocation="pomdpx.xsd">')
+    description = " | ".join(pomdp.comments) or "exported by agr-plan"
+    yield f"<Description>{_xml_text(description)}</Description>"
+    yield f"<Discount>{format_number(pomdp.discount)}</Discount>"
+    yield "<Variable>"
+    yield f'<StateVar vnamePrev="{STATE_PREV}" vnameCurr="{STATE_NEXT}" fullyObs="false">'
+    yield from _enum(S)
+    yield "</StateVar>"
+    yield f'<ObsVar vname="{OBS}">'
+    yield from _enum(O)
+    yield "</ObsVar>"
+    yield f'<ActionVar vname="{ACTION}">'
+    yield from _enum(A)
+    yield "</ActionVar>"
+    yield f'<RewardVar vname="{REWARD}"/>'
+    yield "</Variable>"
+    dense = ["0.0"] * len(S)
+    for s, p in pomdp.start:
+        dense[s] = format_number(p)
+    yield "<InitialStateBelief>"
+    yield f'<CondProb><Var>{STATE_PREV}</Var><Parent>null</Parent><Parameter type="TBL">'
+    yield "<Entry><Instance>-</Instance><ProbTable>"
+    yield from wrap(dense, "")
+    yield "</ProbTable></Entry>"
+    yield "</Parameter></CondProb>"
+    yield "</InitialStateBelief>"
+    yield "<StateTransitionFunction>"
+    yield (f'<CondProb><Var>{STATE_NEXT}</Var><Parent>{ACTION} {STATE_PREV}</Parent>'
+           '<Parameter type="TBL">')
+    for a, rows in enumerate(pomdp.transitions):
+        for s, row in enumerate(rows):
+            for s2, p, _ in row:
+                if p > 0.0:
+                    yield (f"<Entry><Instance>{A[a]} {S[s]} {S[s2]}</Instance>"
+                           f"<ProbTable>{format_number(p)}</ProbTable></Entry>")
+    yield "</Parameter></CondProb>"
+    yield "</StateTransitionFunction>"
+    yield "<ObsFunction>"
+    yield f'<CondProb><Var>{OBS}</Var><Parent>{ACTION} {STATE_NEXT}</Parent><Parameter type="TBL">'
+    for a, rows in enumerate(pomdp.emissions):
+        for s2, row in enumerate(rows):
+            for o, p in row:
+                if p > 0.0:
+                    yield (f"<Entry><Instance>{A[a]} {S[s2]} {O[o]}</Instance>"
+                           f"<ProbTable>{format_number(p)}</ProbTable></Entry>")
+    yield "</Parameter></CondProb>"
+    yield "</ObsFunction>"
+    yield "<RewardFunction>"
+    # parents (action, state_0) when no row's reward depends on the next
+    # state (SARSOP expands a "*" in a TBL instance over every value, which
+    # is slow on a flat model); else (action, state_0, state_1), explicit
+    by_next = any(len({r for _, p, r in row if p > 0.0}) > 1 for rows in pomdp.transitions for row in rows)
+    parents = f"{ACTION} {STATE_PREV} {STATE_NEXT}" if by_next else f"{ACTION} {STATE_PREV}"
+    yield f'<Func><Var>{REWARD}</Var><Parent>{parents}</Parent><Parameter type="TBL">'
+    any_reward = False
+    for a, rows in enumerate(pomdp.transitions):
+        for s, row in enumerate(rows):
+            if by_next:
+                entries = [(f"{A[a]} {S[s]} {S[s2]}", r) for s2, p, r in row if p > 0.0 and r != 0.0]
+            else:
+                r = next((r for _, p, r in row if p > 0.0), 0.0)
+                entries = [(f"{A[a]} {S[s]}", r)] if r != 0.0 else []
+            for instance, r in entries:
+                any_reward = True
+                yield f"<Entry><Instance>{instance}</Instance><ValueTable>{format_number(r)}</ValueTable></Entry>"
+    if not any_reward:  # a TBL needs an entry
+        yield f"<Entry><Instance>{' '.join(['*'] * len(parents.split()))}</Instance><ValueTable>0.0</ValueTable></Entry>"
+    yield "</Parameter></Func>"
+    yield "</RewardFunction>"
+    yield "</pomdpx>"
+
+
+def _enum(names: tuple[str, ...]) -> Iterator[str]:
+    lines = list(wrap(names, "<ValueEnum>"))
+    lines[-1] += "</ValueEnum>"
+    return iter(lines)
+
+
+def write_pomdpx(pomdp: FlatPomdp, out: str | Path | IO[str]) -> IndexMaps:
+    """Write ``pomdp`` as a ``.pomdpx`` file (a path or a text stream);
+    the same checks as :func:`~agr_plan.pomdp.cassandra.write_cassandra`.
+    Returns the index maps the file uses."""
+    pomdp.check()
+    check_names(pomdp)
+    if isinstance(out, (str, Path)):
+        try:
+            with open(out, "w", encoding="ISO-8859-1", newline="\n") as f:
+                _write(f, pomdp)
+        except OSError as e:
+            raise ExportError(f"cannot write {out}: {e.strerror}") from None
+        except UnicodeEncodeError:
+            raise ExportError(f"cannot write {out}: a comment is not ISO-8859-1 text") from None
+    else:
+        _write(out, pomdp)
+    return pomdp.index_maps()
+
+
+def _write(f: IO[str], pomdp: FlatPomdp) -> None:
+    chunk: list[str] = []
+    for line in pomdpx_lines(pomdp):
+        chunk.append(line)
+        if len(chunk) >= 4096:
+            f.write("\n".join(chunk) + "\n")
+            chunk.clear()
+    if chunk:
+        f.write("\n".join(chunk) + "\n")

@@ -1,0 +1,168 @@
+"""The .pomdp reader on hand-written files (every shortcut of the format) and
+the exact evaluator on the tiger problem, whose finite-horizon values are
+worked out by hand below."""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+
+from agr_plan.pomdp.cassandra import write_cassandra
+from agr_plan.pomdp.evaluate import optimal_value, policy_value
+from agr_plan.pomdp.reader import PomdpFileError, parse_pomdp, read_pomdp
+from tests.pomdp.pomdp_cases import TIGER, TIGER_EXPLICIT
+
+LISTEN, OPEN_LEFT, OPEN_RIGHT = 0, 1, 2
+LEFT, RIGHT = 0, 1
+
+
+def table(p):
+    """(transitions with rewards, emissions) as plain dicts for comparison."""
+    t = {(a, s, s2): (pytest.approx(q), pytest.approx(r))
+         for a, rows in enumerate(p.transitions) for s, row in enumerate(rows) for s2, q, r in row}
+    o = {(a, s2, z): pytest.approx(q)
+         for a, rows in enumerate(p.emissions) for s2, row in enumerate(rows) for z, q in row}
+    return t, o
+
+
+def test_tiger_shortcuts_read_as_their_definition():
+    p = parse_pomdp(TIGER, "tiger.pomdp")
+    assert p.states == ("tiger-left", "tiger-right")
+    assert p.actions == ("listen", "open-left", "open-right")
+    assert p.observations == ("hear-left", "hear-right")
+    assert p.discount == 0.95
+    assert p.start == ((0, 0.5), (1, 0.5))
+    # identity for listen, uniform reset after opening a door
+    assert p.transitions[LISTEN] == (((0, 1.0, -1.0),), ((1, 1.0, -1.0),))
+    for a in (OPEN_LEFT, OPEN_RIGHT):
+        for s in (LEFT, RIGHT):
+            assert [(s2, q) for s2, q, _ in p.transitions[a][s]] == [(0, 0.5), (1, 0.5)]
+    assert p.emissions[LISTEN] == (((0, 0.85), (1, 0.15)), ((0, 0.15), (1, 0.85)))
+    assert p.emissions[OPEN_LEFT] == p.emissions[OPEN_RIGHT] == (((0, 0.5), (1, 0.5)),) * 2
+    # the later, more specific reward line overrides the wildcard one
+    assert p.expected_rewards() == ((-1.0, -1.0), (-100.0, 10.0), (10.0, -100.0))
+
+
+def test_explicit_tiger_with_indices_rows_matrices_and_cost_is_the_same_model():
+    short, explicit = parse_pomdp(TIGER), parse_pomdp(TIGER_EXPLICIT)
+    assert explicit.observations == ("0", "1")
+    assert explicit.start == short.start
+    assert table(explicit) == table(short)
+    assert explicit.expected_rewards() == short.expected_rewards()
+
+
+def v1(p_left: float) -> float:
+    """Best one-step value of the tiger at P(tiger-left) = p_left."""
+    return max(-1.0, -100 * p_left + 10 * (1 - p_left), 10 * p_left - 100 * (1 - p_left))
+
+
+def test_tiger_values_for_one_two_and_three_steps_by_hand():
+    p = parse_pomdp(TIGER)
+    g = 0.95
+    # H = 1: listening (-1) beats opening at even odds (-45)
+    assert optimal_value(p, 1) == pytest.approx(-1.0)
+    assert v1(0.5) == -1.0
+    # H = 2: one observation never makes opening worth it (at 0.85: -6.5 < -1)
+    assert optimal_value(p, 2) == pytest.approx(-1 - g)
+    # H = 3: after hearing the same side twice (P = 0.745), open the other
+    # door: 0.85^2 * 10 - 0.15^2 * 100 = 4.975; mixed signals (P = 0.255)
+    # leave even odds, worth -1.  Listening twice first: -1 + g (-1 + g (...)).
+    v2_at_085 = -1 + g * (0.85 ** 2 * 10 - 0.15 ** 2 * 100 + 2 * 0.85 * 0.15 * v1(0.5))
+    assert optimal_value(p, 3) == pytest.approx(-1 + g * v2_at_085)
+    assert optimal_value(p, 3) == pytest.approx(2.3098)
+    for h in range(5):
+        assert optimal_value(p, h, prune=False) == pytest.approx(optimal_value(p, h))
+    # a fixed policy: always listen
+    assert policy_value(p, 3, lambda b, k: LISTEN) == pytest.approx(-1 - g - g * g)
+    # from a known state: open the other door at once
+    assert optimal_value(p, 1, start=((LEFT, 1.0),)) == pytest.approx(10.0)
+
+
+def test_written_back_and_read_again_it_is_the_same_model():
+    p = parse_pomdp(TIGER)
+    buf = io.StringIO()
+    maps = write_cassandra(p, buf)
+    assert maps.states == {"tiger-left": 0, "tiger-right": 1}
+    again = parse_pomdp(buf.getvalue())
+    assert (again.states, again.actions, again.observations) == (p.states, p.actions, p.observations)
+    assert again.transitions == p.transitions and again.emissions == p.emissions and again.start == p.start
+
+
+SMALL = """\
+discount: 0.9
+values: reward
+states: s0 s1 s2
+actions: a
+observations: o
+{start}
+T: a identity
+O: a : * : o 1.0
+"""
+
+
+@pytest.mark.parametrize("start, belief", [
+    ("", {0: 1 / 3, 1: 1 / 3, 2: 1 / 3}),
+    ("start: uniform", {0: 1 / 3, 1: 1 / 3, 2: 1 / 3}),
+    ("start: 0.2 0.3 0.5", {0: 0.2, 1: 0.3, 2: 0.5}),
+    ("start: 0 1 0", {1: 1.0}),
+    ("start: s1", {1: 1.0}),
+    ("start: 2", {2: 1.0}),
+    ("start include: s0 s2", {0: 0.5, 2: 0.5}),
+    ("start include: 0 1", {0: 0.5, 1: 0.5}),
+    ("start exclude: s1", {0: 0.5, 2: 0.5}),
+    ("start exclude: 0\n  2", {1: 1.0}),
+])
+def test_start_forms(start, belief):
+    p = parse_pomdp(SMALL.format(start=start))
+    assert dict(p.start) == pytest.approx(belief)
+
+
+def test_count_form_names_and_comments_anywhere():
+    text = "discount: 0.5 # half\nvalues: reward\nstates: 2\nactions: 1\nobservations: 1\n" \
+           "T: 0 : * : 1 1.0 # always to 1\nO: * : * : * 1.0\nR: 0 : 0 : * : * 4\n"
+    p = parse_pomdp(text)
+    assert p.states == ("0", "1") and p.actions == ("0",)
+    assert p.start == ((0, 0.5), (1, 0.5))
+    assert optimal_value(p, 2) == pytest.approx(0.5 * 4)
+
+
+def test_wildcard_entries_then_exceptions_last_wins():
+    text = SMALL.format(start="start: s0") + "T: a : * : * 0.0\nT: a : * : s2 1.0\nT: a : s2 : s0 1.0\n" \
+        "T: a : s2 : s2 0.0\nR: a : * : * : * 1\nR: a : s2 : s0 : o 7\n"
+    p = parse_pomdp(text)
+    assert [[(s2, q) for s2, q, _ in row] for row in p.transitions[0]] == [[(2, 1.0)], [(2, 1.0)], [(0, 1.0)]]
+    assert p.expected_rewards() == ((1.0, 1.0, 7.0),)
+
+
+@pytest.mark.parametrize("text, message, line", [
+    (SMALL.format(start="") + "T: a : s9 : s0 1.0\n", "unknown state 's9'", 9),
+    (SMALL.format(start="") + "T: a : s0 : s1 0.5\n", "sum to", None),
+    (SMALL.format(start="") + "T: b : s0 : s1 0.5\n", "unknown action 'b'", 9),
+    (SMALL.format(start="") + "T: 1 : s0 : s1 0.5\n", "action index 1 out of range", 9),
+    (SMALL.format(start="") + "O: a\n1.0 1.0\n", "unexpected end of file", None),
+    (SMALL.format(start="") + "discount: 0.5\n", "must come before", 9),
+    (SMALL.format(start="") + "X: a\n", "expected T:, O: or R:", 9),
+    (SMALL.format(start="start: 0.5 0.5 0.5"), "start belief", None),
+    ("discount: 0.9\nvalues: reward\nstates: s0\nactions: a\n", "no 'observations:' line", None),
+    ("discount: 0.9\nvalues: money\n", "expected reward or cost", 2),
+    ("discount: 0.9\nstates: 1st\n", "not a mnemonic", 2),
+])
+def test_errors_name_the_problem_and_the_line(text, message, line):
+    with pytest.raises(PomdpFileError) as e:
+        parse_pomdp(text, "bad.pomdp")
+    assert message in str(e.value)
+    assert str(e.value).startswith("bad.pomdp")
+    if line is not None:
+        assert e.value.location.line == line
+
+
+def test_unchecked_reading_keeps_a_broken_model(tmp_path):
+    path = tmp_path / "broken.pomdp"
+    path.write_text(SMALL.format(start="") + "T: a : s0 : s1 0.5\n")
+    with pytest.raises(PomdpFileError):
+        read_pomdp(path)
+    p = read_pomdp(path, check=False)
+    assert [s2 for s2, _, _ in p.transitions[0][0]] == [0, 1]
+    with pytest.raises(PomdpFileError, match="cannot read"):
+        read_pomdp(tmp_path / "missing.pomdp")
