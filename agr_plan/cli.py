@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Sequence
 
 from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
-from agr_plan.contingent.plantree import PlanNode, build_plan_tree
+from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats, peak_memory_mb
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.evaluate.report import returns_markdown

@@ -49,7 +49,7 @@ def corridor_files(n: int = 10) -> dict[str, str]:
   (:init (at p0)
     {adj}))
 """
-    observer = f"""; The observer of the corridor: a stateless bandit plus remote doors.
+    observer = """; The observer of the corridor: a stateless bandit plus remote doors.
 (define (domain corridor-observer)
   (:requirements :strips :typing :conditional-effects :contingent)
   (:types pos)

@@ -14,6 +14,18 @@ from typing import Union
 from agr_plan.errors import Location
 
 Term = str
+
+
+def is_subtype(types: dict[str, str], child: str, parent: str) -> bool:
+    """Whether type ``child`` is ``parent`` or below it in ``types``
+    (type -> parent, ``object`` at the root; cycles end the walk)."""
+    seen: set[str] = set()
+    while child not in seen:
+        if child == parent:
+            return True
+        seen.add(child)
+        child = types.get(child, "object")
+    return parent == "object"
 Params = tuple[tuple[str, str], ...]  # ((?var, type), ...)
 
 

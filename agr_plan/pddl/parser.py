@@ -24,6 +24,7 @@ from agr_plan.errors import Location, PddlSemanticError, PddlSyntaxError
 from agr_plan.pddl.ast import (
     TRUE, Action, And, Atom, Domain, Effect, Equals, Formula, ForallEffect,
     Literal, Not, Observe, Or, Params, Problem, Quantified, Reward, Sensor, When,
+    is_subtype,
 )
 from agr_plan.pddl.sexpr import Node, SList, Symbol, read_sexprs
 
@@ -165,13 +166,7 @@ class Vocabulary:
         self.strict_terms = True
 
     def is_subtype(self, child: str, parent: str) -> bool:
-        seen = set()
-        while child not in seen:
-            if child == parent:
-                return True
-            seen.add(child)
-            child = self.types.get(child, "object")
-        return parent == "object"
+        return is_subtype(self.types, child, parent)
 
     def check_type(self, name: str, loc: Location, of: str = "") -> None:
         if name not in self.types:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from agr_plan.pddl.ast import Action, Atom, Formula, Sensor
+from agr_plan.pddl.ast import Action, Atom, Formula, Sensor, is_subtype
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,10 +50,4 @@ class AgrProblem:
         return tuple(sorted(o for o, t in self.objects.items() if self.is_subtype(t, typ)))
 
     def is_subtype(self, child: str, parent: str) -> bool:
-        seen: set[str] = set()
-        while child not in seen:
-            if child == parent:
-                return True
-            seen.add(child)
-            child = self.types.get(child, "object")
-        return parent == "object"
+        return is_subtype(self.types, child, parent)

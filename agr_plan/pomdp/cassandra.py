@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import IO, Iterable, Iterator
 
 from agr_plan.errors import ExportError
-from agr_plan.pomdp.flat import FlatPomdp, IndexMaps, valid_name
+from agr_plan.pomdp.flat import FlatPomdp, IndexMaps, valid_name, write_lines
 
 #: words the format reserves; none may be used as a name
 RESERVED = frozenset({"discount", "values", "states", "actions", "observations", "T", "O", "R", "uniform",
@@ -132,23 +132,5 @@ def write_cassandra(pomdp: FlatPomdp, out: str | Path | IO[str]) -> IndexMaps:
     mnemonics.  Returns the index maps the file uses."""
     pomdp.check()
     check_names(pomdp)
-    if isinstance(out, (str, Path)):
-        try:
-            with open(out, "w", encoding="utf-8", newline="\n") as f:
-                _write(f, pomdp)
-        except OSError as e:
-            raise ExportError(f"cannot write {out}: {e.strerror}") from None
-    else:
-        _write(out, pomdp)
+    write_lines(cassandra_lines(pomdp), out, "utf-8")
     return pomdp.index_maps()
-
-
-def _write(f: IO[str], pomdp: FlatPomdp) -> None:
-    chunk: list[str] = []
-    for line in cassandra_lines(pomdp):
-        chunk.append(line)
-        if len(chunk) >= 4096:
-            f.write("\n".join(chunk) + "\n")
-            chunk.clear()
-    if chunk:
-        f.write("\n".join(chunk) + "\n")

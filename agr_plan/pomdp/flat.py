@@ -49,7 +49,8 @@ import math
 import re
 from collections import deque
 from dataclasses import dataclass
-from typing import Hashable
+from pathlib import Path
+from typing import IO, Hashable, Iterable
 
 from agr_plan.compile.model import AgrModel, Observation
 from agr_plan.errors import ExportError
@@ -400,3 +401,28 @@ def flatten(model: AgrModel, time_indexed: bool = False, max_states: int = MAX_S
         state_keys=tuple(keys), action_keys=tuple(a.index for a in actions), observation_keys=tuple(obs_keys),
         comments=tuple(comments), time_indexed=time_indexed, horizon=model.horizon,
         inapplicable_reward=penalty if used_penalty else None)
+
+
+def write_lines(lines: Iterable[str], out: str | Path | IO[str], encoding: str = "utf-8") -> None:
+    """Write ``lines`` (no newlines) to a path or a text stream, in chunks;
+    :class:`ExportError` when the file cannot be written or encoded."""
+    def emit(f: IO[str]) -> None:
+        chunk: list[str] = []
+        for line in lines:
+            chunk.append(line)
+            if len(chunk) >= 4096:
+                f.write("\n".join(chunk) + "\n")
+                chunk.clear()
+        if chunk:
+            f.write("\n".join(chunk) + "\n")
+
+    if not isinstance(out, (str, Path)):
+        emit(out)
+        return
+    try:
+        with open(out, "w", encoding=encoding, newline="\n") as f:
+            emit(f)
+    except OSError as e:
+        raise ExportError(f"cannot write {out}: {e.strerror}") from None
+    except UnicodeEncodeError:
+        raise ExportError(f"cannot write {out}: the text is not {encoding}") from None

@@ -22,9 +22,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import IO, Iterator
 
-from agr_plan.errors import ExportError
 from agr_plan.pomdp.cassandra import check_names, format_number, wrap
-from agr_plan.pomdp.flat import FlatPomdp, IndexMaps
+from agr_plan.pomdp.flat import FlatPomdp, IndexMaps, write_lines
 
 STATE, STATE_PREV, STATE_NEXT = "state", "state_0", "state_1"
 OBS, ACTION, REWARD = "obs", "action", "reward"
@@ -123,25 +122,5 @@ def write_pomdpx(pomdp: FlatPomdp, out: str | Path | IO[str]) -> IndexMaps:
     Returns the index maps the file uses."""
     pomdp.check()
     check_names(pomdp)
-    if isinstance(out, (str, Path)):
-        try:
-            with open(out, "w", encoding="ISO-8859-1", newline="\n") as f:
-                _write(f, pomdp)
-        except OSError as e:
-            raise ExportError(f"cannot write {out}: {e.strerror}") from None
-        except UnicodeEncodeError:
-            raise ExportError(f"cannot write {out}: a comment is not ISO-8859-1 text") from None
-    else:
-        _write(out, pomdp)
+    write_lines(pomdpx_lines(pomdp), out, "ISO-8859-1")
     return pomdp.index_maps()
-
-
-def _write(f: IO[str], pomdp: FlatPomdp) -> None:
-    chunk: list[str] = []
-    for line in pomdpx_lines(pomdp):
-        chunk.append(line)
-        if len(chunk) >= 4096:
-            f.write("\n".join(chunk) + "\n")
-            chunk.clear()
-    if chunk:
-        f.write("\n".join(chunk) + "\n")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import re
 from collections import defaultdict
-from typing import Callable, Iterator, Union
+from typing import Iterator, Union
 
 from agr_plan.errors import GroundingError
 from agr_plan.pddl import ast
