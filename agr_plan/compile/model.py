@@ -107,7 +107,10 @@ class Belief:
         return max(0.0, h / math.log(n_goals))
 
     @property
-    def own(self) -> int:
+    def some_state(self) -> int:
+        """The state of the first hypothesis.  All hypotheses of a belief
+        share the observer's own atoms (they are observed), so this state's
+        own part is the belief's."""
         return self.entries[0][1]
 
 
@@ -322,7 +325,7 @@ class AgrModel:
 
     def applicable(self, belief: Belief) -> tuple[ObserverAction, ...]:
         """Observer actions whose precondition (over its own atoms) holds."""
-        own = belief.own & self.own_mask
+        own = belief.some_state & self.own_mask
         return tuple(a for a in self.actions if a.operator.precondition.holds(own))
 
     def sensed_by_sensors(self, state: int) -> int:
