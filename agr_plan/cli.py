@@ -9,7 +9,8 @@ maps errors to exit codes (documented in the README):
 * 1 -- an internal error (a bug: please report it).
 
 Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
---goals goals.txt``), ``evaluate``, ``reproduce`` and ``generate``.
+--goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize`` and
+``generate``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -33,10 +35,11 @@ from agr_plan.generators.corridor import corridor_files
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
+from agr_plan.recognize import command as recognize_command
 from agr_plan.task.ground import ground
 from agr_plan.viz import FORMATS, render_text, write_tree
 
-SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce")
+SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
 
 
@@ -101,6 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--workers", type=int)
     r.add_argument("--out", default="docs", help="folder for reproduction.md and figures (default docs)")
+    recognize_command.add_parser(sub)
     g = sub.add_parser("generate", help="write a bundled domain at a chosen size")
     gsub = g.add_subparsers(dest="domain_kind", parser_class=_Parser, required=True)
     c = gsub.add_parser("corridor", help="the corridor domain with positions -N..N")
@@ -128,8 +132,14 @@ def _progress(stats: SearchStats) -> None:
           file=sys.stderr, flush=True)
 
 
+def _allow_depth(horizon: int) -> None:
+    """The search and its bounds recurse once or twice per time step."""
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 8 * horizon + 1000))
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     check_options(args.horizon, args.discount, args.target_model, args.beta)
+    _allow_depth(args.horizon)
     for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit),
                     ("--max-memory", args.max_memory)):
         if v is not None and v <= 0:
@@ -230,6 +240,7 @@ def _variants(text: str) -> tuple[str, ...]:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     check_options(args.horizon, args.discount, args.target_model, args.beta)
+    _allow_depth(args.horizon)
     if args.episodes < 2:
         raise OptionError(f"--episodes must be at least 2, got {args.episodes}")
     if args.workers is not None and args.workers < 1:
@@ -270,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             build_parser().print_help()
             return EXIT_INPUT
         commands = {"solve": cmd_solve, "generate": cmd_generate, "evaluate": cmd_evaluate,
-                    "reproduce": cmd_reproduce}
+                    "reproduce": cmd_reproduce, "recognize": recognize_command.run}
         return commands[args.command](args)
     except AgrError as e:
         print(f"agr-plan: error: {e}", file=sys.stderr)
@@ -280,6 +291,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except RecursionError:
         print("agr-plan: internal error: recursion too deep (horizon too large for this build)", file=sys.stderr)
+        return EXIT_INTERNAL
+    except Exception as e:  # a bug: one line, the traceback on request
+        if os.environ.get("AGR_PLAN_DEBUG"):
+            raise
+        print(f"agr-plan: internal error: {type(e).__name__}: {e} "
+              "(a bug; rerun with AGR_PLAN_DEBUG=1 for the traceback and please report it)", file=sys.stderr)
         return EXIT_INTERNAL
 
 

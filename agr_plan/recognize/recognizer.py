@@ -1,0 +1,82 @@
+"""Passive goal recognition as planning: the pipeline as named, timed stages.
+
+ground (compact task) → embed (the observation chain, :mod:`embed`) →
+plan (c(G, O) and c(G, ¬O) per goal, :mod:`planners`) → posterior
+(:mod:`posterior`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from agr_plan.recognize.embed import EmbeddedTask, embed_observations
+from agr_plan.recognize.loader import RecognitionProblem
+from agr_plan.recognize.posterior import Posterior, posterior
+from agr_plan.task.ground import ground
+from agr_plan.task.task import GroundTask
+
+
+@dataclass(frozen=True, slots=True)
+class GoalResult:
+    index: int  # position in the goals file (0-based)
+    goal: str
+    prior: float
+    cost_with: float
+    cost_without: float
+    likelihood: float
+    probability: float
+    expanded: int
+    seconds: float
+
+    @property
+    def cost(self) -> float:
+        """c(G): every plan embeds O or does not."""
+        return min(self.cost_with, self.cost_without)
+
+    def as_json(self) -> dict:
+        def num(x: float):
+            return x if x != float("inf") else None
+
+        return {"goal": self.goal, "probability": self.probability, "cost_with": num(self.cost_with),
+                "cost_without": num(self.cost_without), "cost": num(self.cost), "likelihood": self.likelihood,
+                "prior": self.prior, "index": self.index, "expanded": self.expanded, "seconds": self.seconds}
+
+
+@dataclass(frozen=True, slots=True)
+class Recognition:
+    method: str
+    beta: float
+    planner: str
+    goals: tuple[GoalResult, ...]  # in file order
+    posterior: Posterior
+    task: GroundTask
+    embedded: EmbeddedTask
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ranked(self) -> tuple[GoalResult, ...]:
+        return tuple(self.goals[k] for k in self.posterior.ranking)
+
+    @property
+    def top(self) -> tuple[int, ...]:
+        return self.posterior.top
+
+
+def recognize(rp: RecognitionProblem, planner, method: str = "rg2010", beta: float = 1.0,
+              task: GroundTask | None = None) -> Recognition:
+    """Rank the goals of ``rp`` given its observations."""
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    task = task if task is not None else ground(rp.problem)
+    t1 = time.perf_counter()
+    etask = embed_observations(task, rp.observations)
+    t2 = time.perf_counter()
+    names = [str(g) for g in rp.problem.goals]
+    costs = planner.costs(etask, task.goals, names)
+    t3 = time.perf_counter()
+    post = posterior([c.cost_with for c in costs], [c.cost_without for c in costs], rp.problem.prior, method, beta)
+    timings.update(ground=t1 - t0, embed=t2 - t1, plan=t3 - t2, posterior=time.perf_counter() - t3)
+    goals = tuple(GoalResult(k, names[k], rp.problem.prior[k], c.cost_with, c.cost_without, post.likelihood[k],
+                             post.probability[k], c.expanded, c.seconds) for k, c in enumerate(costs))
+    return Recognition(method, beta, planner.name, goals, post, task, etask, timings)

@@ -1,0 +1,115 @@
+"""Real goal-recognition benchmark problems (/work/shared/gr-datasets, read in
+place, never copied; skipped when absent): they load, every observation is
+a ground action of the task, and the true goal is among the top-ranked.
+
+Fast: easy-ipc-grid 5x5 problems at 30 % and 100 % with all their goals,
+and blocks-world problems ranked over the true goal and two other candidates
+(restricting the candidates rescales the posterior, so the true goal must be
+top-ranked there if it is top-ranked overall; the full runs are slow tests).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from agr_plan.errors import PddlSemanticError
+from agr_plan.pddl.problem import AgrProblem
+from agr_plan.recognize.dataset import discover, load_source
+from agr_plan.recognize.embed import embed_observations
+from agr_plan.recognize.loader import RecognitionProblem
+from agr_plan.recognize.planners import make_planner
+from agr_plan.recognize.recognizer import recognize
+from agr_plan.task.ground import ground
+
+DATA = Path("/work/shared/gr-datasets")
+
+
+def problem(domain: str, percent: int, name: str, tmp_path: Path):
+    path = DATA / domain / str(percent) / name
+    if not path.exists():
+        pytest.skip(f"benchmark file not present: {path}")
+    src = next(s for s in discover(path.parent) if s.path == path)
+    return load_source(src, tmp_path)
+
+
+def restricted(rp: RecognitionProblem, keep: list[int]) -> RecognitionProblem:
+    """The same problem with only the goals ``keep`` (the true goal first)."""
+    p = rp.problem
+    goals = tuple(p.goals[k] for k in keep)
+    fields = {f: getattr(p, f) for f in AgrProblem.__dataclass_fields__}
+    fields.update(goals=goals, prior=tuple(1 / len(goals) for _ in goals))
+    return RecognitionProblem(AgrProblem(**fields), rp.observations, 0)
+
+
+GRID = [(30, "easy-ipc-grid-aaai_p5-5-5_hyp-0_30_0.tar.bz2"), (30, "easy-ipc-grid-aaai_p5-5-5_hyp-2_30_0.tar.bz2"),
+        (100, "easy-ipc-grid-aaai_p5-5-5_hyp-0_full.tar.bz2"), (100, "easy-ipc-grid-aaai_p5-5-5_hyp-2_full.tar.bz2")]
+BLOCKS = [(30, "block-words-aaai_p01_hyp-0_30_0.tar.bz2"), (100, "block-words-aaai_p01_hyp-0_full.tar.bz2"),
+          (30, "block-words-aaai_p02_hyp-1_30_0.tar.bz2")]
+
+
+@pytest.mark.parametrize("percent,name", GRID)
+def test_grid_benchmarks_rank_the_true_goal_first(tmp_path, percent, name):
+    rp = problem("easy-ipc-grid", percent, name, tmp_path)
+    rec = recognize(rp, make_planner("builtin"))
+    assert rp.true_goal in rec.top
+    assert sum(g.probability for g in rec.goals) == pytest.approx(1.0)
+    rec09 = recognize(rp, make_planner("builtin"), "rg2009")
+    assert rp.true_goal in rec09.top
+
+
+@pytest.mark.parametrize("domain", ["blocks-world", "easy-ipc-grid", "logistics"])
+def test_benchmark_problems_load_and_every_observation_is_an_action(tmp_path, domain):
+    if not (DATA / domain).exists():
+        pytest.skip(f"benchmark domain not present: {DATA / domain}")
+    for percent in (30, 100):
+        sources = discover(DATA / domain / str(percent))[:2]
+        for i, src in enumerate(sources):
+            d = tmp_path / f"{percent}-{i}"
+            d.mkdir()
+            rp = load_source(src, d)
+            assert rp.true_goal is not None and len(rp.problem.goals) >= 2
+            et = embed_observations(ground(rp.problem), rp.observations)
+            assert et.unmatched == (), src.name
+            assert et.n_observations >= 1
+
+
+@pytest.mark.parametrize("domain", ["kitchen", "campus"])
+def test_invalid_benchmark_domains_give_an_error_inside_the_archive(tmp_path, domain):
+    # these domains define one action name several times (invalid PDDL): the frontend refuses,
+    # and the error names the file inside the archive
+    sources = discover(DATA / domain / "30")[:1] if (DATA / domain).exists() else []
+    if not sources:
+        pytest.skip(f"benchmark domain not present: {DATA / domain}")
+    with pytest.raises(PddlSemanticError, match="defined twice") as info:
+        load_source(sources[0], tmp_path)
+    assert str(info.value).startswith(f"{sources[0].path}/domain.pddl:")
+
+
+@pytest.mark.parametrize("percent,name", BLOCKS)
+def test_blocks_benchmarks_true_goal_among_three(tmp_path, percent, name):
+    rp = problem("blocks-world", percent, name, tmp_path)
+    others = [k for k in range(len(rp.problem.goals)) if k != rp.true_goal][:2]
+    rec = recognize(restricted(rp, [rp.true_goal, *others]), make_planner("builtin"))
+    assert 0 in rec.top
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("percent,name", BLOCKS)
+def test_blocks_benchmarks_full(tmp_path, percent, name):
+    rp = problem("blocks-world", percent, name, tmp_path)
+    rec = recognize(rp, make_planner("builtin"))
+    assert rp.true_goal in rec.top
+
+
+@pytest.mark.slow
+def test_benchmark_agreement_with_fast_downward(tmp_path):
+    if importlib.util.find_spec("up_fast_downward") is None:
+        pytest.skip("up-fast-downward is not installed")
+    rp = problem("easy-ipc-grid", 30, GRID[0][1], tmp_path)
+    a = recognize(rp, make_planner("builtin"))
+    b = recognize(rp, make_planner("fast-downward", jobs=2))
+    assert [(g.cost_with, g.cost_without) for g in a.goals] == [(g.cost_with, g.cost_without) for g in b.goals]
+

@@ -1,0 +1,183 @@
+"""``agr-plan recognize`` end to end: text and JSON output, option checks,
+one-line errors, and ``--dataset`` scoring (accuracy with ties split,
+spread, failures recorded) over directories and .tar.bz2 archives.
+
+Until ``cli.py`` registers the subcommand, the tests drive
+``command.add_parser`` / ``command.run`` through a parser built like the CLI's
+(raising instead of exiting; errors printed as one line)."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import tarfile
+
+import pytest
+
+from agr_plan.errors import AgrError, OptionError
+from agr_plan.recognize import command
+from agr_plan.recognize.dataset import ProgressBar, discover, run_dataset
+from agr_plan.recognize.planners import make_planner
+from tests.recognize.builders import blocks_instance, dijkstra_plan, grid_instance
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise OptionError(f"{self.prog}: {message}")
+
+
+def cli(argv: list[str]) -> int:
+    from agr_plan import cli as real
+    if "recognize" in getattr(real, "SUBCOMMANDS", ()):
+        return real.main(argv)
+    parser = _Parser(prog="agr-plan")
+    command.add_parser(parser.add_subparsers(dest="command", parser_class=_Parser))
+    try:
+        return command.run(parser.parse_args(argv))
+    except AgrError as e:
+        import sys
+        print(f"agr-plan: error: {e}", file=sys.stderr)
+        return e.exit_code
+
+
+@pytest.fixture
+def grid_case(tmp_path):
+    inst = grid_instance(tmp_path / "grid")
+    _, plan = dijkstra_plan(inst, inst.goals[1])
+    obs = inst.write_obs(plan)
+    (inst.dir / "real_hyp.dat").write_text("(AT C4-3)\n")
+    return inst, obs
+
+
+def base_argv(inst, obs):
+    return ["recognize", str(inst.domain), str(inst.template), "--goals", str(inst.hyps), "--obs", str(obs)]
+
+
+def test_text_output(grid_case, capsys):
+    inst, obs = grid_case
+    assert cli(base_argv(inst, obs) + ["--true-goal", str(inst.dir / "real_hyp.dat")]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert "5 goals" in lines[0] and "rg2010" in lines[0]
+    first = next(line for line in lines if line.strip().startswith("1 "))
+    assert first.rstrip().endswith("(at c4-3) *")
+    assert "true goal (*): rank 1, among the top-ranked" in out
+
+
+def test_json_output_is_a_ranked_list(grid_case, capsys):
+    inst, obs = grid_case
+    assert cli(base_argv(inst, obs) + ["--json", "--method", "rg2009"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert isinstance(out, list) and len(out) == 5
+    for d in out:
+        assert {"goal", "probability", "cost_with", "cost_without"} <= set(d)
+    assert out[0]["goal"] == "(at c4-3)"
+    assert sum(d["probability"] for d in out) == pytest.approx(1.0)
+    probs = [d["probability"] for d in out]
+    assert probs == sorted(probs, reverse=True)
+    assert out[0]["cost_with"] == 7
+    assert out[0]["cost_without"] is None or out[0]["cost_without"] >= 7  # null: infinite
+
+
+@pytest.mark.parametrize("extra,message", [
+    (["--beta", "-2"], "--beta"),
+    (["--max-nodes", "0"], "--max-nodes"),
+    (["--method", "bayes"], "invalid choice"),
+    (["--limit", "3"], "only apply with --dataset"),
+])
+def test_bad_options_are_one_line_errors(grid_case, capsys, extra, message):
+    inst, obs = grid_case
+    assert cli(base_argv(inst, obs) + extra) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_missing_inputs(capsys):
+    assert cli(["recognize", "domain.pddl"]) == 2
+    assert "--goals" in capsys.readouterr().err
+
+
+def test_bad_observation_is_a_one_line_error(grid_case, capsys):
+    inst, obs = grid_case
+    obs.write_text("(MOVE C0-0)\n")
+    assert cli(base_argv(inst, obs)) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"agr-plan: error: {obs}:1:1: wrong arity for action 'move'")
+    assert len(err.splitlines()) == 1
+
+
+def test_node_limit_exit_code(grid_case, capsys):
+    inst, obs = grid_case
+    assert cli(base_argv(inst, obs) + ["--max-nodes", "1"]) == 3
+    assert "node limit of 1 nodes" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- --dataset
+
+
+def write_problem(directory, inst, obs_actions, true_line):
+    inst.write_obs(obs_actions)
+    (directory / "real_hyp.dat").write_text(true_line + "\n")
+
+
+@pytest.fixture
+def dataset(tmp_path):
+    root = tmp_path / "data"
+    # 1: a directory, full optimal plan of a goal no other goal shadows: unique top
+    g = grid_instance(root / "grid" / "p1")
+    write_problem(g.dir, g, dijkstra_plan(g, g.goals[1])[1], "(AT C4-3)")
+    # 2: nothing observed: all five goals tie (counts 1/5)
+    g2 = grid_instance(root / "grid" / "p2")
+    write_problem(g2.dir, g2, [], "(AT C0-3)")
+    # 3: an archive (files inside a folder of the archive)
+    b = blocks_instance(tmp_path / "staging")
+    write_problem(b.dir, b, dijkstra_plan(b, b.goals[0])[1], "(ON A C),(ON C D)")
+    (root / "blocks").mkdir(parents=True)
+    with tarfile.open(root / "blocks" / "p3.tar.bz2", "w:bz2") as tar:
+        for name in ("domain.pddl", "template.pddl", "hyps.dat", "obs.dat", "real_hyp.dat"):
+            tar.add(b.dir / name, arcname=f"p3/{name}")
+    # 4: an archive with a bad observation: recorded as failed, the run goes on
+    (b.dir / "obs.dat").write_text("(PICK-UP Q)\n")
+    with tarfile.open(root / "blocks" / "p4.tar.bz2", "w:bz2") as tar:
+        for name in ("domain.pddl", "template.pddl", "hyps.dat", "obs.dat", "real_hyp.dat"):
+            tar.add(b.dir / name, arcname=name)
+    return root
+
+
+def test_dataset_scores(dataset):
+    sources = discover(dataset)
+    assert [s.name for s in sources] == ["blocks/p3.tar.bz2", "blocks/p4.tar.bz2", "grid/p1", "grid/p2"]
+    stream = io.StringIO()
+    result = run_dataset(sources, make_planner("builtin"), "rg2010", 1.0, ProgressBar(len(sources), stream))
+    by = {s.name: s for s in result.scores}
+    assert by["grid/p1"].hit == 1.0 and by["grid/p1"].spread == 1
+    assert by["grid/p2"].hit == pytest.approx(1 / 5) and by["grid/p2"].spread == 5 and by["grid/p2"].top_hit
+    assert by["blocks/p3.tar.bz2"].hit == 1.0
+    err = by["blocks/p4.tar.bz2"].error
+    assert err is not None and err.startswith(f"{dataset / 'blocks' / 'p4.tar.bz2'}/obs.dat:1:10: unknown object")
+    s = result.summary
+    assert (s.problems, s.solved, s.failed) == (4, 3, 1)
+    assert s.accuracy == pytest.approx((1 + 1 + 0.2) / 3)
+    assert s.top_hit_rate == 1.0
+    assert s.mean_spread == pytest.approx(7 / 3)
+    assert set(result.groups()) == {"blocks", "grid"}
+    assert "4/4" in stream.getvalue()
+
+
+def test_dataset_command(dataset, capsys):
+    assert cli(["recognize", "--dataset", str(dataset), "--json", "--no-progress"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["summary"]["problems"] == 4 and out["summary"]["failed"] == 1
+    assert len(out["problems"]) == 4
+    assert cli(["recognize", "--dataset", str(dataset), "--limit", "1"]) == 0
+    cap = capsys.readouterr()
+    assert "1 problems" in cap.out and "a tie of k goals counting 1/k" in cap.out
+    assert "1/1" in cap.err  # the progress bar
+
+
+def test_dataset_refuses_single_problem_inputs(dataset, grid_case, capsys):
+    inst, obs = grid_case
+    assert cli(["recognize", "--dataset", str(dataset), "--obs", str(obs)]) == 2
+    assert "--obs" in capsys.readouterr().err
+    assert cli(["recognize", "--dataset", str(dataset / "nothing")]) == 2
