@@ -1,4 +1,5 @@
-"""Small builders shared by the task / compile / contingent tests.
+"""Small builders shared by the tests (task, compile, contingent, pomdp, and
+the blocks world of the pddl and recognize tests).
 
 Everything here is plain construction (write files, load, ground, compile)
 plus a few independent hand-written utilities (BFS, PDDL fact scraping);
@@ -80,6 +81,30 @@ def map_generator():
     return mod
 
 
+# --------------------------------------------------------------------------- blocks world
+
+
+#: the four operators of the blocks world as the GR benchmarks write them; a
+#: domain text puts its header (requirements, types, predicates) before them
+#: and the domain's closing ``)`` after
+BLOCKS_ACTIONS = """  (:action pick-up
+    :parameters (?x - block)
+    :precondition (and (clear ?x) (ontable ?x) (handempty))
+    :effect (and (not (ontable ?x)) (not (clear ?x)) (not (handempty)) (holding ?x)))
+  (:action put-down
+    :parameters (?x - block)
+    :precondition (holding ?x)
+    :effect (and (not (holding ?x)) (clear ?x) (handempty) (ontable ?x)))
+  (:action stack
+    :parameters (?x ?y - block)
+    :precondition (and (holding ?x) (clear ?y) (not (= ?x ?y)))
+    :effect (and (not (holding ?x)) (not (clear ?y)) (clear ?x) (handempty) (on ?x ?y)))
+  (:action unstack
+    :parameters (?x ?y - block)
+    :precondition (and (on ?x ?y) (clear ?x) (handempty) (not (= ?x ?y)))
+    :effect (and (holding ?x) (clear ?y) (not (clear ?x)) (not (handempty)) (not (on ?x ?y))))"""
+
+
 # --------------------------------------------------------------------------- corridor facts
 
 
@@ -126,8 +151,14 @@ def true_atoms(task, state: int) -> set[str]:
 
 def bfs_distances(adj: dict, start) -> dict:
     """Unit-cost BFS distances from ``start`` over the adjacency dict."""
-    dist = {start: 0}
-    todo = deque([start])
+    return bfs_distances_from(adj, [start])
+
+
+def bfs_distances_from(adj: dict, starts: list) -> dict:
+    """Unit-cost BFS distances from the nearest of ``starts`` over the
+    adjacency dict."""
+    dist = {s: 0 for s in starts}
+    todo = deque(starts)
     while todo:
         x = todo.popleft()
         for y in adj.get(x, ()):

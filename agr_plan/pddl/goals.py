@@ -93,9 +93,11 @@ def _goal_atom(text: str, start: int, close: int, loc: Location, scope: Scope | 
     return atom
 
 
-def parse_goals(path: str | Path, scope: Scope) -> tuple[GoalHypothesis, ...]:
+def parse_goals(path: str | Path, scope: Scope, merge_duplicates: bool = False) -> tuple[GoalHypothesis, ...]:
     """Read goal hypotheses; refuses an empty file and duplicate goals (the
-    same set of atoms, in any order, on two lines)."""
+    same set of atoms, in any order, on two lines) -- or, with
+    ``merge_duplicates`` (benchmark ``hyps.dat`` files repeat lines), keeps
+    the first of each."""
     path = Path(path)
     goals: list[GoalHypothesis] = []
     seen: dict[frozenset[Atom], int] = {}
@@ -108,6 +110,8 @@ def parse_goals(path: str | Path, scope: Scope) -> tuple[GoalHypothesis, ...]:
             raise GoalsError("no atom on this line", Location(str(path), i, 1))
         key = frozenset(atoms)
         if key in seen:
+            if merge_duplicates:
+                continue
             raise GoalsError(f"duplicate goal: the same atoms as line {seen[key]}", atoms[0].loc)
         seen[key] = i
         goals.append(GoalHypothesis(tuple(atoms), i))

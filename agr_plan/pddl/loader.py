@@ -68,30 +68,47 @@ def _merge_vocabulary(target: Domain, observer: Domain, problems: list[Problem])
                 observer.predicate_locs[name])
         v.predicates.setdefault(name, sig)
         v.predicate_locs.setdefault(name, observer.predicate_locs[name])
+    # target file first (its constants, then its problem), then the observer's
+    v.constants = {}
+    v.objects = merge_objects(v.types, [constants_of(target)] + [objects_of(p) for p in problems[:1]]
+                              + [constants_of(observer)] + [objects_of(p) for p in problems[1:]])
+    return v
+
+
+#: one table for :func:`merge_objects`: (what its entries are, name -> type,
+#: their locations, the location of those without one)
+ObjectTable = tuple[str, dict[str, str], dict[str, Location], Location]
+
+
+def constants_of(domain: Domain) -> ObjectTable:
+    return ("constant", domain.constants, domain.constant_locs, domain.loc)
+
+
+def objects_of(problem: Problem) -> ObjectTable:
+    return ("object", problem.objects, problem.object_locs, problem.loc)
+
+
+def merge_objects(types: dict[str, str], tables: list[ObjectTable]) -> dict[str, str]:
+    """name -> type of every object and constant in ``tables``, read in order:
+    a name in several tables is one object, so its types must agree."""
     objects: dict[str, str] = {}
     where: dict[str, Location] = {}
-    # target file first (its constants, then its problem), then the observer's
-    sources = [(target.constants, target.constant_locs, target.loc)]
-    sources += [(p.objects, p.object_locs, p.loc) for p in problems[:1]]
-    sources += [(observer.constants, observer.constant_locs, observer.loc)]
-    sources += [(p.objects, p.object_locs, p.loc) for p in problems[1:]]
-    for table, locs, default in sources:
+    for what, table, locs, default in tables:
         for o, t in table.items():
             loc = locs.get(o, default)
-            if t not in v.types:
+            if t not in types:
                 raise PddlSemanticError(f"unknown type {t!r} of object {o!r}", loc)
             if o in objects and objects[o] != t:
-                what = "constant" if table is observer.constants else "object"
                 raise PddlSemanticError(
                     f"{what} {o!r} is a {t} here but a {objects[o]} at {where[o]}", loc)
             objects[o] = t
             where.setdefault(o, loc)
-    v.constants = {}
-    v.objects = objects
-    return v
+    return objects
 
 
-def _check_init(problem: Problem, scope: Scope) -> list[Atom]:
+def check_init(problem: Problem, scope: Scope) -> list[Atom]:
+    """The atoms of ``problem``'s ``:init``, each checked against the merged
+    vocabulary of ``scope``: known predicate, arity, objects and their types."""
     out = []
     for atom in problem.init:
         if atom.predicate not in scope.domain.predicates:
@@ -151,7 +168,7 @@ def load_agr_problem(
     problems = [tprob] + ([oprob] if oprob else [])
     vocab = _merge_vocabulary(tdom, odom, problems)
     scope = Scope(vocab, {})
-    init = _check_init(tprob, scope) + (_check_init(oprob, scope) if oprob else [])
+    init = check_init(tprob, scope) + (check_init(oprob, scope) if oprob else [])
     observer_goal = None
     numeric: dict[str, float] = {}
     if oprob is not None:
@@ -166,8 +183,7 @@ def load_agr_problem(
     prior = parse_prior(prior_path, len(goals)) if prior_path else tuple(1.0 / len(goals) for _ in goals)
     gr = goal_reward if goal_reward is not None else numeric.get("goal-reward", 0.0)
     observer_preds = frozenset(set(odom.predicates) - set(tdom.predicates))
-    uses_costs = ":action-costs" in tdom.requirements or any(
-        _has_cost(a.effects) for a in tdom.actions)
+    uses_costs = uses_action_costs(tdom)
     files = {"target": dpath, "observer": opath, "goals": gpath,
              "target-problem": tppath, "observer-problem": oppath}
     if prior_path:
@@ -180,6 +196,12 @@ def load_agr_problem(
         observer_goal_reward=numeric.get("observer-goal-reward", 0.0),
         target_uses_costs=uses_costs, files=files,
     )
+
+
+def uses_action_costs(domain: Domain) -> bool:
+    """Whether ``domain`` declares ``:action-costs`` or any of its actions has
+    a cost effect."""
+    return ":action-costs" in domain.requirements or any(_has_cost(a.effects) for a in domain.actions)
 
 
 def _has_cost(effects: tuple[Effect, ...]) -> bool:

@@ -122,17 +122,16 @@ class _Budget:
             raise ExportError(f"the exact evaluation exceeded its time limit after {self.nodes} beliefs")
 
 
-def optimal_value(pomdp: FlatPomdp, horizon: int, start: SparseBelief | None = None,
-                  time_limit: float | None = None, prune: bool = True) -> float:
-    """The optimal expected discounted ``horizon``-step return from the
-    start belief (or ``start``).  Raises :class:`ExportError` past
-    ``time_limit`` seconds."""
-    if horizon < 0:
-        raise ExportError(f"the horizon must be non-negative, got {horizon}")
-    f = _Flat(pomdp)
-    b0 = _start(pomdp, start)
-    U = mdp_bound(pomdp, horizon, b0) if prune else None
-    g = f.discount
+#: ``value(k, belief, key)``: the ``k``-step value of ``belief``; ``key`` is
+#: the belief rounded to ``DIGITS``, the memo key
+_Value = Callable[[int, SparseBelief, tuple], float]
+
+
+def _tree_value(horizon: int, b0: SparseBelief, time_limit: float | None,
+                backup: Callable[[int, SparseBelief, _Value], float]) -> float:
+    """``V_horizon(b0)`` on the belief tree: ``V_0 = 0`` and ``V_k(b) =
+    backup(k, b, value)``, computed once per ``(k, rounded belief)`` and
+    counted against ``time_limit``; ``backup`` recurses through ``value``."""
     memo: dict[tuple[int, tuple], float] = {}
     budget = _Budget(time_limit)
 
@@ -144,6 +143,25 @@ def optimal_value(pomdp: FlatPomdp, horizon: int, start: SparseBelief | None = N
         if v is not None:
             return v
         budget.tick()
+        v = memo[mk] = backup(k, b, value)
+        return v
+
+    return value(horizon, b0, tuple((s, round(p, DIGITS)) for s, p in b0))
+
+
+def optimal_value(pomdp: FlatPomdp, horizon: int, start: SparseBelief | None = None,
+                  time_limit: float | None = None, prune: bool = True) -> float:
+    """The optimal expected discounted ``horizon``-step return from the
+    start belief (or ``start``).  Raises :class:`ExportError` past
+    ``time_limit`` seconds."""
+    if horizon < 0:
+        raise ExportError(f"the horizon must be non-negative, got {horizon}")
+    f = _Flat(pomdp)
+    b0 = _start(pomdp, start)
+    U = mdp_bound(pomdp, horizon, b0) if prune else None
+    g = f.discount
+
+    def backup(k: int, b: SparseBelief, value: _Value) -> float:
         # one candidate per distinct successor distribution: the best reward
         groups: dict[tuple, tuple[float, int, list]] = {}
         for a in range(f.na):
@@ -168,10 +186,9 @@ def optimal_value(pomdp: FlatPomdp, horizon: int, start: SparseBelief | None = N
             q = r + g * sum(m * value(k - 1, nb, kb) for m, nb, kb in branches)
             if q > best:
                 best = q
-        memo[mk] = best
         return best
 
-    return value(horizon, b0, tuple((s, round(p, DIGITS)) for s, p in b0))
+    return _tree_value(horizon, b0, time_limit, backup)
 
 
 def policy_value(pomdp: FlatPomdp, horizon: int, policy: Callable[[SparseBelief, int], int],
@@ -183,22 +200,12 @@ def policy_value(pomdp: FlatPomdp, horizon: int, policy: Callable[[SparseBelief,
     f = _Flat(pomdp)
     b0 = _start(pomdp, start)
     g = f.discount
-    memo: dict[tuple[int, tuple], float] = {}
-    budget = _Budget(time_limit)
 
-    def value(k: int, b: SparseBelief, key: tuple) -> float:
-        if k == 0:
-            return 0.0
-        mk = (k, key)
-        v = memo.get(mk)
-        if v is not None:
-            return v
-        budget.tick()
+    def backup(k: int, b: SparseBelief, value: _Value) -> float:
         a = policy(b, k)
         if not 0 <= a < f.na:
             raise ExportError(f"the policy chose action {a}, not one of 0..{f.na - 1}")
         r, branches = f.step(b, a)
-        v = memo[mk] = r + g * sum(m * value(k - 1, nb, kb) for m, nb, kb in branches)
-        return v
+        return r + g * sum(m * value(k - 1, nb, kb) for m, nb, kb in branches)
 
-    return value(horizon, b0, tuple((s, round(p, DIGITS)) for s, p in b0))
+    return _tree_value(horizon, b0, time_limit, backup)

@@ -19,8 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from agr_plan.errors import GoalsError, Location, PddlSemanticError, PddlSyntaxError
-from agr_plan.pddl.ast import Atom, Domain, Effect, ForallEffect, Problem, Reward, When
+from agr_plan.pddl.ast import Domain, Problem
 from agr_plan.pddl.goals import parse_atom_list, parse_goals, parse_prior
+from agr_plan.pddl.loader import check_init, constants_of, merge_objects, objects_of, uses_action_costs
 from agr_plan.pddl.parser import Scope, Vocabulary, parse_pddl_file
 from agr_plan.pddl.problem import AgrProblem, GoalHypothesis
 from agr_plan.recognize.observations import ObservedAction, parse_observations
@@ -73,48 +74,9 @@ def _vocabulary(domain: Domain, problem: Problem) -> Vocabulary:
     v.types.update(domain.types)
     v.predicates.update(domain.predicates)
     v.predicate_locs.update(domain.predicate_locs)
-    objects: dict[str, str] = {}
-    where: dict[str, Location] = {}
-    for table, locs, default in ((domain.constants, domain.constant_locs, domain.loc),
-                                 (problem.objects, problem.object_locs, problem.loc)):
-        for o, t in table.items():
-            loc = locs.get(o, default)
-            if t not in v.types:
-                raise PddlSemanticError(f"unknown type {t!r} of object {o!r}", loc)
-            if o in objects and objects[o] != t:
-                raise PddlSemanticError(f"object {o!r} is a {t} here but a {objects[o]} at {where[o]}", loc)
-            objects[o] = t
-            where.setdefault(o, loc)
     v.constants = {}
-    v.objects = objects
+    v.objects = merge_objects(v.types, [constants_of(domain), objects_of(problem)])
     return v
-
-
-def _check_init(problem: Problem, v: Vocabulary) -> list[Atom]:
-    for atom in problem.init:
-        sig = v.predicates.get(atom.predicate)
-        if sig is None:
-            raise PddlSemanticError(f"unknown predicate {atom.predicate!r} in :init", atom.loc)
-        if len(sig) != len(atom.args):
-            raise PddlSemanticError(
-                f"wrong arity for predicate {atom.predicate!r} in :init: expected {len(sig)} argument(s), "
-                f"got {len(atom.args)}", atom.loc)
-        for arg, want in zip(atom.args, sig):
-            have = (v.objects or {}).get(arg)
-            if have is None:
-                raise PddlSemanticError(f"unknown object {arg!r} in :init", atom.loc)
-            if not v.is_subtype(have, want):
-                raise PddlSemanticError(f"type mismatch in {atom}: {arg!r} is a {have}, expected {want}", atom.loc)
-    return list(problem.init)
-
-
-def _has_cost(effects: tuple[Effect, ...]) -> bool:
-    for e in effects:
-        if isinstance(e, Reward) and e.cost:
-            return True
-        if isinstance(e, (When, ForallEffect)) and _has_cost(e.effects):
-            return True
-    return False
 
 
 def read_true_goal(path: str | Path, goals: tuple[GoalHypothesis, ...], scope: Scope) -> int:
@@ -153,8 +115,8 @@ def load_recognition_problem(
     domain, problem = _domain_and_problem(dpath, tpath)
     v = _vocabulary(domain, problem)
     scope = Scope(v, {})
-    init = _check_init(problem, v)
-    goals = parse_goals(goals_path, scope)
+    init = check_init(problem, scope)
+    goals = parse_goals(goals_path, scope, merge_duplicates=True)  # benchmark hyps.dat repeat lines
     prior = parse_prior(prior_path, len(goals)) if prior_path else tuple(1.0 / len(goals) for _ in goals)
     observations = parse_observations(obs_path, domain.actions, v)
     true_goal = read_true_goal(true_goal_path, goals, scope) if true_goal_path else None
@@ -162,7 +124,7 @@ def load_recognition_problem(
              "observations": str(obs_path)}
     if prior_path:
         files["prior"] = str(prior_path)
-    uses_costs = ":action-costs" in domain.requirements or any(_has_cost(a.effects) for a in domain.actions)
+    uses_costs = uses_action_costs(domain)
     agr = AgrProblem(
         types=dict(v.types), objects=dict(v.objects or {}), predicates=dict(v.predicates),
         observer_predicates=frozenset(), target_actions=domain.actions, observer_actions=(), sensors=(),

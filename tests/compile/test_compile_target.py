@@ -11,8 +11,8 @@ from collections import deque
 import pytest
 
 from agr_plan.compile import compile_agr
-from tests.helpers import (bfs_distances, compile_corridor, facts, goal_index, grid_files, load_files,
-                           map_generator, positions, state_of, true_atoms)
+from tests.helpers import (bfs_distances, bfs_distances_from, compile_corridor, facts, goal_index, grid_files,
+                           load_files, map_generator, positions, state_of, true_atoms)
 
 MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
@@ -232,15 +232,7 @@ def h_by_bfs(graph, goal_station, stations):
         for y in ys:
             rev.setdefault(y, []).append(x)
     goals = [x for x in graph if x[2] == goal_station and all(t in x[1] for t in stations if t != goal_station)]
-    dist = {x: 0 for x in goals}
-    todo = deque(goals)
-    while todo:
-        y = todo.popleft()
-        for x in rev.get(y, ()):
-            if x not in dist:
-                dist[x] = dist[y] + 1
-                todo.append(x)
-    return dist
+    return bfs_distances_from(rev, goals)
 
 
 def map_state(task, x):

@@ -12,6 +12,7 @@ import pytest
 from agr_plan.generators.corridor import corridor_files, position_name
 from agr_plan.pddl.ast import Atom
 from agr_plan.pddl.loader import load_agr_problem
+from tests.helpers import BLOCKS_ACTIONS
 
 ROOT = Path(__file__).resolve().parents[2]
 CORRIDOR = ROOT / "domains" / "corridor"
@@ -189,23 +190,7 @@ BLOCKS_DOMAIN = """;;; a 4-op blocks world, written the way the GR benchmarks ar
   (:types block)
   (:predicates (on ?x ?y - block) (ontable ?x - block) (clear ?x - block)
                (handempty) (holding ?x - block))
-  (:action pick-up
-    :parameters (?x - block)
-    :precondition (and (clear ?x) (ontable ?x) (handempty))
-    :effect (and (not (ontable ?x)) (not (clear ?x)) (not (handempty)) (holding ?x)))
-  (:action put-down
-    :parameters (?x - block)
-    :precondition (holding ?x)
-    :effect (and (not (holding ?x)) (clear ?x) (handempty) (ontable ?x)))
-  (:action stack
-    :parameters (?x ?y - block)
-    :precondition (and (holding ?x) (clear ?y) (not (= ?x ?y)))
-    :effect (and (not (holding ?x)) (not (clear ?y)) (clear ?x) (handempty) (on ?x ?y)))
-  (:action unstack
-    :parameters (?x ?y - block)
-    :precondition (and (on ?x ?y) (clear ?x) (handempty) (not (= ?x ?y)))
-    :effect (and (holding ?x) (clear ?y) (not (clear ?x)) (not (handempty)) (not (on ?x ?y)))))
-"""
+""" + BLOCKS_ACTIONS + ")\n"
 
 BLOCKS_TEMPLATE = """(define (problem blocks_words)
 \t(:domain blocks)

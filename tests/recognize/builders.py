@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from agr_plan.recognize.loader import load_recognition_problem
+from tests.helpers import BLOCKS_ACTIONS
 
 INF = math.inf
 
@@ -24,23 +25,7 @@ BLOCKS_DOMAIN = """(define (domain blocks)
   (:requirements :strips :typing :equality)
   (:types block)
   (:predicates (on ?x ?y - block) (ontable ?x - block) (clear ?x - block) (handempty) (holding ?x - block))
-  (:action pick-up
-    :parameters (?x - block)
-    :precondition (and (clear ?x) (ontable ?x) (handempty))
-    :effect (and (not (ontable ?x)) (not (clear ?x)) (not (handempty)) (holding ?x)))
-  (:action put-down
-    :parameters (?x - block)
-    :precondition (holding ?x)
-    :effect (and (not (holding ?x)) (clear ?x) (handempty) (ontable ?x)))
-  (:action stack
-    :parameters (?x ?y - block)
-    :precondition (and (holding ?x) (clear ?y) (not (= ?x ?y)))
-    :effect (and (not (holding ?x)) (not (clear ?y)) (clear ?x) (handempty) (on ?x ?y)))
-  (:action unstack
-    :parameters (?x ?y - block)
-    :precondition (and (on ?x ?y) (clear ?x) (handempty) (not (= ?x ?y)))
-    :effect (and (holding ?x) (clear ?y) (not (clear ?x)) (not (handempty)) (not (on ?x ?y)))))
-"""
+""" + BLOCKS_ACTIONS + ")\n"
 
 
 def blocks_template(blocks: list[str], towers: list[list[str]]) -> str:

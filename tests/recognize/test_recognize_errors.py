@@ -126,3 +126,21 @@ def test_bad_options(blocks_files):
         check_beta(float("nan"))
     with pytest.raises(OptionError, match="--max-nodes"):
         make_planner("builtin", max_nodes=0)
+
+
+def test_benchmark_hyps_with_repeated_lines_load_with_the_repeats_merged(tmp_path):
+    """284 of the public blocks-world archives repeat a hyps.dat line; the
+    benchmark must load unchanged (agr-plan solve, by contrast, refuses a
+    duplicate goal)."""
+    from agr_plan.pddl.goals import parse_goals
+    from agr_plan.errors import GoalsError
+    from agr_plan.pddl.parser import Scope, Vocabulary
+    v = Vocabulary()
+    v.predicates = {"on": ("object", "object"), "clear": ("object",)}
+    v.objects = {"a": "object", "b": "object"}
+    f = tmp_path / "hyps.dat"
+    f.write_text("(ON A B),(CLEAR A)\n(CLEAR B)\n(CLEAR A),(ON A B)\n")
+    goals = parse_goals(f, Scope(v, {}), merge_duplicates=True)
+    assert [g.line for g in goals] == [1, 2]
+    with pytest.raises(GoalsError, match="duplicate goal.*line 1"):
+        parse_goals(f, Scope(v, {}))
