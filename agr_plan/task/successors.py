@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections import defaultdict
 from typing import Sequence
 
-from agr_plan.task.task import Condition, Operator, bits
+from agr_plan.task.task import Condition, Operator
 
 
 class SuccessorGenerator:
@@ -29,6 +29,8 @@ class SuccessorGenerator:
             else:
                 free.append(i)
         self._by_atom = {b: tuple(v) for b, v in by_atom.items()}
+        #: the single (pos, neg) clause of each anchored operator
+        self._anchored = {i: self.preconditions[i].clauses[0] for v in by_atom.values() for i in v}
         self._free = tuple(free)
 
     @classmethod
@@ -40,9 +42,13 @@ class SuccessorGenerator:
         pres = self.preconditions
         out = [i for i in self._free if pres[i].holds(state)]
         get = self._by_atom.get
-        for b in bits(state):
-            for i in get(b, ()):
-                pos, neg = pres[i].clauses[0]
+        clauses = self._anchored
+        rest = state
+        while rest:
+            low = rest & -rest
+            rest ^= low
+            for i in get(low.bit_length() - 1, ()):
+                pos, neg = clauses[i]
                 if state & pos == pos and not state & neg:
                     out.append(i)
         out.sort()

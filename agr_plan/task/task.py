@@ -82,12 +82,25 @@ class Operator:
     rewards: tuple[RewardTerm, ...]
     cost: float
     observes: int
+    #: when every effect is unconditional: their (add, delete) masks, merged
+    _plain: tuple[int, int] | None = field(init=False, repr=False, compare=False, default=None)
+
+    def __post_init__(self) -> None:
+        if all(e.condition.is_true for e in self.effects):
+            add = delete = 0
+            for e in self.effects:
+                add |= e.add
+                delete |= e.delete
+            object.__setattr__(self, "_plain", (add, delete))
 
     def applicable(self, state: int) -> bool:
         return self.precondition.holds(state)
 
     def apply(self, state: int) -> int:
         """The successor of ``state`` (conditions read the old state)."""
+        plain = self._plain
+        if plain is not None:
+            return (state & ~plain[1]) | plain[0]
         add = delete = 0
         for e in self.effects:
             if e.condition.holds(state):
