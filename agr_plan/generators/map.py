@@ -19,18 +19,20 @@ drawing is lost, this one fits its text): 13 free cells, 4 task stations, one
 occluded work station one step from the observer's start::
 
         x=0 1 2 3 4
-    y=0   1 . T . 2        # wall       . free cell
-    y=1   . # # # .        T target start (c2_0)
-    y=2   3 . O . 4        O observer start (c2_2)
+    y=0   . . T . .        # wall       . free cell
+    y=1   1 # # # 2        T target start (c2_0)
+    y=2   . 3 O 4 .        O observer start (c2_2)
     y=3   # # W # #        W work station (c2_3)
-                           1..4 task stations s1..s4 (c0_0 c4_0 c0_2 c4_2)
+                           1..4 task stations s1..s4 (c0_1 c4_1 c1_2 c3_2)
 
 A 5x3 ring of 12 cells around a wall block, with the work station in a niche
-below the ring.  Cell ``cX_Y`` is column X, row Y; ``up`` is y-1.  From the
-work station the observer sees only its own cell and ``c2_2`` (the target
-crosses it only on the bottom edge); from a ring cell it sees its row and/or
-column of the ring.  Shortest target tours (moves before waiting for help):
-10 steps for goals s1, s2 (top corners), 12 for s3, s4.
+below the ring; s1, s2 are in the middle of the side edges, s3, s4 either
+side of the observer's start on the bottom edge.  Cell ``cX_Y`` is column X,
+row Y; ``up`` is y-1.  From the work station the observer sees only its own
+cell and ``c2_2`` (the target crosses it only on the bottom edge); from a
+ring cell it sees its row and/or column of the ring.  Shortest target tours
+(moves before waiting for help): 9 steps for goals s1, s2 (one way round the
+ring), 11 for s3, s4 (round to the far side station, two steps back).
 
 Line of sight (:func:`visibility`): cell ``o`` sees cell ``p`` iff the segment
 between their centres touches no wall cell (a wall is a closed unit square,
@@ -50,9 +52,9 @@ Cell = tuple[int, int]  # (x, y): column, row; row 0 is the top
 
 #: The bundled map; legend in the module docstring.
 PAPER_LAYOUT_TEXT = """\
-1.T.2
-.###.
-3.O.4
+..T..
+1###2
+.3O4.
 ##W##
 """
 

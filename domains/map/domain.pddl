@@ -1,8 +1,8 @@
 ; Map domain (Amato & Baisero, Active Goal Recognition), map paper:
 ; 5x4 grid, 13 free cells, 4 task stations.
-;   1.T.2
-;   .###.
-;   3.O.4
+;   ..T..
+;   1###2
+;   .3O4.
 ;   ##W##
 ; # wall, . free cell cX_Y (column X, row Y; up is y-1), T target start,
 ; O observer start, W work station, 1..4 task stations s1..s4.
@@ -37,7 +37,7 @@
     c0_0 c1_0 c2_0 c3_0 c4_0 c0_1 c4_1 c0_2 c1_2 c2_2 c3_2 c4_2 c2_3 - cell
     s1 s2 s3 s4 - station)
   (:init (at c2_0)
-    (station-at s1 c0_0) (station-at s2 c4_0) (station-at s3 c0_2) (station-at s4 c4_2)
+    (station-at s1 c0_1) (station-at s2 c4_1) (station-at s3 c1_2) (station-at s4 c3_2)
     (adj c0_0 c1_0) (adj c0_0 c0_1) (adj c1_0 c0_0) (adj c1_0 c2_0) (adj c2_0 c1_0)
     (adj c2_0 c3_0) (adj c3_0 c2_0) (adj c3_0 c4_0) (adj c4_0 c3_0) (adj c4_0 c4_1)
     (adj c0_1 c0_0) (adj c0_1 c0_2) (adj c4_1 c4_0) (adj c4_1 c4_2) (adj c0_2 c1_2)

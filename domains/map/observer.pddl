@@ -1,7 +1,7 @@
 ; The observer of map paper: walk the grid, work at a work station, help the target.
-;   1.T.2
-;   .###.
-;   3.O.4
+;   ..T..
+;   1###2
+;   .3O4.
 ;   ##W##
 ; # wall, . free cell cX_Y (column X, row Y; up is y-1), T target start,
 ; O observer start, W work station, 1..4 task stations s1..s4.

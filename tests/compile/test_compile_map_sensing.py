@@ -8,7 +8,7 @@ import pytest
 from agr_plan.compile import compile_agr
 from tests.helpers import action_by_name, facts, load_files, map_generator, state_of, true_atoms
 
-# By hand, on the drawing of the bundled map (1.T.2 / .###. / 3.O.4 / ##W##):
+# By hand, on the drawing of the bundled map (..T.. / 1###2 / .3O4. / ##W##):
 # a segment that touches a wall square is blocked.
 HAND_VISIBLE = {
     "c2_2": {"c0_2", "c1_2", "c2_2", "c3_2", "c4_2", "c2_3"},  # the bottom row and the niche

@@ -264,12 +264,16 @@ def test_map_h_star_is_bfs_over_tours(tmp_path):
                 want = dist.get(x, math.inf)
                 assert m.target.h(map_state(t, x), g) == want, (name, gname, x)
         if name == "paper":
-            # by hand on the drawing: s1 = c0_0 last, from c2_0: right to s2 (2),
-            # down to s4 (2), left to s3 (4), up to s1 (2), complete: 10 moves
-            # (+ 3 visits when visiting is an action) + 1
+            # by hand on the drawing (..T.. / 1###2 / .3O4. / ##W##): s1 = c0_1
+            # last, from c2_0 clockwise: right and down to s2 = c4_1 (3), down
+            # and left to s4 = c3_2 (2), left to s3 = c1_2 (2), left and up to
+            # s1 (2), complete: 9 moves (+ 3 visits when visiting is an
+            # action) + 1; s2 the mirror image.  s3 = c1_2 last: the same
+            # clockwise walk to s1 (9) and back right to s3 (2): 11 moves + 1;
+            # s4 the mirror image.
             x0 = (start, frozenset(), None)
             extra = 3 if "(:action visit" in files["domain.pddl"] else 0
-            want = [10 + 1 + extra, 10 + 1 + extra, 12 + 1 + extra, 12 + 1 + extra]
+            want = [9 + 1 + extra, 9 + 1 + extra, 11 + 1 + extra, 11 + 1 + extra]
             assert [h_by_bfs(graph, s, stations)[x0] for s in ("s1", "s2", "s3", "s4")] == want
             assert [m.target.h(t.init, g) for g in range(4)] == want
 

@@ -142,36 +142,40 @@ def _shortest_tour(task, goal) -> int:
 def test_shortest_target_tours(bundled):
     _, task = bundled
     # moves before waiting at the goal station (walking onto a station does its
-    # task), plus the final complete; by hand on the ring: s1/s2 10, s3/s4 12
-    assert [_shortest_tour(task, g) - 1 for g in task.goals] == [10, 10, 12, 12]
+    # task), plus the final complete.  By hand, numbering the ring clockwise
+    # from T = c2_0 (0): s2 = c4_1 is 3, s4 = c3_2 is 5, s3 = c1_2 is 7,
+    # s1 = c0_1 is 9 of 12.  s1: clockwise over s2, s4, s3, 9 moves (s2 the
+    # mirror image, anticlockwise); s3: clockwise to s1 (9) and 2 back, 11
+    # (s4 the mirror image); any other route turns back earlier and is longer.
+    assert [_shortest_tour(task, g) - 1 for g in task.goals] == [9, 9, 11, 11]
 
 
 def test_help_offers_only_at_the_goal_station_when_all_else_is_done(bundled):
     _, task = bundled
     state = task.init
-    # the target visits s1 (c0_0) then s3 (c0_2), walking the left side
+    # the target visits s1 (c0_1) then s3 (c1_2), walking the left side
     for op in ["(move c2_0 c1_0)", "(move c1_0 c0_0)", "(move c0_0 c0_1)",
-               "(move c0_1 c0_2)"]:
+               "(move c0_1 c0_2)", "(move c0_2 c1_2)"]:
         state, _ = _run(task, state, op)
-    # the observer walks to c0_2 and helps: the target is there but s2, s4 are not done
-    for op in ["(move-left)", "(move-left)"]:
-        state, _ = _run(task, state, op)
+    # the observer steps to c1_2 and helps: the target is there but s2, s4 are not done
+    state, _ = _run(task, state, "(move-left)")
+    assert _obs_at(task, state) == ["(obs-at c1_2)"]
     state, r = _run(task, state, "(help)")
-    assert r == -100 and "(offered c0_2)" not in task.state_atoms(state)
-    # the target visits s4 (c4_2) and waits at s2 (c4_0)
-    for op in ["(move c0_2 c1_2)", "(move c1_2 c2_2)", "(move c2_2 c3_2)", "(move c3_2 c4_2)",
-               "(move c4_2 c4_1)", "(move c4_1 c4_0)"]:
+    assert r == -100 and "(offered c1_2)" not in task.state_atoms(state)
+    # the target visits s4 (c3_2) and waits at s2 (c4_1)
+    for op in ["(move c1_2 c2_2)", "(move c2_2 c3_2)", "(move c3_2 c4_2)", "(move c4_2 c4_1)"]:
         state, _ = _run(task, state, op)
-    complete = next(o for o in task.target_operators if o.name == "(complete s2 c4_0)")
+    complete = next(o for o in task.target_operators if o.name == "(complete s2 c4_1)")
     assert not complete.applicable(state)  # waits for the observer
-    for op in ["(move-right)"] * 4 + ["(move-up)"]:
+    for op in ["(move-right)"] * 3:
         state, _ = _run(task, state, op)
-    state, r = _run(task, state, "(help)")  # observer at c4_1, target at c4_0: no offer
-    assert "(offered c4_0)" not in task.state_atoms(state)
+    assert _obs_at(task, state) == ["(obs-at c4_2)"]
+    state, r = _run(task, state, "(help)")  # observer at c4_2, target at c4_1: no offer
+    assert "(offered c4_1)" not in task.state_atoms(state)
     state, _ = _run(task, state, "(move-up)")
     state, r = _run(task, state, "(help)")
-    assert r == -100 and "(offered c4_0)" in task.state_atoms(state)
-    state, _ = _run(task, state, "(complete s2 c4_0)")
+    assert r == -100 and "(offered c4_1)" in task.state_atoms(state)
+    state, _ = _run(task, state, "(complete s2 c4_1)")
     assert task.goals[1].holds(state)
     assert not any(a.startswith("(at ") for a in task.state_atoms(state))
 

@@ -44,11 +44,15 @@ def test_text_prints_every_node_once(solved):
     assert len(printed) == len(set(printed)) == len(list(root.walk()))
 
 
-def test_shared_subtrees_are_one_node_and_referenced():
-    """On the map, different observation histories reach the same (t, belief)
-    (the target's tied routes meet again): one node, referenced in text."""
-    d = ROOT / "domains/map"
-    p = load_agr_problem(d / "domain.pddl", d / "observer.pddl", d / "goals.txt")
+def test_shared_subtrees_are_one_node_and_referenced(tmp_path):
+    """On a small generated map (4x4, 3 stations, seed 2), different
+    observation histories reach the same (t, belief) (the target's tied
+    routes meet again): one node, referenced in text.  (The AGR plan of the
+    bundled map has no shared node.)"""
+    from agr_plan.generators.map import map_files
+    for name, text in map_files(4, 4, 3, seed=2).items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    p = load_agr_problem(tmp_path / "domain.pddl", tmp_path / "observer.pddl", tmp_path / "goals.txt")
     model = compile_agr(p, "agr")
     search = AndOrSearch(model)
     search.solve()
