@@ -70,7 +70,10 @@ def _add_model(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="agr-plan", description="Active goal recognition as contingent planning.")
+    parser = _Parser(prog="agr-plan", description="Active goal recognition as contingent planning.",
+                     epilog="Without a subcommand, `agr-plan DOMAIN.pddl OBSERVER.pddl --goals GOALS.txt` "
+                            "runs `solve`; `agr-plan solve --help` lists its options.  Exit codes: 0 solved "
+                            "exactly, 2 bad input, 3 stopped by a budget, 1 internal error.")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     s = sub.add_parser("solve", help="compile and solve P_AGR (the default subcommand)")
     _add_input(s)

@@ -187,3 +187,21 @@ def test_memory_budget_stops_with_bounds(capsys):
     code, out = run_json(capsys, CORRIDOR + ["--max-memory", "1"])  # already above 1 MB
     assert code == 3 and out["stopped_by"] == "max-memory"
     assert out["lower"] <= exact["value"] + 1e-9 <= out["upper"] + 2e-9
+
+
+def test_plan_outputs_do_not_depend_on_the_hash_seed(tmp_path):
+    """Plan trees (text, JSON, DOT) are byte-identical under two hash seeds."""
+    import os
+    d = ROOT / "domains/map"
+    outs = []
+    for seed in ("0", "12345"):
+        files = [tmp_path / f"plan-{seed}.{ext}" for ext in ("txt", "json", "dot")]
+        argv = [sys.executable, "-m", "agr_plan.cli", str(d / "domain.pddl"), str(d / "observer.pddl"),
+                "--goals", str(d / "goals.txt")]
+        for f in files:
+            argv += ["--tree", str(f)]
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        proc = subprocess.run(argv, capture_output=True, text=True, timeout=300, env=env)
+        assert proc.returncode == 0, proc.stderr
+        outs.append([f.read_bytes() for f in files])
+    assert outs[0] == outs[1]
