@@ -212,14 +212,21 @@ class AgrModel:
             base |= task.observer_goal.support
         if observer_written & tm.mask:
             return tuple(full for _ in task.goals)
-        negatives = 0
+        # Read by every target operator whatever the goal: negative
+        # preconditions (dropping an atom could enable an operator) and effect
+        # conditions (an enabled operator would fire differently).  Positive
+        # preconditions of operators that never lead to g may be dropped: that
+        # only disables operators the target never uses for g.
+        always = 0
         for op in task.target_operators:
             for _, neg in op.precondition.clauses:
-                negatives |= neg
+                always |= neg
+            for e in op.effects:
+                always |= e.condition.support
         tm.h(task.init, 0)  # explore the target's space from its start
         keep = []
         for g, goal in enumerate(task.goals):
-            m = base | goal.support | negatives
+            m = base | goal.support | always
             for i in tm.chosen_operators(g):
                 m |= tm.relaxed[i].op.read
             keep.append(m)

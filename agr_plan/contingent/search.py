@@ -235,7 +235,7 @@ class AndOrSearch:
             acc_hi += o.probability * (o.reward + gamma * hi)
             if hi - lo > TOL * max(1.0, abs(hi)):
                 exact = False
-                if hi <= alpha and not self._exhausted:
+                if hi <= alpha + TOL * max(1.0, abs(alpha)) and not self._exhausted:
                     # proved: this action cannot beat the threshold
                     rest_lo = 0.0
                     for j in order[order.index(i) + 1:]:

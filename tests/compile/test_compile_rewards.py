@@ -120,3 +120,37 @@ def test_hidden_precondition_is_refused(tmp_path):
     p = load_files(tmp_path / "bad", {**FILES, "observer.pddl": worse})
     with pytest.raises(CompileError):
         compile_agr(p)
+
+
+RELEVANCE_DOMAIN = """(define (domain t)
+  (:requirements :strips :negative-preconditions :conditional-effects)
+  (:predicates (at-a) (at-b) (at-c) (blocked))
+  (:action move-ab :parameters () :precondition (at-a) :effect (and (not (at-a)) (at-b)))
+  (:action move-bc :parameters () :precondition (at-b) :effect (and (not (at-b)) (at-c)))
+  (:action jump :parameters () :precondition (at-a)
+     :effect (and (not (at-a)) (when (not (blocked)) (at-c))))
+  (:action unblock :parameters () :precondition (at-c) :effect (not (blocked))))
+(define (problem tp) (:domain t) (:init (at-a) (blocked)))
+"""
+RELEVANCE_OBSERVER = """(define (domain o)
+  (:requirements :strips)
+  (:functions (reward) (goal-reward))
+  (:action idle :parameters ()))
+(define (problem op) (:domain o) (:init (= (goal-reward) 200)) (:metric maximize (reward)))
+"""
+
+
+def test_abstraction_keeps_atoms_read_by_effect_conditions(tmp_path):
+    """`jump` is a dead end (blocked), so no plan for the goal uses it, but it
+    is applicable: dropping (blocked) from the hypothesis would let it reach
+    the goal in one step.  The true value: the goal first holds at step 2,
+    paid 200 * 0.95 (found by a reviewer; 200 before the fix)."""
+    from agr_plan.compile import compile_agr
+    from agr_plan.contingent.search import AndOrSearch
+    from agr_plan.pddl.loader import load_agr_problem
+    for name, text in (("domain.pddl", RELEVANCE_DOMAIN), ("observer.pddl", RELEVANCE_OBSERVER),
+                       ("goals.txt", "(at-c)\n")):
+        (tmp_path / name).write_text(text)
+    p = load_agr_problem(tmp_path / "domain.pddl", tmp_path / "observer.pddl", tmp_path / "goals.txt")
+    model = compile_agr(p, horizon=3)
+    assert AndOrSearch(model).solve().value == pytest.approx(200 * 0.95)
