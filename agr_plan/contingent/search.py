@@ -63,6 +63,9 @@ class SearchStats:
 
 @dataclass
 class _Entry:
+    """Bounds of one OR node: ``lo`` is earned by ``action`` (or, when it is
+    None at an expanded node, by the open-loop greedy continuation)."""
+
     lo: float
     hi: float
     action: int | None  # index of the best action found (None: none yet)
@@ -75,7 +78,11 @@ class _Entry:
 
 @dataclass
 class SearchResult:
-    value: float  # the lower bound: the value of the plan returned
+    """The root's bounds.  ``value == lower`` is what the returned plan
+    earns (exactly when ``exact``); ``memo`` maps (t, belief) to the
+    search's bounds and best action, for :func:`build_plan_tree`."""
+
+    value: float
     lower: float
     upper: float
     exact: bool
