@@ -230,7 +230,7 @@ class AndOrSearch:
         rest_hi = sum(ubs)
         acc_lo = acc_hi = 0.0
         exact = True
-        for i in order:
+        for k, i in enumerate(order):
             o = outs[i]
             rest_hi -= ubs[i]
             if threshold > NEG_INF:
@@ -245,7 +245,7 @@ class AndOrSearch:
                 if hi <= alpha + TOL * max(1.0, abs(alpha)) and not self._exhausted:
                     # proved: this action cannot beat the threshold
                     rest_lo = 0.0
-                    for j in order[order.index(i) + 1:]:
+                    for j in order[k + 1:]:
                         rest_lo += outs[j].probability * (outs[j].reward + gamma * self._lower_known(t + 1, outs[j].belief))
                     return acc_lo + rest_lo, acc_hi + rest_hi
         if exact:
