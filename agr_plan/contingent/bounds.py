@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+from typing import Callable
+
 from agr_plan.compile.model import AgrModel, Belief, ObserverAction
 
 
@@ -26,9 +28,15 @@ class FullyObservableBound:
     continuation ``C`` (same target move, same bonuses), so
     ``Q_FO(a) = r(s, a) + C`` for them; only the others are stored."""
 
-    def __init__(self, model: AgrModel) -> None:
+    def __init__(self, model: AgrModel, fallback: Callable[[int, int, int], float] | None = None,
+                 expired: Callable[[], bool] | None = None) -> None:
         self.model = model
         self._info: dict[tuple[int, int, int], tuple[float, float, dict[int, float]]] = {}
+        #: once ``expired()``, hypotheses not yet valued get ``fallback(t,
+        #: goal, state)`` (a cruder upper bound) instead of their exact value
+        self._fallback = fallback
+        self._expired = expired
+        self._cheap: dict[tuple[int, int, int], float] = {}
 
     def _node(self, t: int, state: int, goal: int) -> tuple[float, float, dict[int, float]]:
         key = (t, state, goal)
@@ -64,6 +72,12 @@ class FullyObservableBound:
     def value(self, t: int, state: int, goal: int) -> float:
         if t >= self.model.horizon:
             return 0.0
+        if self._expired is not None and (t, state, goal) not in self._info and self._expired():
+            key = (t, goal, state)
+            v = self._cheap.get(key)
+            if v is None:
+                v = self._cheap[key] = self._fallback(t, goal, state)
+            return v
         return self._node(t, state, goal)[0]
 
     def q_value(self, t: int, belief: Belief, action: ObserverAction) -> float:

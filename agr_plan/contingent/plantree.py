@@ -7,21 +7,20 @@ goal marginal and entropy), the chosen action and the node's value; its
 pairs are one node, so identical subtrees are shared.  ``walk()`` visits each
 node once, in a deterministic breadth-first order (the order of ``id``).
 
-Leaves: the horizon (``status == "horizon"``), or, after a budgeted search, a
-``"frontier"`` node (not expanded, or one where the greedy continuation was
-worth more than the partly searched actions); the executor follows the
-open-loop greedy policy from there, whose value the search used as the
-node's lower bound.
+Leaves: the horizon (``status == "horizon"``), or a ``"frontier"`` node
+(after a budgeted or anytime search: not expanded, or one where the
+solver's alpha-vector policy was worth more than the partly searched
+actions); the executor follows that policy from there, and it earns at
+least the node's lower bound.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Iterator
+from typing import Hashable, Iterator, Protocol
 
 from agr_plan.compile.model import AgrModel, Belief, Observation
-from agr_plan.contingent.search import AndOrSearch
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +47,8 @@ class PlanNode:
     status: str  # "exact", "bounded", "horizon", "frontier"
     children: tuple[PlanEdge, ...] = field(default=())
     belief: Belief | None = field(default=None, repr=False)
+    #: on the root: the policy the executor follows from frontier nodes
+    frontier: "FrontierPolicy | None" = field(default=None, repr=False)
 
     def walk(self) -> Iterator["PlanNode"]:
         """Every node reachable from here once, breadth first."""
@@ -68,80 +69,94 @@ class PlanNode:
         raise KeyError(observation)
 
 
-def build_plan_tree(search: AndOrSearch, max_nodes: int | None = None) -> PlanNode:
-    """Extract the plan (the best action at every reachable node) from a
-    finished search; ids are given in breadth-first order."""
-    model = search.model
-    ids: dict[tuple[int, Belief], int] = {}
-    order: list[tuple[int, Belief]] = []
-    root = (0, model.initial_belief())
-    ids[root] = 0
-    order.append(root)
-    edges: dict[tuple[int, Belief], list[tuple[Observation, float, float, tuple[int, Belief]]]] = {}
-    actions: dict[tuple[int, Belief], int | None] = {}
+class FrontierPolicy(Protocol):
+    """The policy a plan follows from its frontier nodes on (the solver's
+    alpha-vector policy, :class:`~agr_plan.contingent.lower.VectorPolicy`)."""
+
+    def action(self, t: int, belief: Belief) -> int: ...
+    def value(self, t: int, belief: Belief) -> float: ...
+
+
+@dataclass(frozen=True, slots=True)
+class PlanStep:
+    """What a solver says about one plan node: its action (None: a frontier
+    or horizon node), bounds, status and, for an action, its observation
+    branches ``(observation, probability, reward, child key)``."""
+
+    time: int
+    belief: Belief
+    action: int | None
+    lower: float
+    upper: float
+    status: str
+    children: tuple[tuple[Observation, float, float, Hashable], ...] = ()
+
+
+class PlanSource(Protocol):
+    """A finished solve, as the plan builder reads it."""
+
+    model: AgrModel
+    frontier: FrontierPolicy
+
+    def plan_root(self) -> Hashable: ...
+    def plan_step(self, key: Hashable, expand: bool) -> PlanStep: ...
+
+
+#: plan nodes extracted by default; the rest of the policy runs from frontier nodes
+MAX_PLAN_NODES = 5000
+
+
+def build_plan_tree(source: PlanSource, max_nodes: int | None = MAX_PLAN_NODES) -> PlanNode:
+    """Extract the plan a solver returns (the best action at every node it
+    reaches) as a DAG; ids are given in breadth-first order.  Past
+    ``max_nodes`` nodes, unexplored nodes become frontier nodes (the
+    executor continues with the solver's frontier policy there)."""
+    model = source.model
+    root_key = source.plan_root()
+    ids: dict[Hashable, int] = {root_key: 0}
+    order: list[Hashable] = [root_key]
+    steps: dict[Hashable, PlanStep] = {}
     i = 0
     while i < len(order):
         key = order[i]
         i += 1
-        t, b = key
-        entry = search.memo.get(key)
-        if t >= model.horizon or entry is None or entry.action is None or not entry.expanded:
-            actions[key] = None
-            continue
-        actions[key] = entry.action
-        outs = search.outcomes(b, model.actions[entry.action])
-        lst = []
-        for o in outs:
-            ck = (t + 1, o.belief)
+        step = source.plan_step(key, max_nodes is None or len(order) < max_nodes)
+        steps[key] = step
+        for _, _, _, ck in step.children:
             if ck not in ids:
                 ids[ck] = len(order)
                 order.append(ck)
-            lst.append((o.observation, o.probability, o.reward, ck))
-        edges[key] = lst
-    nodes: dict[tuple[int, Belief], PlanNode] = {}
+    nodes: dict[Hashable, PlanNode] = {}
+    n_goals = model.n_goals
     for key in reversed(order):
-        t, b = key
-        entry = search.memo.get(key)
-        a = actions[key]
-        if t >= model.horizon:
-            lo = hi = 0.0
-            status = "horizon"
-        elif a is None:
-            lo = entry.lo if entry is not None and entry.lo > -float("inf") else search.lower_bound(t, b)
-            hi = entry.hi if entry is not None else search.upper(t, b)
-            status = "frontier"
-        else:
-            lo, hi = entry.lo, entry.hi
-            status = "exact" if entry.exact else "bounded"
-        children = tuple(
-            PlanEdge(obs, model.observation_label(obs), p, r, nodes[ck])
-            for obs, p, r, ck in edges.get(key, ()))
+        st = steps[key]
+        b = st.belief
+        children = tuple(PlanEdge(obs, model.observation_label(obs), p, r, nodes[ck])
+                         for obs, p, r, ck in st.children)
         nodes[key] = PlanNode(
-            ids[key], t, b.goal_marginal(model.n_goals), b.entropy(model.n_goals), len(b.entries),
-            model.actions[a].name if a is not None else None, a, lo, lo, hi, status, children, b)
-    return nodes[root]
-
-
+            ids[key], st.time, b.goal_marginal(n_goals), b.entropy(n_goals), len(b.entries),
+            model.actions[st.action].name if st.action is not None else None, st.action,
+            st.lower, st.lower, st.upper, st.status, children, b,
+            source.frontier if key == root_key else None)
+    return nodes[root_key]
 class PlanExecutor:
     """Runs a plan tree online (the simulator's observer policy).
 
     ``action()`` gives the next action index and ``update(action,
-    observation)`` follows the matching branch, keeping the belief of the
-    node reached.  At a frontier node (a budgeted search) it switches to the
-    policy whose value the search used there: open-loop greedy -- the action
-    with the highest expected immediate reward under a mixture that is split
-    only by the observer's own atoms -- so it earns exactly the node's lower
-    bound.  ``belief`` is always the observer's true posterior."""
+    observation)`` follows the matching branch, keeping the exact posterior
+    ``belief``.  From a frontier node on (or after leaving the tree) it
+    follows the solver's frontier policy (``root.frontier``: the
+    alpha-vector policy), so it earns at least the nodes' lower bounds."""
 
-    def __init__(self, model: AgrModel, root: PlanNode) -> None:
+    def __init__(self, model: AgrModel, root: PlanNode, frontier: FrontierPolicy | None = None) -> None:
         self.model = model
         self.root = root
+        self.frontier = frontier if frontier is not None else root.frontier
         self.reset()
 
     def reset(self) -> None:
         self.node: PlanNode | None = self.root
         self._belief = self.root.belief if self.root.belief is not None else self.model.initial_belief()
-        self._mixture: Belief | None = None if self.root.action_index is not None else self._belief
         self.time = 0
 
     @property
@@ -152,32 +167,19 @@ class PlanExecutor:
         n = self.node
         if n is not None and n.action_index is not None:
             return n.action_index
-        m = self.model
-        b = self._mixture if self._mixture is not None else self._belief
-        acts = m.candidate_actions(b)
-        return max(acts, key=lambda a: (m.expected_reward(b, a), -a.index)).index
+        if self.frontier is None:
+            raise ValueError("this plan has frontier nodes but no frontier policy")
+        return self.frontier.action(self.time, self._belief)
 
     def update(self, action: int, observation: Observation) -> None:
         n = self.node
-        self.time += 1
         m = self.model
-        a = m.actions[action]
-        outs = {o.observation: o for o in m.outcomes(self._belief, a)}
+        outs = {o.observation: o for o in m.outcomes(self._belief, m.actions[action])}
         if observation not in outs:
             raise KeyError(f"observation impossible under the current belief: {observation}")
         self._belief = outs[observation].belief
-        if self._mixture is not None:
-            weights: dict[tuple[int, int], float] = {}
-            for o in m.outcomes(self._mixture, a):
-                if o.observation.own == observation.own:
-                    for g, st, p in o.belief.entries:
-                        weights[(g, st)] = weights.get((g, st), 0.0) + o.probability * p
-            self._mixture = Belief.from_weights(weights)
-            return
+        self.time += 1
         if n is not None and n.action_index == action and n.children:
             self.node = n.child_for(observation)
-            if self.node.action_index is None and self.node.status == "frontier":
-                self._mixture = self._belief
         else:
             self.node = None
-            self._mixture = self._belief

@@ -14,42 +14,33 @@ the exact values of its first branches plus the upper bounds of the rest
 cannot beat the threshold.  Results are memoised on (t, belief), so the plan
 is a DAG.
 
-Anytime: when the node budget or time limit runs out, unexpanded nodes take
-the bounds ``[LB, UB]`` (open-loop greedy value, fully observable value) and
-the root reports valid ``[lower, upper]`` bounds.
+Budgeted: when a budget runs out, unexpanded nodes take the bounds ``[LB,
+UB]`` -- the value of the alpha-vector policy of
+:mod:`~agr_plan.contingent.lower` (at first the own-task plan) and the fully
+observable value -- and the root reports valid ``[lower, upper]`` bounds; the
+plan follows the alpha-vector policy from its frontier nodes on, so it earns
+at least the lower bound.  The anytime search of
+:mod:`~agr_plan.contingent.trials` is the better tool when this one cannot
+finish; :mod:`~agr_plan.contingent.solver` chooses between them.
 """
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import Callable
 
 from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Outcome
-from agr_plan.contingent.bounds import FullyObservableBound, open_loop_greedy
+from agr_plan.contingent.bounds import FullyObservableBound
+from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb
+from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
+from agr_plan.contingent.sparse import SparseModel
+from agr_plan.contingent.upper import CrudeBound
 
 NEG_INF = -float("inf")
-
-
-def peak_memory_mb() -> float:
-    """Peak resident memory of this process in MiB (0 where unknown)."""
-    try:
-        import resource
-    except ImportError:  # not on this platform
-        return 0.0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
 TOL = 1e-9
 
-
-@dataclass(frozen=True, slots=True)
-class SearchLimits:
-    """Budgets; ``None`` means unlimited."""
-
-    max_nodes: int | None = None
-    time_limit: float | None = None
-    max_memory_mb: float | None = None  # peak resident memory of the process
+__all__ = ["AndOrSearch", "SearchLimits", "SearchResult", "SearchStats", "peak_memory_mb"]
 
 
 @dataclass
@@ -64,11 +55,11 @@ class SearchStats:
 @dataclass
 class _Entry:
     """Bounds of one OR node: ``lo`` is earned by ``action`` (or, when it is
-    None at an expanded node, by the open-loop greedy continuation)."""
+    None at an expanded node, by the frontier policy's continuation)."""
 
     lo: float
     hi: float
-    action: int | None  # index of the best action found (None: none yet)
+    action: int | None  # index of the best action found (None: the frontier policy)
     expanded: bool = False
 
     @property
@@ -94,15 +85,17 @@ class AndOrSearch:
     """Solve an :class:`AgrModel` from its initial belief."""
 
     def __init__(self, model: AgrModel, limits: SearchLimits = SearchLimits(),
-                 progress: Callable[[SearchStats], None] | None = None) -> None:
+                 progress: Callable[[SearchStats], None] | None = None, budget: Budget | None = None) -> None:
         self.model = model
-        self.limits = limits
+        self.budget = budget if budget is not None else Budget(limits)
+        self.limits = self.budget.limits
         self.progress = progress
-        self.ub = FullyObservableBound(model)
+        self.ub = FullyObservableBound(model, fallback=CrudeBound(model).value, expired=self.budget.soft_spent)
+        self.frontier = VectorPolicy(PointBasedLowerBound(SparseModel(model)))
         self.memo: dict[tuple[int, Belief], _Entry] = {}
         self._candidates: dict[Belief, tuple[ObserverAction, ...]] = {}
         self._outcomes: dict[tuple[Belief, int], tuple[Outcome, ...]] = {}
-        self._greedy: dict[tuple[int, Belief], float] = {}
+        self._lower: dict[tuple[int, Belief], float] = {}
         self.stats = SearchStats()
         self._start = 0.0
         self._exhausted = False
@@ -112,18 +105,12 @@ class AndOrSearch:
     def _budget_left(self) -> bool:
         if self._exhausted:
             return False
-        lim = self.limits
-        if lim.max_nodes is not None and self.stats.expanded >= lim.max_nodes:
-            self.stats.stopped_by = "max-nodes"
-        elif lim.time_limit is not None and time.perf_counter() - self._start >= lim.time_limit:
-            self.stats.stopped_by = "time-limit"
-        elif (lim.max_memory_mb is not None and self.stats.expanded % 64 == 0
-              and peak_memory_mb() >= lim.max_memory_mb):
-            self.stats.stopped_by = "max-memory"
-        else:
-            return True
-        self._exhausted = True
-        return False
+        self.budget.nodes = self.stats.expanded
+        if self.budget.spent():
+            self.stats.stopped_by = self.budget.stopped_by
+            self._exhausted = True
+            return False
+        return True
 
     def candidates(self, belief: Belief) -> tuple[ObserverAction, ...]:
         c = self._candidates.get(belief)
@@ -156,7 +143,8 @@ class AndOrSearch:
         lo, hi = self._or(0, root, NEG_INF)
         self.stats.seconds = time.perf_counter() - self._start
         exact = hi - lo <= TOL * max(1.0, abs(hi))
-        return SearchResult(lo, lo, hi, exact, self.stats, self.memo)
+        self.last_result = SearchResult(lo, lo, hi, exact, self.stats, self.memo)
+        return self.last_result
 
     def _or(self, t: int, b: Belief, alpha: float) -> tuple[float, float]:
         m = self.model
@@ -208,10 +196,10 @@ class AndOrSearch:
             if q_hi - q_lo > TOL * max(1.0, abs(q_hi)):
                 hi_other = max(hi_other, q_hi)
         hi = min(max(best_lo, hi_other), entry.hi)
-        if entry.lo > best_lo:  # an earlier pass proved more (with its action, or greedy)
+        if entry.lo > best_lo:  # an earlier pass proved more (with its action, or the frontier policy)
             best_lo, best_action = entry.lo, entry.action
         if self._exhausted and hi - best_lo > TOL * max(1.0, abs(hi)):
-            # the budget ran out below this node: the greedy continuation may
+            # the budget ran out below this node: the frontier policy may
             # be better than the partly searched actions; the plan then
             # follows it from here (a frontier node), so the value stays the
             # value of the plan returned
@@ -253,29 +241,34 @@ class AndOrSearch:
         return acc_lo, acc_hi
 
     def lower_bound(self, t: int, b: Belief) -> float:
-        """The value of the open-loop greedy policy from (t, b) -- the
-        policy the executor follows at a frontier node -- memoised.  Once the
-        time limit is overrun by 10 % (and half a second), the remaining
-        frontier nodes get the cruder bound of the worst possible rewards,
-        which every policy earns, so the search stops on time."""
+        """What the frontier policy (alpha vectors) earns from (t, b) at
+        least -- the policy the plan follows from a frontier node -- memoised."""
         key = (t, b)
-        v = self._greedy.get(key)
+        v = self._lower.get(key)
         if v is None:
-            lim = self.limits.time_limit
-            late = lim is not None and time.perf_counter() - self._start > 1.1 * lim + 0.5
-            v = self._worst_case(t) if late else open_loop_greedy(self.model, t, b)
-            self._greedy[key] = v
+            v = self._lower[key] = self.frontier.value(t, b)
         return v
 
-    def _worst_case(self, t: int) -> float:
-        """Σ_k γ^k · (worst action reward) + any negative goal rewards."""
+    # -- the plan (agr_plan.contingent.plantree.PlanSource) ----------------
+    def plan_root(self) -> tuple[int, Belief]:
+        return 0, self.model.initial_belief()
+
+    def plan_step(self, key: tuple[int, Belief], expand: bool = True):
+        """The memo's decision at (t, belief); the plan of an exact search
+        is the whole memo, so ``expand`` is not consulted."""
+        from agr_plan.contingent.plantree import PlanStep
+        t, b = key
         m = self.model
-        worst = min(sum(min(0.0, r.amount) for r in a.operator.rewards) + a.penalty for a in m.actions) \
-            if m.actions else 0.0
-        steps = m.horizon - t
-        g = m.discount
-        total = worst * (steps if g == 1.0 else (1 - g ** steps) / (1 - g))
-        return total + min(0.0, m.goal_reward) + min(0.0, m.observer_goal_reward)
+        if t >= m.horizon:
+            return PlanStep(t, b, None, 0.0, 0.0, "horizon")
+        entry = self.memo.get(key)
+        if entry is None or entry.action is None or not entry.expanded:
+            lo = entry.lo if entry is not None and entry.lo > NEG_INF else self.lower_bound(t, b)
+            hi = entry.hi if entry is not None else self.upper(t, b)
+            return PlanStep(t, b, None, lo, max(lo, hi), "frontier")
+        children = tuple((o.observation, o.probability, o.reward, (t + 1, o.belief))
+                         for o in self.outcomes(b, m.actions[entry.action]))
+        return PlanStep(t, b, entry.action, entry.lo, entry.hi, "exact" if entry.exact else "bounded", children)
 
     def _lower_known(self, t: int, b: Belief) -> float:
         if t >= self.model.horizon:

@@ -1,0 +1,118 @@
+"""Search budgets: node count, wall-clock time and peak memory.
+
+A :class:`Budget` is created when a solve starts and passed explicitly to
+every stage that can take long (the fully observable bound, the trivial
+policies, either search), so a run stops within its limits from the first
+second.  ``spent()`` is the one check: once a limit is hit it stays hit and
+``stopped_by`` names it.  ``soft_deadline`` is the point (a share of the time
+limit) where precomputations switch to their cheaper fallbacks so that the
+search and the plan extraction still fit in the limit.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+from agr_plan.errors import OptionError
+
+
+def peak_memory_mb() -> float:
+    """Peak resident memory of this process in MiB (0 where unknown)."""
+    try:
+        import resource
+    except ImportError:  # not on this platform
+        return 0.0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
+
+
+def machine_memory_mb() -> float | None:
+    """Physical memory of the machine in MiB, where the OS tells."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / (1024 * 1024)
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+#: share of the machine's memory a solve may use unless told otherwise
+DEFAULT_MEMORY_SHARE = 0.5
+
+
+def default_memory_limit_mb() -> float | None:
+    """The default ``max_memory_mb``: half of the machine's physical memory."""
+    total = machine_memory_mb()
+    return None if total is None else DEFAULT_MEMORY_SHARE * total
+
+
+@dataclass(frozen=True, slots=True)
+class SearchLimits:
+    """Budgets of one solve; ``None`` means unlimited, 0 stops at once
+    (the bounds of the root before any expansion).  ``gap`` is the
+    relative gap ``(upper - lower) / max(|lower|, |upper|)`` at which the
+    anytime search stops (certified: both bounds are valid)."""
+
+    max_nodes: int | None = None
+    time_limit: float | None = None
+    max_memory_mb: float | None = None  # peak resident memory of the process
+    gap: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("max_nodes", "time_limit", "max_memory_mb"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise OptionError(f"{name} must be a finite number >= 0, got {v!r}")
+        if self.max_nodes is not None and not isinstance(self.max_nodes, int):
+            raise OptionError(f"max_nodes must be an integer, got {self.max_nodes!r}")
+        g = self.gap
+        if g is not None and not (isinstance(g, (int, float)) and math.isfinite(g) and 0.0 < g < 1.0):
+            raise OptionError(f"gap must lie strictly between 0 and 1, got {g!r}")
+
+
+class Budget:
+    """The running account of one solve's :class:`SearchLimits`."""
+
+    #: share of the time limit after which precomputations use fallbacks
+    SOFT_SHARE = 0.25
+
+    def __init__(self, limits: SearchLimits = SearchLimits(), start: float | None = None) -> None:
+        self.limits = limits
+        self.start = time.perf_counter() if start is None else start
+        self.nodes = 0
+        self.stopped_by: str | None = None
+        self._checks = 0
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def spent(self) -> bool:
+        """True once any limit is reached (and from then on)."""
+        if self.stopped_by is not None:
+            return True
+        lim = self.limits
+        self._checks += 1
+        if lim.max_nodes is not None and self.nodes >= lim.max_nodes:
+            self.stopped_by = "max-nodes"
+        elif lim.time_limit is not None and self.elapsed() >= lim.time_limit:
+            self.stopped_by = "time-limit"
+        elif lim.max_memory_mb is not None and self._checks % 64 == 0 and peak_memory_mb() >= lim.max_memory_mb:
+            self.stopped_by = "max-memory"
+        return self.stopped_by is not None
+
+    def time_share_spent(self, share: float) -> bool:
+        """True when ``share`` of the time limit has passed (never without one)."""
+        lim = self.limits.time_limit
+        return lim is not None and self.elapsed() >= share * lim
+
+    def soft_spent(self) -> bool:
+        """Precomputations should switch to their cheap fallbacks now."""
+        return self.stopped_by is not None or self.time_share_spent(self.SOFT_SHARE)
+
+    def overrun(self) -> bool:
+        """Past the time limit by its tolerance (10 % + 0.5 s): even plan
+        extraction must stop adding detail."""
+        lim = self.limits.time_limit
+        return lim is not None and self.elapsed() > 1.1 * lim + 0.5

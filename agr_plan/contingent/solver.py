@@ -1,0 +1,163 @@
+"""Choosing and running a solver for P_AGR.
+
+Two searches share one budget (:class:`~agr_plan.contingent.budget.Budget`):
+
+* ``exact`` -- depth-first branch and bound (:mod:`~agr_plan.contingent.search`):
+  fastest when beliefs stay few (a deterministic target), exact when it
+  finishes; with a budget its frontier follows the alpha-vector policy.
+* ``anytime`` -- heuristic trials with certified bounds
+  (:mod:`~agr_plan.contingent.trials`): alpha vectors below, sawtooth above,
+  stopping at a relative ``gap``; the tool for stochastic targets and large
+  models.
+
+``auto`` (the default) runs the exact search on a slice of the budget --
+the whole budget when the target is deterministic -- and hands over to the
+anytime search when that slice runs out.  A run with no limit at all gets
+the default memory limit (:func:`~agr_plan.contingent.budget.default_memory_limit_mb`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Callable, Iterator
+
+from agr_plan.compile.model import AgrModel
+from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.plantree import PlanNode, build_plan_tree
+from agr_plan.contingent.search import AndOrSearch, SearchStats
+from agr_plan.contingent.trials import AnytimeSearch, AnytimeStats, relative_gap
+from agr_plan.errors import OptionError
+
+SOLVERS = ("auto", "exact", "anytime")
+#: without a time limit, ``auto`` gives the exact search this many expansions
+AUTO_EXACT_NODES = 20_000
+#: with a time limit, ``auto`` gives the exact search this share of it
+AUTO_EXACT_SHARE = 0.2
+
+
+@dataclass(frozen=True, slots=True)
+class Progress:
+    """What a progress callback receives about once a second."""
+
+    solver: str
+    seconds: float
+    nodes: int
+    lower: float | None
+    upper: float | None
+
+
+@dataclass
+class SolveResult:
+    """The outcome of :func:`solve_model`: certified ``[lower, upper]`` on
+    the optimal value, ``value == lower`` is what ``plan`` earns (exactly
+    when ``exact``), ``solver`` the search that produced it."""
+
+    value: float
+    lower: float
+    upper: float
+    exact: bool
+    solver: str
+    stopped_by: str | None
+    nodes: int
+    seconds: float
+    plan: PlanNode
+    stats: SearchStats | AnytimeStats
+    search: AndOrSearch | AnytimeSearch = dataclasses.field(repr=False)
+
+    @property
+    def gap(self) -> float:
+        return relative_gap(self.lower, self.upper)
+
+
+@contextmanager
+def recursion_depth(horizon: int) -> Iterator[None]:
+    """The searches recurse a few frames per step: raise the interpreter's
+    limit for the solve and restore it afterwards."""
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 8 * horizon + 1000))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
+
+
+def _deterministic_target(model: AgrModel) -> bool:
+    return model.target.model == "optimal"
+
+
+def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: str = "auto",
+                progress: Callable[[Progress], None] | None = None,
+                budget: Budget | None = None) -> SolveResult:
+    """Solve ``model`` from its initial belief within ``limits``.
+
+    ``budget``: an account already running (e.g. started before parsing,
+    so the limits count from the first second); otherwise one starts now."""
+    if solver not in SOLVERS:
+        raise OptionError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    if budget is None:
+        budget = Budget(limits)
+    limits = budget.limits
+    with recursion_depth(model.horizon):
+        if solver == "exact" or (solver == "auto" and _deterministic_target(model)):
+            return _exact(model, budget, progress)
+        if solver == "anytime":
+            return _anytime(model, budget, progress)
+        # auto with a stochastic target: a slice for the exact search first
+        slice_limits = dataclasses.replace(
+            limits,
+            max_nodes=min(limits.max_nodes or AUTO_EXACT_NODES, AUTO_EXACT_NODES),
+            time_limit=None if limits.time_limit is None else
+            max(0.0, AUTO_EXACT_SHARE * limits.time_limit - budget.elapsed()))
+        if limits.time_limit is not None:
+            slice_limits = dataclasses.replace(slice_limits, max_nodes=None)
+        trial = Budget(slice_limits)
+        result = _exact(model, trial, progress, extract=False)
+        if result.exact:
+            budget.nodes = trial.nodes
+            return _finish_exact(model, result.search, budget)
+        budget.nodes = 0
+        return _anytime(model, budget, progress)
+
+
+def _report(progress, solver: str, budget: Budget) -> Callable:
+    if progress is None:
+        return None
+
+    def exact_cb(stats: SearchStats) -> None:
+        progress(Progress(solver, budget.elapsed(), stats.expanded, None, None))
+
+    def anytime_cb(stats: AnytimeStats) -> None:
+        h = stats.history[-1] if stats.history else (0.0, None, None)
+        progress(Progress(solver, budget.elapsed(), stats.expanded, h[1], h[2]))
+
+    return exact_cb if solver == "exact" else anytime_cb
+
+
+def _exact(model: AgrModel, budget: Budget, progress, extract: bool = True) -> SolveResult:
+    search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget)
+    r = search.solve()
+    if not extract:
+        return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
+                           r.stats.expanded, budget.elapsed(), None, r.stats, search)
+    return _finish_exact(model, search, budget, r)
+
+
+def _finish_exact(model: AgrModel, search: AndOrSearch, budget: Budget, r=None) -> SolveResult:
+    if r is None:
+        r = search.last_result
+    plan = build_plan_tree(search)
+    return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
+                       r.stats.expanded, budget.elapsed(), plan, r.stats, search)
+
+
+def _anytime(model: AgrModel, budget: Budget, progress) -> SolveResult:
+    search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget))
+    r = search.solve()
+    plan = build_plan_tree(search)
+    stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None
+    return SolveResult(r.value, r.lower, r.upper, r.exact, "anytime", stopped,
+                       r.stats.expanded, budget.elapsed(), plan, r.stats, search)
+

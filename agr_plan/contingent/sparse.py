@@ -1,0 +1,275 @@
+"""P_AGR as sparse numpy transitions over numbered hypotheses.
+
+The anytime solver does its belief arithmetic on vectors: a belief is the
+sorted array of its hypotheses' ids and their probabilities.  This module
+numbers hypotheses ``(goal, state)`` globally in the order they are met and
+materialises, lazily and once per (hypothesis, action), the sparse row of
+:meth:`AgrModel.transitions` -- successor ids, probabilities, rewards and
+interned observation ids.  The AND branches of ``(belief, action)`` are then
+one ragged gather, a product and a group-by (``np.unique`` + ``bincount``),
+with exactly the semantics of :meth:`AgrModel.outcomes`.
+
+Per-step dense numbering for the bounds (``local``): alpha vectors and
+sawtooth points of step ``t`` live over the hypotheses step ``t`` has met.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Observation
+
+ROUND = 12  # digits of the canonical belief key, as Belief uses
+
+
+class _Grow:
+    """A growable 1-D numpy array with a fill value."""
+
+    __slots__ = ("a", "fill")
+
+    def __init__(self, dtype, fill) -> None:
+        self.fill = fill
+        self.a = np.full(64, fill, dtype=dtype)
+
+    def ensure(self, n: int) -> np.ndarray:
+        if n > len(self.a):
+            cap = len(self.a)
+            while cap < n:
+                cap *= 2
+            new = np.full(cap, self.fill, dtype=self.a.dtype)
+            new[:len(self.a)] = self.a
+            self.a = new
+        return self.a
+
+
+class _Rows:
+    """Sparse transition rows of one action: row ``i`` is
+    ``data[start[i] : start[i] + length[i]]``."""
+
+    __slots__ = ("start", "length", "succ", "prob", "reward", "obs", "n", "changes", "immediate")
+
+    def __init__(self) -> None:
+        self.start = _Grow(np.int64, -1)
+        self.length = _Grow(np.int64, 0)
+        self.changes = _Grow(np.int8, -1)     # does the action change the state? (-1 unknown)
+        self.immediate = _Grow(np.float64, np.nan)  # immediate reward r(h, a)
+        self.succ = _Grow(np.int64, 0)
+        self.prob = _Grow(np.float64, 0.0)
+        self.reward = _Grow(np.float64, 0.0)
+        self.obs = _Grow(np.int64, 0)
+        self.n = 0
+
+
+class Outcome:
+    """One observation branch: probability, expected reward, observation id,
+    the posterior's ids and probabilities, and its canonical key."""
+
+    __slots__ = ("probability", "reward", "obs", "ids", "probs", "key")
+
+    def __init__(self, probability: float, reward: float, obs: int, ids: np.ndarray, probs: np.ndarray) -> None:
+        self.probability = probability
+        self.reward = reward
+        self.obs = obs
+        self.ids = ids
+        self.probs = probs
+        self.key = ids.tobytes() + np.round(probs, ROUND).tobytes()
+
+
+class SparseModel:
+    """Numbered hypotheses and lazily built sparse transitions of a model."""
+
+    def __init__(self, model: AgrModel) -> None:
+        self.model = model
+        self.horizon = model.horizon
+        self.own_mask = model.task.observer_mask
+        self._ids: dict[tuple[int, int], int] = {}
+        self.hypotheses: list[tuple[int, int]] = []
+        self._goal = _Grow(np.int64, -1)
+        self.observations: list[Observation] = []
+        self._obs_ids: dict[Observation, int] = {}
+        self._rows = [_Rows() for _ in model.actions]
+        self._applicable: dict[int, tuple[ObserverAction, ...]] = {}
+        # per-step local numbering for the bounds
+        self._g2l = [_Grow(np.int64, -1) for _ in range(model.horizon + 1)]
+        self._l2g: list[list[int]] = [[] for _ in range(model.horizon + 1)]
+
+    # -- numbering ---------------------------------------------------------
+    @property
+    def size(self) -> int:
+        return len(self.hypotheses)
+
+    def id(self, goal: int, state: int) -> int:
+        key = (goal, state)
+        i = self._ids.get(key)
+        if i is None:
+            i = self._ids[key] = len(self.hypotheses)
+            self.hypotheses.append(key)
+            self._goal.ensure(i + 1)[i] = goal
+        return i
+
+    def observation_id(self, obs: Observation) -> int:
+        i = self._obs_ids.get(obs)
+        if i is None:
+            i = self._obs_ids[obs] = len(self.observations)
+            self.observations.append(obs)
+        return i
+
+    def vector(self, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
+        """(sorted ids, probabilities) of a belief."""
+        pairs = sorted((self.id(g, s), p) for g, s, p in belief.entries)
+        return (np.fromiter((i for i, _ in pairs), dtype=np.int64, count=len(pairs)),
+                np.fromiter((p for _, p in pairs), dtype=np.float64, count=len(pairs)))
+
+    def belief(self, ids: np.ndarray, probs: np.ndarray) -> Belief:
+        """The model's :class:`Belief` of a vector."""
+        hyps = self.hypotheses
+        return Belief.from_weights({hyps[i]: p for i, p in zip(ids.tolist(), probs.tolist())})
+
+    def key(self, ids: np.ndarray, probs: np.ndarray) -> bytes:
+        return ids.tobytes() + np.round(probs, ROUND).tobytes()
+
+    def goals(self, ids: np.ndarray) -> np.ndarray:
+        return self._goal.a[ids]
+
+    def own(self, ids: np.ndarray) -> int:
+        """The observer's own state of a belief (shared by its hypotheses)."""
+        return self.hypotheses[int(ids[0])][1] & self.own_mask
+
+    def local(self, t: int, ids: np.ndarray) -> np.ndarray:
+        """Step ``t``'s dense numbering of ``ids`` (new ids numbered now)."""
+        g2l = self._g2l[t].ensure(self.size)
+        loc = g2l[ids]
+        new = loc < 0
+        if new.any():
+            l2g = self._l2g[t]
+            fresh = ids[new]
+            fresh_unique = np.unique(fresh)  # ids are sorted within a belief anyway
+            g2l[fresh_unique] = np.arange(len(l2g), len(l2g) + len(fresh_unique))
+            l2g.extend(fresh_unique.tolist())
+            loc = g2l[ids]
+        return loc
+
+    def local_size(self, t: int) -> int:
+        return len(self._l2g[t])
+
+    def global_id(self, t: int, local: int) -> int:
+        return self._l2g[t][local]
+
+    # -- rows ----------------------------------------------------------------
+    def _fill(self, action: ObserverAction, ids: np.ndarray) -> _Rows:
+        rows = self._rows[action.index]
+        start = rows.start.ensure(self.size)
+        todo = ids[start[ids] < 0]
+        if len(todo):
+            m = self.model
+            for i in todo.tolist():
+                g, s = self.hypotheses[i]
+                trs = m.transitions(s, g, action)
+                k = len(trs)
+                n = rows.n
+                succ = rows.succ.ensure(n + k)
+                prob = rows.prob.ensure(n + k)
+                rew = rows.reward.ensure(n + k)
+                obs = rows.obs.ensure(n + k)
+                for j, tr in enumerate(trs):
+                    succ[n + j] = self.id(g, tr.state)
+                    prob[n + j] = tr.probability
+                    rew[n + j] = tr.reward
+                    obs[n + j] = self.observation_id(tr.observation)
+                start = rows.start.ensure(self.size)
+                start[i] = n
+                rows.length.ensure(self.size)[i] = k
+                rows.n = n + k
+        return rows
+
+    def _flags(self, action: ObserverAction, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(changes the state?, immediate reward) per hypothesis."""
+        rows = self._rows[action.index]
+        ch = rows.changes.ensure(self.size)
+        imm = rows.immediate.ensure(self.size)
+        todo = ids[ch[ids] < 0]
+        if len(todo):
+            m = self.model
+            apply = action.operator.apply
+            for i in todo.tolist():
+                s = self.hypotheses[i][1]
+                ch[i] = 1 if apply(s) != s else 0
+                imm[i] = m.reward_of(s, action)
+        return ch[ids], imm[ids]
+
+    def applicable(self, own: int) -> tuple[ObserverAction, ...]:
+        acts = self._applicable.get(own)
+        if acts is None:
+            acts = self._applicable[own] = tuple(
+                a for a in self.model.actions if a.operator.precondition.holds(own))
+        return acts
+
+    def candidate_actions(self, ids: np.ndarray, probs: np.ndarray) -> tuple[ObserverAction, ...]:
+        """As :meth:`AgrModel.candidate_actions`: applicable actions, of the
+        inert ones (changing no hypothesis) only the best per ``:observe``
+        mask (all of them lead to the same outcomes)."""
+        m = self.model
+        ub = m.variant == "ub"
+        best_inert: dict[int, tuple[float, ObserverAction]] = {}
+        active = []
+        for a in self.applicable(self.own(ids)):
+            ch, imm = self._flags(a, ids)
+            if ch.any():
+                active.append(a)
+                continue
+            key = 0 if ub else a.operator.observes
+            r = float(imm @ probs)
+            old = best_inert.get(key)
+            if old is None or r > old[0]:
+                best_inert[key] = (r, a)
+        return tuple(sorted(active + [a for _, a in best_inert.values()], key=lambda a: a.index))
+
+    def expected_reward(self, action: ObserverAction, ids: np.ndarray, probs: np.ndarray) -> float:
+        return float(self._flags(action, ids)[1] @ probs)
+
+    def outcomes(self, ids: np.ndarray, probs: np.ndarray, action: ObserverAction) -> list[Outcome]:
+        """The AND branches of (belief, action), in the order of their
+        observations (as :meth:`AgrModel.outcomes`)."""
+        rows = self._fill(action, ids)
+        st = rows.start.a[ids]
+        ln = rows.length.a[ids]
+        total = int(ln.sum())
+        ends = np.cumsum(ln)
+        gather = np.repeat(st - ends + ln, ln) + np.arange(total)
+        succ = rows.succ.a[gather]
+        w = np.repeat(probs, ln) * rows.prob.a[gather]
+        wr = w * rows.reward.a[gather]
+        obs = rows.obs.a[gather]
+        n = self.size
+        keys = obs * n + succ
+        uk, inv = np.unique(keys, return_inverse=True)
+        wk = np.bincount(inv, weights=w, minlength=len(uk))
+        rk = np.bincount(inv, weights=wr, minlength=len(uk))
+        ok = uk // n
+        sk = uk % n
+        cuts = np.flatnonzero(np.diff(ok)) + 1
+        bounds = np.concatenate(([0], cuts, [len(uk)]))
+        out = []
+        for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
+            seg_w = wk[a:b]
+            keep = seg_w > 0.0
+            if not keep.all():
+                seg_w = seg_w[keep]
+                if not len(seg_w):
+                    continue
+                ids_o = sk[a:b][keep]
+                r = float(rk[a:b][keep].sum())
+            else:
+                ids_o = sk[a:b]
+                r = float(rk[a:b].sum())
+            p = float(seg_w.sum())
+            out.append(Outcome(p, r / p, int(ok[a]), ids_o, seg_w / p))
+        observations = self.observations
+        out.sort(key=lambda o: observations[o.obs])
+        return out
+
+    def rows(self, action: ObserverAction, ids: np.ndarray):
+        """(starts, lengths, successors, probabilities, rewards, observation
+        ids) of the rows of ``ids`` (for vectorised alpha evaluation)."""
+        rows = self._fill(action, ids)
+        return rows.start.a, rows.length.a, rows.succ.a, rows.prob.a, rows.reward.a, rows.obs.a
