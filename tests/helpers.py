@@ -8,14 +8,13 @@ no expected value is computed by calling the code under test.
 
 from __future__ import annotations
 
-import importlib
 import re
 from collections import deque
 from pathlib import Path
 
-import pytest
 
 from agr_plan.compile import compile_agr
+from agr_plan.generators import map as map_module
 from agr_plan.generators.corridor import corridor_files, position_name
 from agr_plan.pddl.loader import load_agr_problem
 
@@ -55,30 +54,20 @@ def compile_corridor(directory: Path, n: int, **kw):
 
 
 def bundled_paths(name: str) -> tuple[Path, Path, Path]:
+    """The three input files of ``domains/<name>/`` (part of the repository:
+    a missing one is a failure, never a skip)."""
     d = DOMAINS / name
-    paths = tuple(d / f for f in FILE_NAMES)
-    missing = [str(p) for p in paths if not p.exists()]
-    if missing:
-        pytest.skip(f"bundled domain {name!r} not present: {', '.join(missing)}")
-    return paths  # type: ignore[return-value]
+    return tuple(d / f for f in FILE_NAMES)  # type: ignore[return-value]
 
 
 def load_bundled(name: str):
-    """The AGR problem of ``domains/<name>/`` (skips when it is absent)."""
+    """The AGR problem of ``domains/<name>/``."""
     return load_agr_problem(*bundled_paths(name))
 
 
 def map_generator():
-    """``agr_plan.generators.map`` if it exists and offers the documented
-    API, else skip the calling test."""
-    try:
-        mod = importlib.import_module("agr_plan.generators.map")
-    except ImportError as e:  # pragma: no cover - depends on the tree
-        pytest.skip(f"map generator not available: {e}")
-    for fn in ("map_files", "paper_map_files"):
-        if not hasattr(mod, fn):
-            pytest.skip(f"agr_plan.generators.map has no {fn}()")
-    return mod
+    """``agr_plan.generators.map`` (the project's own module: imported, never skipped)."""
+    return map_module
 
 
 # --------------------------------------------------------------------------- blocks world

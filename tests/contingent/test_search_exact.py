@@ -100,10 +100,7 @@ MAP_CASES = [((3, 3, 2, 0), 8, "optimal"), ((3, 3, 2, 0), 6, "boltzmann"), ((3, 
 @pytest.mark.parametrize("layout,horizon,target_model", MAP_CASES)
 def test_tiny_map_search_equals_brute_force(tmp_path, layout, horizon, target_model, variant):
     mod = map_generator()
-    try:
-        files = mod.map_files(*layout)
-    except ValueError as e:  # the generator may refuse a layout it cannot fill
-        pytest.skip(f"map_files{layout}: {e}")
+    files = mod.map_files(*layout)
     m = compile_agr(load_files(tmp_path, files), variant=variant, horizon=horizon, target_model=target_model)
     v = solve(m)
     assert v == pytest.approx(brute_force(m), abs=1e-6)

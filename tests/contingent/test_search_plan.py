@@ -11,9 +11,8 @@ import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
+from agr_plan.contingent import plantree
 from tests.helpers import compile_corridor, load_bundled, load_files
-
-plantree = pytest.importorskip("agr_plan.contingent.plantree")
 
 
 def executor_value(model, root) -> float:

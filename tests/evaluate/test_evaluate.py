@@ -71,7 +71,7 @@ def test_bit_identical_with_one_and_two_workers(tmp_path):
         (tmp_path / k).write_text(v)
     p = load_dir(tmp_path)
     task = ground(p)
-    cfg = dict(variants=("agr",), episodes=300, seed=11, target_model="boltzmann", beta=1.0, horizon=12)
+    cfg = dict(variants=("agr",), episodes=300, seed=11, target_model="boltzmann", beta=1.0, horizon=8)
     one = evaluate(p, task, EvalConfig(workers=1, **cfg))
     two = evaluate(p, task, EvalConfig(workers=2, **cfg))
     assert one.episodes["agr"] == two.episodes["agr"]
@@ -98,7 +98,6 @@ def test_mean_goal_entropy_is_non_increasing_and_converges_where_the_paper_says(
 
 
 def test_map_entropy_is_non_increasing():
-    pytest.importorskip("agr_plan.generators.map")
     p = load_dir(ROOT / "domains/map")
     res = evaluate(p, ground(p), EvalConfig(variants=("agr", "ub"), episodes=200, seed=3, workers=1))
     for v, eps in res.episodes.items():
