@@ -21,6 +21,11 @@ from agr_plan.pddl.loader import load_agr_problem
 REPO = Path(__file__).resolve().parent.parent
 DOMAINS = REPO / "domains"
 FILE_NAMES = ("domain.pddl", "observer.pddl", "goals.txt")
+#: the goal-recognition benchmarks (not part of the repository): ``shared/gr-datasets``
+#: beside the checkout or beside one of its parent folders (a git worktree); tests
+#: that read them skip when it is absent
+GR_DATASETS = next((d / "shared" / "gr-datasets" for d in REPO.parents
+                    if (d / "shared" / "gr-datasets").is_dir()), REPO.parent / "shared" / "gr-datasets")
 
 
 # --------------------------------------------------------------------------- files

@@ -16,16 +16,43 @@ from agr_plan.errors import Location
 Term = str
 
 
+def either_type(members) -> str:
+    """The canonical name of the union type ``(either t1 t2 ...)``: its
+    members sorted and deduplicated; a single member is just that type."""
+    ms = sorted(set(members))
+    return ms[0] if len(ms) == 1 else "(either " + " ".join(ms) + ")"
+
+
+def type_members(typ: str) -> tuple[str, ...]:
+    """The member types of ``typ``: those of an ``(either ...)``, else ``typ``."""
+    return tuple(typ[len("(either "):-1].split()) if typ.startswith("(either ") else (typ,)
+
+
 def is_subtype(types: dict[str, str], child: str, parent: str) -> bool:
     """Whether type ``child`` is ``parent`` or below it in ``types``
-    (type -> parent, ``object`` at the root; cycles end the walk)."""
+    (type -> parent, ``object`` at the root; cycles end the walk).
+
+    ``(either ...)`` types follow PDDL 1.2 as Fast Downward and VAL read
+    them: a *parameter* of type ``(either a b)`` ranges over the objects of
+    ``a`` and of ``b`` (``parent`` is a union: any member will do); an
+    object or type *declared* ``- (either a b)`` is an ``a`` and a ``b``
+    (``child``'s ancestry includes every member)."""
+    wanted = set(type_members(parent))
+    if "object" in wanted:
+        return True
+    stack = list(type_members(child))
     seen: set[str] = set()
-    while child not in seen:
-        if child == parent:
+    while stack:
+        t = stack.pop()
+        if t in wanted:
             return True
-        seen.add(child)
-        child = types.get(child, "object")
-    return parent == "object"
+        if t in seen or t == "object":
+            continue
+        seen.add(t)
+        stack.extend(type_members(types.get(t, "object")))
+    return False
+
+
 Params = tuple[tuple[str, str], ...]  # ((?var, type), ...)
 
 
@@ -168,3 +195,5 @@ class Problem:
     loc: Location = field(compare=False, hash=False, repr=False)
     object_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
     numeric_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
+    #: where each section (":domain", ":init", ":goal", ...) starts
+    section_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)

@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from agr_plan.errors import Location, PddlSemanticError, PddlSyntaxError
-from agr_plan.pddl.ast import Atom, Domain, Effect, ForallEffect, Problem, Reward, When
+from agr_plan.pddl.ast import Atom, Domain, Effect, ForallEffect, Problem, Reward, When, type_members
 from agr_plan.pddl.goals import parse_goals, parse_prior
 from agr_plan.pddl.parser import Scope, Vocabulary, parse_formula, parse_pddl_file
 from agr_plan.pddl.problem import AgrProblem
@@ -41,7 +41,41 @@ def _domain_and_problem(path: str, problem_path: str | None, role: str) -> tuple
         ppath = problem_path
     if len(problems) > 1:
         raise PddlSyntaxError(f"more than one {role} problem", problems[1].loc)
+    if problems:
+        check_domain_name(domains[0], problems[0])
     return domains[0], (problems[0] if problems else None), ppath
+
+
+def check_domain_name(domain: Domain, problem: Problem) -> None:
+    """A problem's ``(:domain NAME)`` must name the domain it is read with
+    (a mismatch is usually the wrong file); a problem without one is fine."""
+    if problem.domain_name and problem.domain_name != domain.name:
+        raise PddlSemanticError(
+            f"(:domain {problem.domain_name}) does not match the domain it is read with, "
+            f"(domain {domain.name}) at {domain.loc}; write (:domain {domain.name}) or pass the right file",
+            problem.section_locs.get(":domain", problem.loc))
+
+
+def check_target_costs(domain: Domain) -> None:
+    """Target actions may only have non-negative ``total-cost`` effects:
+    rewards are the observer's, and h* is a shortest path (negative costs
+    would make it meaningless)."""
+    def walk(effects: tuple[Effect, ...], action: str) -> None:
+        for e in effects:
+            if isinstance(e, Reward):
+                if not e.cost and e.amount:
+                    raise PddlSemanticError(
+                        f"target action {action!r} has a reward effect: rewards belong to observer actions "
+                        "(the target's only numeric effect is its cost, (increase (total-cost) N))", e.loc)
+                if e.cost < 0:
+                    raise PddlSemanticError(
+                        f"target action {action!r} has a negative cost ({e.cost:g}): the target's costs "
+                        "must be non-negative (its h* is a shortest path); write (increase (total-cost) N), N >= 0",
+                        e.loc)
+            elif isinstance(e, (When, ForallEffect)):
+                walk(e.effects, action)
+    for a in domain.actions:
+        walk(a.effects, a.name)
 
 
 def _merge_vocabulary(target: Domain, observer: Domain, problems: list[Problem]) -> Vocabulary:
@@ -96,8 +130,9 @@ def merge_objects(types: dict[str, str], tables: list[ObjectTable]) -> dict[str,
     for what, table, locs, default in tables:
         for o, t in table.items():
             loc = locs.get(o, default)
-            if t not in types:
-                raise PddlSemanticError(f"unknown type {t!r} of object {o!r}", loc)
+            unknown = [m for m in type_members(t) if m not in types]
+            if unknown:
+                raise PddlSemanticError(f"unknown type {unknown[0]!r} of object {o!r}", loc)
             if o in objects and objects[o] != t:
                 raise PddlSemanticError(
                     f"{what} {o!r} is a {t} here but a {objects[o]} at {where[o]}", loc)
@@ -155,6 +190,7 @@ def load_agr_problem(
         raise PddlSemanticError(
             f"(:sensor {tdom.sensors[0].name} ...) in the target's file: sensors belong in the observer's file",
             tdom.sensors[0].loc)
+    check_target_costs(tdom)
     for a in tdom.actions:
         if a.observes:
             raise PddlSemanticError(
@@ -195,6 +231,8 @@ def load_agr_problem(
         observer_goal=observer_goal, goals=goals, prior=prior, goal_reward=gr,
         observer_goal_reward=numeric.get("observer-goal-reward", 0.0),
         target_uses_costs=uses_costs, files=files,
+        locations={"target-domain": tdom.loc, "observer-domain": odom.loc,
+                   "target-init": tprob.section_locs.get(":init", tprob.loc)},
     )
 
 

@@ -3,12 +3,13 @@
 Supported (DESIGN §1): ``:strips :typing :negative-preconditions :equality
 :conditional-effects :quantified-preconditions :action-costs`` (and what they
 imply: ``:adl`` parts ``:disjunctive-preconditions``, ``:existential-`` and
-``:universal-preconditions``), numeric effects on ``(reward)`` and
-``(total-cost)``, and the AGR extensions ``:observe`` on actions (an atom, a
-conjunction, or ``forall``) and ``(:sensor ...)`` blocks (``:contingent`` is
-accepted as a requirement).  Anything else is refused with a
-:class:`~agr_plan.errors.PddlSemanticError` naming the file, line and
-construct.
+``:universal-preconditions``), ``(either t1 t2 ...)`` types, numeric effects
+on ``(reward)`` and ``(total-cost)`` (``:numeric-fluents`` and ``:fluents``
+are accepted as requirements meaning these functions), and the AGR
+extensions ``:observe`` on actions (an atom, a conjunction, or ``forall``)
+and ``(:sensor ...)`` blocks (``:contingent`` is accepted as a requirement).
+Anything else is refused with a :class:`~agr_plan.errors.PddlSemanticError`
+naming the file, line and construct, and what to write instead.
 
 Symbols inside action bodies are checked against the domain (predicates,
 arity, bound variables, constants, types); atoms over problem objects are
@@ -24,7 +25,7 @@ from agr_plan.errors import Location, PddlSemanticError, PddlSyntaxError
 from agr_plan.pddl.ast import (
     TRUE, Action, And, Atom, Domain, Effect, Equals, Formula, ForallEffect,
     Literal, Not, Observe, Or, Params, Problem, Quantified, Reward, Sensor, When,
-    is_subtype,
+    either_type, is_subtype, type_members,
 )
 from agr_plan.pddl.sexpr import Node, SList, Symbol, read_sexprs
 
@@ -33,11 +34,23 @@ SUPPORTED_REQUIREMENTS = frozenset({
     ":conditional-effects", ":quantified-preconditions",
     ":existential-preconditions", ":universal-preconditions",
     ":disjunctive-preconditions", ":action-costs", ":adl", ":contingent",
+    # the numeric fluents agr-plan supports: the objective functions below
+    ":numeric-fluents", ":fluents",
 })
+#: what to write instead of an unsupported requirement
+_REQUIREMENT_HINTS = {
+    ":durative-actions": "actions are instantaneous steps",
+    ":derived-predicates": "write the derived condition out in the preconditions",
+    ":object-fluents": "use predicates",
+}
 #: Numeric functions with a fixed meaning; the only numeric fluents supported.
 REWARD_FUNCTIONS = ("reward", "total-cost")
 CONSTANT_FUNCTIONS = ("goal-reward", "observer-goal-reward")
 SPECIAL_FUNCTIONS = REWARD_FUNCTIONS + CONSTANT_FUNCTIONS
+#: the largest magnitude of a number in PDDL: far beyond any meaningful reward
+#: or cost, small enough that H-step sums never overflow a double and keep
+#: ~4 significant digits below 1 (doubles carry ~16)
+MAX_NUMBER = 1e12
 
 
 def _loc(node: Node) -> Location:
@@ -64,7 +77,23 @@ def _number(node: Node, what: str) -> float:
         raise PddlSemanticError(f"expected a number for {what}, found {text!r}", node.loc) from None
     if not math.isfinite(value):
         raise PddlSemanticError(f"expected a finite number for {what}, found {text!r}", node.loc)
+    if abs(value) > MAX_NUMBER:
+        raise PddlSemanticError(
+            f"{text} is too large for {what}: amounts are limited to ±{MAX_NUMBER:g} (sums over the "
+            "horizon must stay finite and exact to the solver's tolerance)", node.loc)
     return value
+
+
+def _requirement(node: Node) -> str:
+    """A supported requirement keyword, else an error naming it and the
+    supported ones."""
+    req = _expect_symbol(node, "a requirement")
+    if req not in SUPPORTED_REQUIREMENTS:
+        hint = _REQUIREMENT_HINTS.get(req, "")
+        raise PddlSemanticError(
+            f"unsupported requirement {req}" + (f" ({hint})" if hint else "")
+            + "; remove it -- agr-plan reads " + " ".join(sorted(SUPPORTED_REQUIREMENTS)), node.loc)
+    return req
 
 
 def _section_head(sec: SList, what: str) -> str:
@@ -93,10 +122,17 @@ def _item_name(lst: SList, kind: str) -> str:
     return _expect_symbol(node, f"the {kind[1:]} name")
 
 
+def _either(node: SList, what: str) -> str:
+    """The canonical name of ``(either t1 t2 ...)`` (see :func:`either_type`)."""
+    if node.head() != "either" or len(node) < 2 or not all(isinstance(x, Symbol) for x in node.items[1:]):
+        raise PddlSyntaxError(f"expected a type name or (either TYPE ...) after '-' in the {what} list", node.loc)
+    return either_type(x.text for x in node.items[1:])  # type: ignore[union-attr]
+
+
 def parse_typed_list(items: tuple[Node, ...], what: str) -> list[tuple[str, str, Location, Location]]:
     """``a b - t c`` → [(a, t), (b, t), (c, object)], each with the location
     of the name and of its type (the name's own for an implicit ``object``);
-    ``either`` is refused."""
+    a type may be ``(either t1 t2 ...)`` (canonical name from :func:`either_type`)."""
     out: list[tuple[str, str, Location, Location]] = []
     pending: list[Symbol] = []
     i = 0
@@ -106,12 +142,10 @@ def parse_typed_list(items: tuple[Node, ...], what: str) -> list[tuple[str, str,
             if i + 1 >= len(items):
                 raise PddlSyntaxError(f"'-' without a type in the {what} list", item.loc)
             typ = items[i + 1]
-            if isinstance(typ, SList):
-                raise PddlSemanticError(
-                    "unsupported construct '(either ...)' types", typ.loc)
+            name = _either(typ, what) if isinstance(typ, SList) else typ.text
             if not pending:
-                raise PddlSyntaxError(f"type '- {typ.text}' with no names before it", item.loc)
-            out.extend((p.text, typ.text, p.loc, typ.loc) for p in pending)
+                raise PddlSyntaxError(f"type '- {name}' with no names before it", item.loc)
+            out.extend((p.text, name, p.loc, typ.loc) for p in pending)
             pending = []
             i += 2
             continue
@@ -169,8 +203,9 @@ class Vocabulary:
         return is_subtype(self.types, child, parent)
 
     def check_type(self, name: str, loc: Location, of: str = "") -> None:
-        if name not in self.types:
-            raise PddlSemanticError(f"unknown type {name!r}" + (f" of {of}" if of else ""), loc)
+        for t in type_members(name):
+            if t not in self.types:
+                raise PddlSemanticError(f"unknown type {t!r}" + (f" of {of}" if of else ""), loc)
 
 
 def _params(node: Node, builder: Vocabulary, what: str) -> Params:
@@ -380,16 +415,13 @@ def parse_domain(lst: SList) -> Domain:
         sec = _expect_list(sec, "a domain section")
         head = _section_head(sec, "domain")
         if head == ":requirements":
-            for r in sec.items[1:]:
-                req = _expect_symbol(r, "a requirement")
-                if req not in SUPPORTED_REQUIREMENTS:
-                    raise PddlSemanticError(f"unsupported requirement {req}", r.loc)
-                reqs.append(req)
+            reqs.extend(_requirement(r) for r in sec.items[1:])
         elif head == ":types":
             for t, parent, loc, _ in parse_typed_list(sec.items[1:], "types"):
-                if parent not in b.types and parent != "object":
-                    b.types.setdefault(parent, "object")
-                    type_locs.setdefault(parent, loc)
+                for m in type_members(parent):
+                    if m not in b.types and m != "object":
+                        b.types.setdefault(m, "object")
+                        type_locs.setdefault(m, loc)
                 b.types[t] = parent
                 type_locs[t] = loc
         elif head == ":constants":
@@ -429,8 +461,10 @@ def parse_domain(lst: SList) -> Domain:
                 fname = fn.head()
                 if fname not in SPECIAL_FUNCTIONS or len(fn) != 1:
                     raise PddlSemanticError(
-                        f"unsupported construct: numeric function ({fname or ''} ...); only "
-                        + ", ".join(f"({x})" for x in SPECIAL_FUNCTIONS) + " are supported",
+                        f"unsupported construct: numeric function ({fname or ''}"
+                        + (" ...)" if len(fn) > 1 else ")") + "; the numeric fluents agr-plan reads are "
+                        + ", ".join(f"({x})" for x in SPECIAL_FUNCTIONS)
+                        + " (rewards and costs as (increase (reward) N) / (increase (total-cost) N) effects)",
                         fn.loc)
                 b.functions.append(fname)
         elif head == ":action":
@@ -464,19 +498,21 @@ def parse_problem(lst: SList, domain: Domain | None) -> Problem:
     numeric: dict[str, float] = {}
     goal_node: Node | None = None
     metric: tuple[str, str] | None = None
+    section_locs: dict[str, Location] = {}
     for sec in lst.items[2:]:
         sec = _expect_list(sec, "a problem section")
         head = _section_head(sec, "problem")
+        section_locs.setdefault(head, sec.loc)
         if head == ":domain":
             dom_name = _expect_symbol(sec.items[1], "a domain name") if len(sec) > 1 else ""
         elif head == ":requirements":
             for r in sec.items[1:]:
-                if _expect_symbol(r, "a requirement") not in SUPPORTED_REQUIREMENTS:
-                    raise PddlSemanticError(f"unsupported requirement {r.text}", r.loc)  # type: ignore[union-attr]
+                _requirement(r)
         elif head == ":objects":
             for o, t, loc, tloc in parse_typed_list(sec.items[1:], "objects"):
-                if domain is not None and t not in domain.types:
-                    raise PddlSemanticError(f"unknown type {t!r} of object {o!r}", tloc)
+                unknown = [m for m in type_members(t) if domain is not None and m not in domain.types]
+                if unknown:
+                    raise PddlSemanticError(f"unknown type {unknown[0]!r} of object {o!r}", tloc)
                 if objects.get(o, t) != t:
                     raise PddlSemanticError(
                         f"object {o!r} is a {t} here but a {objects[o]} at {object_locs[o]}", loc)
@@ -486,14 +522,12 @@ def parse_problem(lst: SList, domain: Domain | None) -> Problem:
             for fact in sec.items[1:]:
                 fact = _expect_list(fact, "an initial fact")
                 if fact.head() == "=":
-                    fn = _expect_list(fact.items[1], "a function term") if len(fact) == 3 else None
-                    if fn is None or fn.head() not in SPECIAL_FUNCTIONS or len(fn) != 1:
+                    fname, value = _numeric_init(fact)
+                    if fname in numeric_locs:
                         raise PddlSemanticError(
-                            "unsupported construct: numeric initial value; only "
-                            + ", ".join(f"(= ({x}) N)" for x in SPECIAL_FUNCTIONS) + " are supported",
-                            fact.loc)
-                    numeric[fn.head()] = _number(fact.items[2], f"(= ({fn.head()}) ...)")  # type: ignore[index]
-                    numeric_locs[fn.head()] = fact.loc  # type: ignore[index]
+                            f"(= ({fname}) ...) given twice in :init (first at {numeric_locs[fname]})", fact.loc)
+                    numeric[fname] = value
+                    numeric_locs[fname] = fact.loc
                 elif fact.head() in ("not", "oneof", "unknown", "or"):
                     raise PddlSemanticError(f"unsupported construct ({fact.head()} ...) in :init", fact.loc)
                 else:
@@ -503,17 +537,54 @@ def parse_problem(lst: SList, domain: Domain | None) -> Problem:
         elif head == ":metric":
             if len(sec) != 3:
                 raise PddlSyntaxError("(:metric maximize|minimize (function))", sec.loc)
-            sense = _expect_symbol(sec.items[1], "maximize or minimize")
-            fn = _expect_list(sec.items[2], "a metric function")
-            if sense not in ("maximize", "minimize") or fn.head() not in REWARD_FUNCTIONS or len(fn) != 1:
-                raise PddlSemanticError(
-                    "unsupported construct: :metric must be (maximize (reward)) or (minimize (total-cost))",
-                    sec.loc)
-            metric = (sense, fn.head())  # type: ignore[assignment]
+            metric = _metric(sec)
         else:
             raise PddlSyntaxError(f"unknown problem section {head!r}", sec.loc)
     return Problem(name, dom_name, objects, tuple(_raw_atom(n) for n in init_nodes), numeric,
-                   goal_node, metric, lst.loc, object_locs, numeric_locs)
+                   goal_node, metric, lst.loc, object_locs, numeric_locs, section_locs)
+
+
+def _numeric_init(fact: SList) -> tuple[str, float]:
+    """``(= (f) N)`` of ``:init``: a constant of the model (goal-reward,
+    observer-goal-reward), or the start value 0 of an objective function."""
+    fn = _expect_list(fact.items[1], "a function term") if len(fact) == 3 else None
+    if fn is None or fn.head() not in SPECIAL_FUNCTIONS or len(fn) != 1:
+        raise PddlSemanticError(
+            "unsupported construct: numeric initial value; only "
+            + ", ".join(f"(= ({x}) N)" for x in SPECIAL_FUNCTIONS) + " are supported", fact.loc)
+    fname = fn.head()
+    value = _number(fact.items[2], f"(= ({fname}) ...)")
+    if fname in REWARD_FUNCTIONS and value != 0:
+        raise PddlSemanticError(
+            f"(= ({fname}) {_text(fact.items[2])}) in :init: the objective starts at 0 (a constant offset "
+            f"would be silently dropped); write (= ({fname}) 0) or leave it out", fact.loc)
+    return fname, value  # type: ignore[return-value]
+
+
+#: the accepted (:metric ...) forms: one objective, reward = -total-cost
+METRICS = (("maximize", "reward"), ("minimize", "total-cost"))
+
+
+def _metric(sec: SList) -> tuple[str, str]:
+    """``(:metric maximize (reward))`` or ``(:metric minimize (total-cost))``:
+    agr-plan maximises the observer's reward (an increase of total-cost is a
+    decrease of reward, so both forms state that same objective).  The
+    opposite directions are refused rather than silently maximised."""
+    forms = " or ".join(f"(:metric {d} ({f}))" for d, f in METRICS)
+    if len(sec) != 3:
+        raise PddlSyntaxError(f"(:metric ...) takes a direction and a function: {forms}", sec.loc)
+    sense = _expect_symbol(sec.items[1], "maximize or minimize")
+    fn = _expect_list(sec.items[2], "a metric function")
+    fname = fn.head()
+    if (sense, fname) in METRICS and len(fn) == 1:
+        return sense, fname  # type: ignore[return-value]
+    what = f"(:metric {sense} ({' '.join(_text(x) for x in fn.items)}))"
+    if sense in ("maximize", "minimize") and fname in REWARD_FUNCTIONS and len(fn) == 1:
+        why = ("agr-plan maximises the observer's reward (and minimises cost); to minimise a quantity, "
+               "make it a cost: (increase (total-cost) N) or (decrease (reward) N), and write ")
+    else:
+        why = "write "
+    raise PddlSemanticError(f"unsupported construct {what}: {why}{forms}", sec.loc)
 
 
 def _raw_atom(node: SList) -> Atom:

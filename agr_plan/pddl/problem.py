@@ -9,8 +9,9 @@ other fluent is hidden.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from agr_plan.errors import Location
 from agr_plan.pddl.ast import Action, Atom, Formula, Sensor, is_subtype
 
 
@@ -44,6 +45,9 @@ class AgrProblem:
     observer_goal_reward: float
     target_uses_costs: bool
     files: dict[str, str]  # role -> path ("target", "observer", "goals", ...)
+    #: source positions for checks after loading: "target-domain",
+    #: "observer-domain", "target-init" (the target problem's :init)
+    locations: dict[str, Location] = field(default_factory=dict, compare=False)
 
     def objects_of(self, typ: str) -> tuple[str, ...]:
         """All objects of ``typ`` or a subtype, sorted."""

@@ -4,7 +4,9 @@ PDDL is read in two passes: this module turns text into nested
 :class:`SList` / :class:`Symbol` nodes, each knowing its file, line and
 column; ``parser.py`` then interprets them.  Names are case-insensitive in
 PDDL and are lower-cased here, once.  Comments run from ``;`` to the end of
-the line.
+the line.  A ``?`` always starts a token (it cannot occur inside a PDDL
+name), so ``(aircraft?a)`` reads as ``(aircraft ?a)``, as Fast Downward's
+tokenizer reads it.
 """
 
 from __future__ import annotations
@@ -50,6 +52,11 @@ class SList:
 
 
 Node = Union[Symbol, SList]
+#: the deepest nesting read.  Real domains nest a few levels (IPC domains
+#: stay below 15); the interpreting passes (parser, grounder, DNF) recurse
+#: a few frames per level, and this bound keeps them far below Python's
+#: recursion limit, so a deep file is an input error with its position.
+MAX_DEPTH = 100
 
 
 class _Open:
@@ -72,7 +79,8 @@ def read_sexprs(text: str, filename: str) -> list[SList]:
     """Read every top-level list of ``text``.
 
     Raises :class:`PddlSyntaxError` naming the position of an unclosed ``(``,
-    a stray ``)`` or a top-level token outside any list.  Both messages add a
+    a stray ``)``, a top-level token outside any list, or a ``(`` nested
+    deeper than :data:`MAX_DEPTH`.  Both messages add a
     hint: for an unclosed ``(``, the first list that by indentation looks
     unclosed (an indented list still open when a later line starts at or left
     of its column); for a stray ``)``, where the last top-level list closed.
@@ -110,6 +118,11 @@ def read_sexprs(text: str, filename: str) -> list[SList]:
                 elif frame.has_body and suspect is None:
                     suspect = frame.loc
         if c == "(":
+            if len(stack) >= MAX_DEPTH:
+                raise PddlSyntaxError(
+                    f"nesting too deep: this '(' opens level {len(stack) + 1} inside "
+                    f"{_head_text(stack[-1].items)} opened at {stack[-1].loc.line}:{stack[-1].loc.column} "
+                    f"(the limit is {MAX_DEPTH} levels; flatten the expression)", here)
             stack.append(_Open(here, col if first_on_line else None))
             i += 1
             col += 1
@@ -126,8 +139,8 @@ def read_sexprs(text: str, filename: str) -> list[SList]:
             i += 1
             col += 1
             continue
-        j = i
-        while j < n and text[j] not in " \t\r\n\f\v();":
+        j = i + 1  # '?' cannot occur inside a name, so it starts a new token: (at?x) is (at ?x)
+        while j < n and text[j] not in " \t\r\n\f\v();?":
             j += 1
         token = text[i:j]
         if not stack:

@@ -21,7 +21,8 @@ from pathlib import Path
 from agr_plan.errors import GoalsError, Location, PddlSemanticError, PddlSyntaxError
 from agr_plan.pddl.ast import Domain, Problem
 from agr_plan.pddl.goals import parse_atom_list, parse_goals, parse_prior
-from agr_plan.pddl.loader import check_init, constants_of, merge_objects, objects_of, uses_action_costs
+from agr_plan.pddl.loader import (check_domain_name, check_init, constants_of, merge_objects, objects_of,
+                                 uses_action_costs)
 from agr_plan.pddl.parser import Scope, Vocabulary, parse_pddl_file
 from agr_plan.pddl.problem import AgrProblem, GoalHypothesis
 from agr_plan.recognize.observations import ObservedAction, parse_observations
@@ -59,6 +60,7 @@ def _domain_and_problem(domain_path: str, template_path: str | None) -> tuple[Do
                               domain.loc)
     if len(problems) > 1:
         raise PddlSyntaxError("more than one (define (problem ...))", problems[1].loc)
+    check_domain_name(domain, problems[0])
     if domain.sensors:
         raise PddlSemanticError(f"(:sensor {domain.sensors[0].name} ...): sensing has no place in passive "
                                 "goal recognition", domain.sensors[0].loc)

@@ -154,3 +154,24 @@ def test_abstraction_keeps_atoms_read_by_effect_conditions(tmp_path):
     p = load_agr_problem(tmp_path / "domain.pddl", tmp_path / "observer.pddl", tmp_path / "goals.txt")
     model = compile_agr(p, horizon=3)
     assert AndOrSearch(model).solve().value == pytest.approx(200 * 0.95)
+
+
+def test_both_accepted_metrics_state_the_same_objective(tmp_path):
+    """(:metric minimize (total-cost)) with every observer amount written as a
+    cost is the same objective as (:metric maximize (reward)) (the error text
+    of a refused metric offers exactly these two forms)."""
+    from agr_plan.generators.corridor import corridor_files
+    files = corridor_files(2)
+    as_costs = dict(files, **{"observer.pddl": files["observer.pddl"]
+                    .replace("(decrease (reward) 2)", "(increase (total-cost) 2)")
+                    .replace("(decrease (reward) 100)", "(increase (total-cost) 100)")
+                    .replace("(increase (reward) 10)", "(increase (total-cost) -10)")
+                    .replace("(:functions (reward)", "(:functions (reward) (total-cost)")
+                    .replace("(:metric maximize (reward))", "(:metric minimize (total-cost))")})
+    assert as_costs["observer.pddl"].count("total-cost") == 5
+    v = {name: AndOrSearch(compile_agr(load_files(tmp_path / name, fs), horizon=8)).solve()
+         for name, fs in (("reward", files), ("cost", as_costs))}
+    assert v["reward"].exact and v["cost"].exact
+    # working every step alone earns 10 per step, so the value is positive; equal in both forms
+    assert v["reward"].value > 0
+    assert v["cost"].value == pytest.approx(v["reward"].value, abs=1e-9)

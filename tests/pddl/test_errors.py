@@ -277,22 +277,24 @@ def test_duplicate_parameter(tmp_path):
 # --------------------------------------------------------------------------- unsupported PDDL
 
 
-@pytest.mark.parametrize("req", [":durative-actions", ":numeric-fluents", ":fluents",
+@pytest.mark.parametrize("req", [":durative-actions", ":object-fluents",
                                  ":derived-predicates", ":timed-initial-literals"])
 def test_unsupported_requirement(tmp_path, req):
     text = sub(DOMAIN, ":strips :typing)", f":strips :typing {req})")
     inp = Inputs(tmp_path, domain=text)
     line, col = pos_of(text, req)
-    check(fails(inp), PddlSemanticError, inp.domain, line, "unsupported requirement", req, col=col)
+    # names the requirement, says what to do and lists what is read instead
+    check(fails(inp), PddlSemanticError, inp.domain, line, "unsupported requirement", req, "remove it",
+          ":strips", ":numeric-fluents", col=col)
 
 
 def test_unsupported_requirement_in_problem(tmp_path):
     text = sub(OBSERVER, "(:domain corridor-observer)",
-               "(:domain corridor-observer)\n  (:requirements :numeric-fluents)")
+               "(:domain corridor-observer)\n  (:requirements :durative-actions)")
     inp = Inputs(tmp_path, observer=text)
-    line, col = pos_of(text, ":numeric-fluents")
+    line, col = pos_of(text, ":durative-actions")
     check(fails(inp), PddlSemanticError, inp.observer, line, "unsupported requirement",
-          ":numeric-fluents", col=col)
+          ":durative-actions", col=col)
 
 
 def test_derived_predicate_is_refused(tmp_path):
@@ -338,6 +340,18 @@ def test_non_finite_reward(tmp_path, amount):
     inp = Inputs(tmp_path, observer=text)
     line, col = pos_of(text, amount)
     check(fails(inp), PddlSemanticError, inp.observer, line, "finite", "reward", col=col)
+
+
+@pytest.mark.parametrize("old,amount", [("(increase (reward) 10)", "(increase (reward) 1e308)"),
+                                        ("(decrease (reward) 2)", "(decrease (reward) 2e12)"),
+                                        ("(= (goal-reward) 200)", "(= (goal-reward) -1e13)")])
+def test_absurdly_large_number(tmp_path, old, amount):
+    # 1e308 is finite, but two of them overflow: refused where it is written
+    text = sub(OBSERVER, old, amount)
+    inp = Inputs(tmp_path, observer=text)
+    number = amount.split()[-1].rstrip(")")
+    line, col = pos_of(text, number)
+    check(fails(inp), PddlSemanticError, inp.observer, line, number, "too large", "1e+12", col=col)
 
 
 def test_numeric_initial_value_on_another_function(tmp_path):
@@ -678,3 +692,98 @@ def test_missing_paren_in_flush_left_template_gives_no_false_hint(tmp_path):
     ppath = inp.write("template.pddl", problem)
     msg = check(fails(inp, target_problem=ppath), PddlSyntaxError, ppath, 1, "missing ')'", col=1)
     assert "indentation" not in msg
+
+
+# --------------------------------------------------------------------------- once silently accepted
+
+
+def test_problem_for_another_domain(tmp_path):
+    text = sub(OBSERVER, "(:domain corridor-observer)", "(:domain corridor-target)")
+    inp = Inputs(tmp_path, observer=text)
+    line, col = pos_of(text, "(:domain corridor-target)")
+    msg = check(fails(inp), PddlSemanticError, inp.observer, line, "(:domain corridor-target)",
+                "(domain corridor-observer)", col=col)
+    assert f"{inp.observer}:{line_of(text, '(define (domain')}" in msg  # names the domain it is read with
+
+
+def test_separate_problem_file_for_another_domain(tmp_path):
+    start = DOMAIN.index("(define (problem")
+    template = sub(DOMAIN[start:], "(:domain corridor-target)", "(:domain blocks)")
+    inp = Inputs(tmp_path, domain=DOMAIN[:start])
+    tpl = inp.write("template.pddl", template)
+    line, col = pos_of(template, "(:domain blocks)")
+    check(fails(inp, target_problem=tpl), PddlSemanticError, tpl, line, "(:domain blocks)", "corridor-target",
+          col=col)
+
+
+def test_duplicate_goal_reward(tmp_path):
+    text = sub(OBSERVER, "(= (goal-reward) 200)", "(= (goal-reward) 200)\n         (= (goal-reward) 50)")
+    inp = Inputs(tmp_path, observer=text)
+    line, col = pos_of(text, "(= (goal-reward) 50)")
+    msg = check(fails(inp), PddlSemanticError, inp.observer, line, "(goal-reward)", "twice", col=col)
+    assert f"{inp.observer}:{line_of(text, '(= (goal-reward) 200)')}" in msg
+
+
+@pytest.mark.parametrize("effect", ["(increase (reward) 3)", "(when (at ?to) (decrease (reward) 3))"])
+def test_reward_effect_on_a_target_action(tmp_path, effect):
+    text = sub(DOMAIN, "(at ?to)))", f"(at ?to) {effect}))")
+    inp = Inputs(tmp_path, domain=text)
+    needle = effect if effect.startswith("(increase") else "(decrease (reward) 3)"
+    line, col = pos_of(text, needle)
+    check(fails(inp), PddlSemanticError, inp.domain, line, "target action 'move'", "reward",
+          "(increase (total-cost) N)", col=col)
+
+
+@pytest.mark.parametrize("effect", ["(decrease (total-cost) 2)", "(increase (total-cost) -2)"])
+def test_negative_target_cost(tmp_path, effect):
+    text = sub(DOMAIN, "(at ?to)))", f"(at ?to) {effect}))")
+    inp = Inputs(tmp_path, domain=text)
+    line, col = pos_of(text, effect)
+    check(fails(inp), PddlSemanticError, inp.domain, line, "'move'", "negative cost", col=col)
+
+
+@pytest.mark.parametrize("fn", ["reward", "total-cost"])
+def test_nonzero_initial_objective(tmp_path, fn):
+    text = sub(OBSERVER, "(= (goal-reward) 200)", f"(= (goal-reward) 200) (= ({fn}) 5)")
+    inp = Inputs(tmp_path, observer=text)
+    line, col = pos_of(text, f"(= ({fn}) 5)")
+    check(fails(inp), PddlSemanticError, inp.observer, line, f"(= ({fn}) 5)", f"(= ({fn}) 0)", col=col)
+
+
+def test_zero_initial_objective_is_standard_and_accepted(tmp_path):
+    text = sub(OBSERVER, "(= (goal-reward) 200)", "(= (goal-reward) 200) (= (total-cost) 0) (= (reward) 0)")
+    assert Inputs(tmp_path, observer=text).load().goal_reward == 200
+
+
+@pytest.mark.parametrize("metric", ["(:metric minimize (reward))", "(:metric maximize (total-cost))"])
+def test_metric_in_the_wrong_direction_is_refused(tmp_path, metric):
+    text = sub(OBSERVER, "(:metric maximize (reward))", metric)
+    inp = Inputs(tmp_path, observer=text)
+    line, col = pos_of(text, metric)
+    # the message names the construct and lists exactly the forms that are accepted
+    check(fails(inp), PddlSemanticError, inp.observer, line, metric, "(:metric maximize (reward))",
+          "(:metric minimize (total-cost))", col=col)
+
+
+@pytest.mark.parametrize("depth", [500, 101])
+def test_too_deep_nesting_names_the_construct(tmp_path, depth):
+    # (and (and ... (at ?from))) in move's precondition, the innermost '(' at level `depth`
+    cond = "(at ?from)"
+    for _ in range(depth - 4):  # define, :action, the outer (and ...) hold three levels
+        cond = f"(and {cond})"
+    text = sub(DOMAIN, ":precondition (and (at ?from) (adj ?from ?to))", f":precondition (and {cond} (adj ?from ?to))")
+    inp = Inputs(tmp_path, domain=text)
+    line, outer = pos_of(text, ":precondition (and")
+    col = outer + len(":precondition ") + 5 * (101 - 3)  # the '(' that opens level 101
+    msg = check(fails(inp), PddlSyntaxError, inp.domain, line, "nesting too deep", "level 101", "'(and ...'",
+                col=col)
+    assert "recursion" not in msg
+
+
+def test_nesting_at_the_limit_is_read(tmp_path):
+    cond = "(at ?from)"
+    for _ in range(100 - 4):
+        cond = f"(and {cond})"
+    text = sub(DOMAIN, ":precondition (and (at ?from) (adj ?from ?to))", f":precondition (and {cond} (adj ?from ?to))")
+    p = Inputs(tmp_path, domain=text).load()
+    assert [a.name for a in p.target_actions] == ["move", "pass"]

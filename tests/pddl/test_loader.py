@@ -12,11 +12,11 @@ import pytest
 from agr_plan.generators.corridor import corridor_files, position_name
 from agr_plan.pddl.ast import Atom
 from agr_plan.pddl.loader import load_agr_problem
-from tests.helpers import BLOCKS_ACTIONS
+from tests.helpers import BLOCKS_ACTIONS, GR_DATASETS
 
 ROOT = Path(__file__).resolve().parents[2]
 CORRIDOR = ROOT / "domains" / "corridor"
-GR_BLOCKS = Path("/work/shared/gr-datasets/blocks-world")
+GR_BLOCKS = GR_DATASETS / "blocks-world"
 
 BASE = corridor_files(2)
 DOMAIN, OBSERVER, GOALS = BASE["domain.pddl"], BASE["observer.pddl"], BASE["goals.txt"]

@@ -18,10 +18,11 @@ import pytest
 
 from agr_plan.pddl.parser import parse_pddl_text
 from agr_plan.pddl.sexpr import read_sexprs
+from tests.helpers import GR_DATASETS
 
 up_io = pytest.importorskip("unified_planning.io")
 ROOT = Path(__file__).resolve().parents[2]
-DATASETS = ROOT.parent / "shared" / "gr-datasets"
+DATASETS = GR_DATASETS
 
 
 def _split(text: str, filename: str) -> tuple[str, str]:
