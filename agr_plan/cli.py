@@ -135,6 +135,12 @@ def _progress(stats: SearchStats) -> None:
           file=sys.stderr, flush=True)
 
 
+def _print_warnings(warnings: Sequence[str]) -> None:
+    """The model checks' warnings (data on the compiled model), one line each."""
+    for w in warnings:
+        print(f"agr-plan: warning: {w}", file=sys.stderr)
+
+
 def _allow_depth(horizon: int) -> None:
     """The search and its bounds recurse once or twice per time step."""
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 8 * horizon + 1000))
@@ -158,6 +164,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     task = _stage(timings, "ground", ground, problem)
     model = _stage(timings, "compile", compile_agr, problem, args.variant, args.horizon, args.discount,
                    args.target_model, args.beta, task=task)
+    _print_warnings(model.warnings)
     shown = [False]
 
     def progress(stats: SearchStats) -> None:
@@ -257,6 +264,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                         args.episodes, args.seed, args.workers, args.max_nodes, args.time_limit,
                         args.policy, args.pomdpsol, args.sarsop_timeout)
     result = evaluate(problem, ground(problem), config, progress=lambda v: progress_bar(f"{v:5s}"))
+    _print_warnings(result.warnings)
     paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:
         print(json.dumps([dataclasses.asdict(r) for r in result.rows], indent=1))

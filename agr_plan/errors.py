@@ -69,6 +69,12 @@ class CompileError(AgrError):
     hidden fluent, a sensor over an observer-owned fluent)."""
 
 
+class DegenerateModelError(CompileError):
+    """The model is well-formed but degenerate: a goal that can never hold,
+    a target that cannot leave its start, an observer without an applicable
+    action -- solving it would silently answer a question nobody asked."""
+
+
 class SearchError(AgrError):
     """The contingent search failed for a reason other than its budget."""
 

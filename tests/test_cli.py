@@ -177,6 +177,7 @@ def test_a_plain_classical_observer_loads(tmp_path, capsys):
   (:action rest :parameters () :precondition (ready) :effect (ready)))
 (define (problem plain-task) (:domain plain) (:init (ready)) (:goal (ready)))
 """
+    files["goals.txt"] = "(at m1)\n(at p1)\n"  # reachable without the doors nobody opens here
     argv = write(tmp_path, files)
     code, out = run_json(capsys, argv)
     assert code == 0 and out["value"] == 0.0 and out["sizes"]["actions"] == 1

@@ -9,6 +9,7 @@ import math
 
 from agr_plan.compile.checks import check_observer
 from agr_plan.compile.model import PENALTY, VARIANTS, AgrModel, Belief, ObserverAction, Observation, Outcome, Transition
+from agr_plan.compile.sanity import check_model
 from agr_plan.compile.target import TARGET_MODELS, TargetModel
 from agr_plan.errors import OptionError
 from agr_plan.pddl.problem import AgrProblem
@@ -36,7 +37,10 @@ def compile_agr(problem: AgrProblem, variant: str = "agr", horizon: int = 30, di
     """Compile the merged input into P_AGR.
 
     ``task`` may be passed to reuse a grounding (it must come from
-    ``ground(problem)``)."""
+    ``ground(problem)``).  The model is checked before it is returned
+    (:mod:`agr_plan.compile.sanity`): a degenerate one raises
+    :class:`~agr_plan.errors.DegenerateModelError`, and what is worth a
+    warning is in ``model.warnings``."""
     check_options(horizon, discount, target_model, beta)
     if variant not in VARIANTS:
         raise OptionError(f"--variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
@@ -44,5 +48,7 @@ def compile_agr(problem: AgrProblem, variant: str = "agr", horizon: int = 30, di
     task = task if task is not None else ground(problem)
     target = TargetModel(task, target_model, beta)
     observe_schemas = frozenset(a.name for a in problem.observer_actions if a.observes)
-    return AgrModel(task, target, variant, horizon, discount, problem.goal_reward,
-                    problem.observer_goal_reward, problem.prior, observe_schemas)
+    model = AgrModel(task, target, variant, horizon, discount, problem.goal_reward,
+                     problem.observer_goal_reward, problem.prior, observe_schemas)
+    model.warnings = check_model(problem, task, model)
+    return model

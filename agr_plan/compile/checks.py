@@ -14,35 +14,13 @@ from agr_plan.pddl import ast
 from agr_plan.pddl.problem import AgrProblem
 
 
-def _formula_atoms(f: ast.Formula):
-    if isinstance(f, ast.Atom):
-        yield f
-    elif isinstance(f, ast.Not):
-        yield from _formula_atoms(f.arg)
-    elif isinstance(f, (ast.And, ast.Or)):
-        for x in f.args:
-            yield from _formula_atoms(x)
-    elif isinstance(f, ast.Quantified):
-        yield from _formula_atoms(f.body)
-
-
-def _written(effects, out: set[str]) -> None:
-    for e in effects:
-        if isinstance(e, ast.Literal):
-            out.add(e.atom.predicate)
-        elif isinstance(e, (ast.When, ast.ForallEffect)):
-            _written(e.effects, out)
-
-
 def check_observer(problem: AgrProblem) -> None:
     """Raise :class:`CompileError` (with the source location) on the first
     observer precondition over a hidden fluent or sensor over an own fluent."""
-    fluents: set[str] = set()
-    for a in problem.target_actions + problem.observer_actions:
-        _written(a.effects, fluents)
+    fluents = ast.written_predicates(problem.target_actions + problem.observer_actions)
     own = problem.observer_predicates
     for a in problem.observer_actions:
-        for atom in _formula_atoms(a.precondition):
+        for atom in ast.formula_atoms(a.precondition):
             if atom.predicate in fluents and atom.predicate not in own:
                 raise CompileError(
                     f"observer action {a.name!r} has a precondition over the hidden fluent {atom} "

@@ -157,6 +157,9 @@ class AgrModel:
         self.goal_reward = goal_reward
         self.observer_goal_reward = observer_goal_reward
         self.prior = prior
+        #: what the model checks found worth saying but not refusing
+        #: (``compile.sanity``): one line each, ``file:line:col: message``
+        self.warnings: tuple[str, ...] = ()
         self.n_goals = len(task.goals)
         n = len(task.atoms)
         self.goal_flag = 1 << n
@@ -201,16 +204,14 @@ class AgrModel:
     def _relevance(self) -> tuple[int, ...]:
         task, tm = self.task, self.target
         full = (1 << (len(task.atoms) + 2)) - 1
-        observer_written = 0
         base = self.own_mask | self.goal_flag | self.observer_goal_flag | self.sensable
         for op in task.observer_operators:
-            observer_written |= op.written
             base |= op.read
         for s in task.sensors:
             base |= s.condition.support
         if task.observer_goal is not None:
             base |= task.observer_goal.support
-        if observer_written & tm.mask:
+        if tm.observer_writes_state:
             return tuple(full for _ in task.goals)
         # Read by every target operator whatever the goal: negative
         # preconditions (dropping an atom could enable an operator) and effect

@@ -81,6 +81,9 @@ class TargetModel:
             read |= g.support
         #: the atoms that define the target's planning state
         self.mask = read | target_written
+        #: whether the observer can change the target's planning state (then
+        #: h* from the target's own reachable space is not the whole story)
+        self.observer_writes_state = bool(observer_written & self.mask)
         self._generator = SuccessorGenerator([r.pre for r in self.relaxed])
         self._succ: dict[int, tuple[tuple[int, int], ...]] = {}  # x -> ((op index, x'), ...)
         self._h: dict[int, tuple[float, ...]] = {}

@@ -74,14 +74,18 @@ class EvalResult:
     rows: tuple[ReturnsRow, ...]
     episodes: dict[str, list[Episode]]
     exact: dict[str, bool]
+    #: the compiled models' warnings (``AgrModel.warnings``), each once, in order
+    warnings: tuple[str, ...] = ()
 
 
 def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
              progress: Callable[[str], Callable[[int, int], None]] | None = None) -> EvalResult:
     """Solve and simulate every variant of ``config``."""
     rows, per_variant, exact = [], {}, {}
+    warnings: dict[str, None] = {}
     for v in config.variants:
         model = compile_agr(problem, v, config.horizon, config.discount, config.target_model, config.beta, task=task)
+        warnings.update(dict.fromkeys(model.warnings))
         if config.policy == "sarsop":
             sol = solve_with_sarsop(model, True, config.pomdpsol, config.sarsop_timeout)
             make = (lambda m=model, pol=sol.policy: AlphaVectorExecutor(m, pol))
@@ -97,7 +101,7 @@ def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
         eps = simulate(model, make, config.episodes, config.seed, config.workers, progress(v) if progress else None)
         per_variant[v] = eps
         rows.append(returns_row(v, eps, value))
-    return EvalResult(tuple(rows), per_variant, exact)
+    return EvalResult(tuple(rows), per_variant, exact, tuple(warnings))
 
 
 def write_outputs(result: EvalResult, out: Path, title: str = "") -> list[Path]:

@@ -197,3 +197,32 @@ class Problem:
     numeric_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
     #: where each section (":domain", ":init", ":goal", ...) starts
     section_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
+
+
+def formula_atoms(f: Formula):
+    """Every atom of a formula, in reading order (under any polarity)."""
+    if isinstance(f, Atom):
+        yield f
+    elif isinstance(f, Not):
+        yield from formula_atoms(f.arg)
+    elif isinstance(f, (And, Or)):
+        for x in f.args:
+            yield from formula_atoms(x)
+    elif isinstance(f, Quantified):
+        yield from formula_atoms(f.body)
+
+
+def written_predicates(actions) -> frozenset[str]:
+    """The predicates some effect of ``actions`` adds or deletes (the
+    fluents; every other predicate is static)."""
+    out: set[str] = set()
+
+    def walk(effects) -> None:
+        for e in effects:
+            if isinstance(e, Literal):
+                out.add(e.atom.predicate)
+            elif isinstance(e, (When, ForallEffect)):
+                walk(e.effects)
+    for a in actions:
+        walk(a.effects)
+    return frozenset(out)

@@ -79,10 +79,7 @@ class _Grounder:
         self.p = problem
         self.by_type: dict[str, tuple[str, ...]] = {}
         self._typed_cache: dict[ast.Params, dict[str, frozenset[str]]] = {}
-        written: set[str] = set()
-        for a in problem.target_actions + problem.observer_actions:
-            _written_predicates(a.effects, written)
-        self.fluent_predicates = frozenset(written)
+        self.fluent_predicates = ast.written_predicates(problem.target_actions + problem.observer_actions)
         self.init_names = frozenset(atom_name(a.predicate, a.args) for a in problem.init)
         self.static_facts = FactStore()
         for a in problem.init:
@@ -338,14 +335,6 @@ def _top_atoms(f: ast.Formula) -> list[ast.Atom]:
     if isinstance(f, ast.And):
         return [a for x in f.args for a in _top_atoms(x)]
     return []
-
-
-def _written_predicates(effects: tuple[ast.Effect, ...], out: set[str]) -> None:
-    for e in effects:
-        if isinstance(e, ast.Literal):
-            out.add(e.atom.predicate)
-        elif isinstance(e, (ast.When, ast.ForallEffect)):
-            _written_predicates(e.effects, out)
 
 
 def to_dnf(f: GFormula, index: dict[str, int], what: str) -> Condition:

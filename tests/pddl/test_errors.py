@@ -80,7 +80,7 @@ def check(err: AgrError, cls: type, path: Path, line: int | None, *words: str,
         assert msg.startswith(f"{path}:{line}:{err.location.column}: "), msg
     if col is not None:
         assert err.location.column == col, msg
-    low = msg.lower()
+    low = err.message.lower()  # the message proper: the tmp_path prefix holds the test's name
     for w in words:
         assert w.lower() in low, f"{w!r} not in {msg!r}"
     return msg
