@@ -32,6 +32,7 @@ from agr_plan.evaluate.report import returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.generators.corridor import corridor_files
+from agr_plan.outfiles import make_dir, write_text
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
@@ -229,12 +230,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
     else:
         from agr_plan.generators.map import map_files
         files = map_files(args.width, args.height, args.stations, args.seed)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        for name, text in sorted(files.items()):
-            (out / name).write_text(text)
-    except OSError as e:
-        raise OptionError(f"cannot write to {out}: {e.strerror}") from None
+    make_dir(out, "--out")
+    for name, text in sorted(files.items()):
+        write_text(out / name, text)
     print(f"wrote {', '.join(sorted(files))} to {out}")
     return EXIT_OK
 

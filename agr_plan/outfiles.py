@@ -61,6 +61,18 @@ def write_bytes(path: str | Path, data: bytes) -> None:
         f.write(data)
 
 
+def make_dir(path: str | Path, option: str) -> Path:
+    """Create the output folder ``path`` (and its parents) if needed;
+    :class:`OptionError` naming ``option`` when that is impossible (a file
+    in the way, no permission, ``/dev/null/x``)."""
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OptionError(f"{option} {path}: cannot create the folder: {e.strerror or e}") from None
+    return p
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

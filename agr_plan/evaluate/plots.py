@@ -10,6 +10,7 @@ from pathlib import Path
 from agr_plan.errors import ExportError
 from agr_plan.evaluate.report import entropy_steps, entropy_transitions
 from agr_plan.evaluate.simulate import Episode
+from agr_plan.outfiles import atomic_output
 
 
 def plot_entropy(per_variant: dict[str, list[Episode]], path: Path, title: str = "") -> None:
@@ -47,8 +48,8 @@ def plot_entropy(per_variant: dict[str, list[Episode]], path: Path, title: str =
         fig.suptitle(title)
     fig.tight_layout()
     try:
-        fig.savefig(path, dpi=110, metadata={"Software": None})
-    except OSError as e:
-        raise ExportError(f"cannot write {path}: {e.strerror}") from None
+        with atomic_output(path, "wb", encoding=None) as f:
+            fig.savefig(f, format=Path(path).suffix.lstrip(".").lower() or "png", dpi=110,
+                        metadata={"Software": None})
     finally:
         plt.close(fig)

@@ -4,6 +4,7 @@ and per-step goal-entropy summaries (the data of its Figure 3)."""
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from collections import Counter
@@ -11,6 +12,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from agr_plan.evaluate.simulate import Episode
+from agr_plan.outfiles import write_text
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,15 +64,21 @@ def entropy_transitions(episodes: list[Episode], digits: int = 4) -> list[tuple[
 
 
 def write_returns(rows: list[ReturnsRow], out: Path) -> None:
-    """returns.md, returns.csv and returns.json in ``out``."""
+    """returns.md, returns.csv and returns.json in ``out`` (each written atomically)."""
     fields = ["variant", "episodes", "mean", "std", "min", "max", "exact"]
-    with open(out / "returns.csv", "w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(fields)
-        for r in rows:
-            w.writerow([r.variant, r.episodes] + [f"{getattr(r, k):.6f}" for k in fields[2:]])
-    (out / "returns.json").write_text(json.dumps([asdict(r) for r in rows], indent=1) + "\n")
-    (out / "returns.md").write_text(returns_markdown(rows))
+    write_text(out / "returns.csv", _csv([fields] + [[r.variant, r.episodes] + [f"{getattr(r, k):.6f}" for k in fields[2:]]
+                                                     for r in rows]))
+    # strict JSON: a value that is not a number (no SARSOP value) is null, never NaN
+    write_text(out / "returns.json", json.dumps([{k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                                                   for k, v in asdict(r).items()} for r in rows],
+                                                 indent=1, allow_nan=False) + "\n")
+    write_text(out / "returns.md", returns_markdown(rows))
+
+
+def _csv(rows: list[list]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
 
 
 def returns_markdown(rows: list[ReturnsRow]) -> str:
@@ -83,15 +91,11 @@ def returns_markdown(rows: list[ReturnsRow]) -> str:
 
 
 def write_entropy_csv(per_variant: dict[str, list[Episode]], out: Path) -> None:
-    with open(out / "entropy.csv", "w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["variant", "t", "mean", "min", "max"])
-        for v, eps in per_variant.items():
-            for s in entropy_steps(eps):
-                w.writerow([v, s.t, f"{s.mean:.6f}", f"{s.min:.6f}", f"{s.max:.6f}"])
-    with open(out / "entropy_transitions.csv", "w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["variant", "t", "from", "to", "count"])
-        for v, eps in per_variant.items():
-            for t, a, b, n in entropy_transitions(eps):
-                w.writerow([v, t, f"{a:.4f}", f"{b:.4f}", n])
+    """entropy.csv and entropy_transitions.csv in ``out`` (each written atomically)."""
+    write_text(out / "entropy.csv", _csv(
+        [["variant", "t", "mean", "min", "max"]]
+        + [[v, s.t, f"{s.mean:.6f}", f"{s.min:.6f}", f"{s.max:.6f}"]
+           for v, eps in per_variant.items() for s in entropy_steps(eps)]))
+    write_text(out / "entropy_transitions.csv", _csv(
+        [["variant", "t", "from", "to", "count"]]
+        + [[v, t, f"{a:.4f}", f"{b:.4f}", n] for v, eps in per_variant.items() for t, a, b, n in entropy_transitions(eps)]))

@@ -17,6 +17,7 @@ from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import write_entropy_csv, write_returns
 from agr_plan.evaluate.run import EvalConfig, EvalResult, evaluate
 from agr_plan.generators.corridor import corridor_files
+from agr_plan.outfiles import make_dir, write_text
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.task.ground import ground
 
@@ -37,21 +38,20 @@ def _domains() -> dict[str, dict[str, str]]:
 
 def reproduce(out: Path, episodes: int = 1000, seed: int = 0, workers: int | None = None,
               progress: Callable[[str], Callable[[int, int], None]] | None = None) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
+    make_dir(out, "--out")
     results: dict[str, EvalResult] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, files in _domains().items():
             d = Path(tmp, name)
             d.mkdir()
             for fname, text in files.items():
-                (d / fname).write_text(text)
+                write_text(d / fname, text)
             problem = load_agr_problem(d / "domain.pddl", d / "observer.pddl", d / "goals.txt")
             cfg = EvalConfig(ORDER, episodes=episodes, seed=seed, workers=workers)
             res = evaluate(problem, ground(problem), cfg,
                            progress=(lambda v, n=name: progress(f"{n} {v}")) if progress else None)
             results[name] = res
-            data = out / f"{name}-data"
-            data.mkdir(exist_ok=True)
+            data = make_dir(out / f"{name}-data", "--out")
             write_returns(list(res.rows), data)
             write_entropy_csv(res.episodes, data)
             plot_entropy(res.episodes, out / f"{name}-entropy.png", f"{name} domain")
@@ -75,5 +75,5 @@ def reproduce(out: Path, episodes: int = 1000, seed: int = 0, workers: int | Non
     md += ["The map's drawing is lost from the paper; ours is documented in `domains/map/README.md`, so",
            "its numbers are comparable in kind (ordering, gaps), not to the decimal.", ""]
     path = out / "reproduction.md"
-    path.write_text("\n".join(md))
+    write_text(path, "\n".join(md))
     return path

@@ -14,11 +14,11 @@ from agr_plan.compile import compile_agr
 from agr_plan.compile.model import AgrModel, Belief, Observation
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
-from agr_plan.errors import ExportError
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import ReturnsRow, returns_row, write_entropy_csv, write_returns
 from agr_plan.contingent.plantree import PlanExecutor
 from agr_plan.evaluate.simulate import Episode, simulate
+from agr_plan.outfiles import make_dir
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pomdp.bridge import solve_with_sarsop
 from agr_plan.pomdp.policy import ModelPolicy
@@ -105,10 +105,7 @@ def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
 
 
 def write_outputs(result: EvalResult, out: Path, title: str = "") -> list[Path]:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ExportError(f"cannot create {out}: {e.strerror}") from None
+    make_dir(out, "--out")
     write_returns(list(result.rows), out)
     write_entropy_csv(result.episodes, out)
     plot_entropy(result.episodes, out / "entropy.png", title)

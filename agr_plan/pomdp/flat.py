@@ -54,6 +54,7 @@ from typing import IO, Hashable, Iterable
 
 from agr_plan.compile.model import AgrModel, Observation
 from agr_plan.errors import ExportError
+from agr_plan.outfiles import atomic_output
 from agr_plan.task.task import bits
 
 #: default bound on the number of flat states :func:`flatten` enumerates
@@ -405,7 +406,9 @@ def flatten(model: AgrModel, time_indexed: bool = False, max_states: int = MAX_S
 
 def write_lines(lines: Iterable[str], out: str | Path | IO[str], encoding: str = "utf-8") -> None:
     """Write ``lines`` (no newlines) to a path or a text stream, in chunks;
-    :class:`ExportError` when the file cannot be written or encoded."""
+    :class:`ExportError` when the file cannot be written or encoded.  A path
+    is written atomically (:func:`agr_plan.outfiles.atomic_output`): a
+    failure or signal mid-export leaves the old file as it was."""
     def emit(f: IO[str]) -> None:
         chunk: list[str] = []
         for line in lines:
@@ -420,9 +423,7 @@ def write_lines(lines: Iterable[str], out: str | Path | IO[str], encoding: str =
         emit(out)
         return
     try:
-        with open(out, "w", encoding=encoding, newline="\n") as f:
+        with atomic_output(out, "w", encoding=encoding, newline="\n") as f:
             emit(f)
-    except OSError as e:
-        raise ExportError(f"cannot write {out}: {e.strerror}") from None
     except UnicodeEncodeError:
         raise ExportError(f"cannot write {out}: the text is not {encoding}") from None
