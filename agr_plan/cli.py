@@ -6,7 +6,10 @@ maps errors to exit codes (documented in the README):
 * 3 -- stopped by a budget (``--max-nodes`` / ``--time-limit`` /
   ``--max-memory``): the bounds
   reached so far are printed;
-* 1 -- an internal error (a bug: please report it).
+* 1 -- an internal error (a bug: please report it);
+* 130 -- interrupted (Ctrl-C), 143 -- terminated (SIGTERM): one line on
+  stderr, outputs being written are left as they were;
+* 141 -- stdout was closed by its reader (``agr-plan ... | head``): quietly.
 
 Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
 --goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize`` and
@@ -17,9 +20,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import io
 import json
 import os
+import select
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Sequence
@@ -42,6 +49,8 @@ from agr_plan.viz import FORMATS, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
+#: 128 + the signal's number, as a shell reports a process killed by it
+EXIT_INTERRUPTED, EXIT_BROKEN_PIPE, EXIT_TERMINATED = 130, 141, 143
 
 
 class _Parser(argparse.ArgumentParser):
@@ -280,10 +289,84 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C's KeyboardInterrupt, so
+    the same cleanup runs (``finally`` blocks, atomic outputs, worker pools)."""
+
+
+class _TrackedStream:
+    """``sys.stderr`` while :func:`main` runs: remembers whether the text
+    written last left a line open (a progress bar's ``\\r...`` without a
+    newline), so that a closing message starts on a line of its own."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.open_line = False
+
+    def write(self, text: str) -> int:
+        n = self.stream.write(text)
+        if text:
+            self.open_line = not text.endswith("\n")
+        return n
+
+    def __getattr__(self, name: str):
+        return getattr(self.stream, name)
+
+
+def _say(err: _TrackedStream, message: str) -> None:
+    """One closing line on stderr, never glued to a progress line."""
+    try:
+        err.write(("\n" if err.open_line else "") + message + "\n")
+        err.flush()
+    except (OSError, ValueError):  # stderr itself is gone
+        pass
+
+
+def _on_sigterm(owner: int):
+    def handler(signum, frame) -> None:
+        if os.getpid() != owner:  # a forked worker: die by the signal, as its pool expects
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise Terminated()
+    return handler
+
+
+def _stdout_is_gone() -> bool:
+    """Whether stdout is a pipe whose reader has gone away (``agr-plan ... |
+    head``): poll reports POLLERR on such a pipe, so a BrokenPipeError from
+    any other pipe is not mistaken for it.  If gone, stdout is pointed at
+    /dev/null so that the interpreter's last flush at exit stays quiet too."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, ValueError, io.UnsupportedOperation):
+        return False
+    if hasattr(select, "poll"):
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        if not any(events & select.POLLERR for _, events in poller.poll(0)):
+            return False
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    except OSError:
+        pass
+    return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command; returns the exit code (see the module docstring).
+    Ctrl-C exits 130 ("agr-plan: interrupted"), SIGTERM 143 ("agr-plan:
+    terminated"), a closed stdout (``| head``) 141 without a word."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
         argv = ["solve"] + argv
+    err = _TrackedStream(sys.stderr)
+    previous_stderr, sys.stderr = sys.stderr, err
+    previous_sigterm = None
+    if threading.current_thread() is threading.main_thread():
+        previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm(os.getpid()))
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
@@ -293,20 +376,33 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "reproduce": cmd_reproduce, "recognize": recognize_command.run}
         return commands[args.command](args)
     except AgrError as e:
-        print(f"agr-plan: error: {e}", file=sys.stderr)
+        _say(err, f"agr-plan: error: {e}")
         return e.exit_code
+    except Terminated:
+        _say(err, "agr-plan: terminated")
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
-        print("agr-plan: interrupted", file=sys.stderr)
-        return 130
+        _say(err, "agr-plan: interrupted")
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        if _stdout_is_gone():
+            return EXIT_BROKEN_PIPE
+        _say(err, "agr-plan: internal error: BrokenPipeError (a bug; rerun with AGR_PLAN_DEBUG=1 for the "
+                  "traceback and please report it)")
+        return EXIT_INTERNAL
     except RecursionError:
-        print("agr-plan: internal error: recursion too deep (horizon too large for this build)", file=sys.stderr)
+        _say(err, "agr-plan: internal error: recursion too deep (horizon too large for this build)")
         return EXIT_INTERNAL
     except Exception as e:  # a bug: one line, the traceback on request
         if os.environ.get("AGR_PLAN_DEBUG"):
             raise
-        print(f"agr-plan: internal error: {type(e).__name__}: {e} "
-              "(a bug; rerun with AGR_PLAN_DEBUG=1 for the traceback and please report it)", file=sys.stderr)
+        _say(err, f"agr-plan: internal error: {type(e).__name__}: {e} "
+                  "(a bug; rerun with AGR_PLAN_DEBUG=1 for the traceback and please report it)")
         return EXIT_INTERNAL
+    finally:
+        sys.stderr = previous_stderr
+        if previous_sigterm is not None:
+            signal.signal(signal.SIGTERM, previous_sigterm)
 
 
 if __name__ == "__main__":

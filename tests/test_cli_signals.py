@@ -1,0 +1,121 @@
+"""How the command ends when it is cut short or its input is degenerate:
+Ctrl-C and SIGTERM (one line, on its own line, exit 130 / 143), a closed
+stdout (``| head``: quietly, exit 141), too-deep nesting (an input error,
+exit 2), model-check errors (exit 2) and warnings (``agr-plan: warning:``)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from agr_plan import cli
+from agr_plan.cli import main
+from agr_plan.generators.corridor import corridor_files
+
+ROOT = Path(__file__).resolve().parents[1]
+CORRIDOR = [str(ROOT / "domains/corridor/domain.pddl"), str(ROOT / "domains/corridor/observer.pddl"),
+            "--goals", str(ROOT / "domains/corridor/goals.txt")]
+COMMAND = [sys.executable, "-m", "agr_plan.cli"]
+
+
+def write(tmp_path: Path, files: dict[str, str]) -> list[str]:
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    return [str(tmp_path / "domain.pddl"), str(tmp_path / "observer.pddl"), "--goals", str(tmp_path / "goals.txt")]
+
+
+def run_until_progress_then(sig: int) -> tuple[int, str]:
+    """Start a search that takes minutes (the Boltzmann corridor at horizon
+    30), wait for its progress line, send ``sig``."""
+    proc = subprocess.Popen(COMMAND + CORRIDOR + ["--target-model", "boltzmann", "--time-limit", "120"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    os.set_blocking(proc.stderr.fileno(), False)  # type: ignore[union-attr]
+    err = b""
+    deadline = time.monotonic() + 60
+    while b"searching" not in err and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+        err += proc.stderr.read() or b""  # type: ignore[union-attr]
+    proc.send_signal(sig)
+    _, rest = proc.communicate(timeout=60)
+    return proc.returncode, (err + rest).decode()
+
+
+@pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_mid_search_ends_with_one_line_of_its_own(sig, code, word):
+    rc, err = run_until_progress_then(sig)
+    assert rc == code, err
+    assert "searching:" in err and "Traceback" not in err
+    # the progress line ('\r  searching: ...') is ended before the message
+    assert err.endswith(f"MB\nagr-plan: {word}\n"), repr(err[-200:])
+
+
+def test_a_closed_stdout_exits_quietly():
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader is gone before the first line is printed, as after `| head` exits
+    try:
+        proc = subprocess.run(COMMAND + CORRIDOR, cwd=ROOT, stdout=write_end, stderr=subprocess.PIPE, timeout=120)
+    finally:
+        os.close(write_end)
+    assert proc.returncode == 141 and proc.stderr == b""
+
+
+def test_a_broken_pipe_that_is_not_stdout_is_still_a_bug(monkeypatch, capsys):
+    def broken(args):
+        raise BrokenPipeError(32, "Broken pipe")  # e.g. a worker's pipe; stdout (captured here) is fine
+    monkeypatch.setattr(cli, "cmd_solve", broken)
+    assert main(CORRIDOR) == 1
+    assert "internal error: BrokenPipeError" in capsys.readouterr().err
+
+
+def test_interrupted_is_not_glued_to_the_progress_line(monkeypatch, capsys):
+    def interrupted(args):
+        print("\r  searching: 512 nodes expanded", end="", file=sys.stderr, flush=True)
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli, "cmd_solve", interrupted)
+    before = signal.getsignal(signal.SIGTERM)
+    assert main(CORRIDOR) == 130
+    assert capsys.readouterr().err == "\r  searching: 512 nodes expanded\nagr-plan: interrupted\n"
+    assert signal.getsignal(signal.SIGTERM) is before  # main() puts the previous handler back
+
+
+def test_too_deep_nesting_is_an_input_error(tmp_path, capsys):
+    files = corridor_files(2)
+    cond = "(at ?from)"
+    for _ in range(500):
+        cond = f"(and {cond})"
+    files["domain.pddl"] = files["domain.pddl"].replace("(and (at ?from) (adj ?from ?to))",
+                                                        f"(and {cond} (adj ?from ?to))")
+    argv = write(tmp_path, files)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    line = files["domain.pddl"][:files["domain.pddl"].index(cond)].count("\n") + 1
+    assert err.startswith(f"agr-plan: error: {tmp_path / 'domain.pddl'}:{line}:") and err.count("\n") == 1
+    assert "nesting too deep" in err and "'(and ...'" in err and "recursion" not in err
+
+
+def test_a_degenerate_model_is_refused_before_solving(tmp_path, capsys):
+    files = corridor_files(2)
+    files["domain.pddl"] = files["domain.pddl"].replace("(:init (at p0)", "(:init")
+    argv = write(tmp_path, files)
+    assert main(argv) == 2
+    out = capsys.readouterr()
+    assert out.out == "" and out.err.count("\n") == 1
+    assert out.err.startswith(f"agr-plan: error: {tmp_path / 'domain.pddl'}:")
+    assert "the target cannot move from its start" in out.err
+
+
+def test_model_warnings_are_printed_and_the_plan_is_solved(tmp_path, capsys):
+    files = corridor_files(2)
+    files["goals.txt"] += "(at p0)\n"
+    argv = write(tmp_path, files)
+    assert main(argv + ["--horizon", "5"]) == 0
+    out = capsys.readouterr()
+    line = files["goals.txt"].splitlines().index("(at p0)") + 1
+    assert f"agr-plan: warning: {tmp_path / 'goals.txt'}:{line}:1: goal (at p0) already holds" in out.err
+    assert "value" in out.out and "(exact)" in out.out
