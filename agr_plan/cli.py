@@ -203,7 +203,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             "target_model": args.target_model, "beta": args.beta if args.target_model == "boltzmann" else None,
             "nodes": result.stats.expanded, "seconds": sum(timings.values()),
             "stage_seconds": timings, "stopped_by": result.stats.stopped_by, "sizes": sizes,
-            "action_kinds": kinds, "first_action": tree.action,
+            "action_kinds": kinds, "first_action": tree.action, "warnings": list(model.warnings),
         }
         out.update(pomdp)
         print(json.dumps(out, indent=1, sort_keys=True))

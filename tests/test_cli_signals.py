@@ -119,3 +119,15 @@ def test_model_warnings_are_printed_and_the_plan_is_solved(tmp_path, capsys):
     line = files["goals.txt"].splitlines().index("(at p0)") + 1
     assert f"agr-plan: warning: {tmp_path / 'goals.txt'}:{line}:1: goal (at p0) already holds" in out.err
     assert "value" in out.out and "(exact)" in out.out
+
+
+def test_model_warnings_are_in_the_json_too(tmp_path, capsys):
+    import json
+    files = corridor_files(2)
+    files["goals.txt"] += "(at p0)\n"
+    argv = write(tmp_path, files)
+    assert main(argv + ["--horizon", "5", "--json"]) == 0
+    out = capsys.readouterr()
+    warnings = json.loads(out.out)["warnings"]
+    assert len(warnings) == 1 and "goal (at p0) already holds" in warnings[0]
+    assert f"agr-plan: warning: {warnings[0]}" in out.err
