@@ -32,8 +32,8 @@ from pathlib import Path
 from typing import Sequence
 
 from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
-from agr_plan.contingent.plantree import build_plan_tree
-from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats, peak_memory_mb
+from agr_plan.contingent.budget import Budget, SearchLimits, default_memory_limit_mb, peak_memory_mb
+from agr_plan.contingent.solver import SOLVERS, Progress, solve_model
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.evaluate.report import returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
@@ -88,10 +88,17 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("solve", help="compile and solve P_AGR (the default subcommand)")
     _add_input(s)
     _add_model(s)
+    s.add_argument("--solver", default="auto", choices=SOLVERS,
+                   help="exact (branch and bound), anytime (trials with certified bounds), or auto "
+                        "(default: exact for a deterministic target, else a short exact try, then anytime)")
+    s.add_argument("--gap", type=float, metavar="G",
+                   help="stop when the certified relative gap (upper-lower)/max(|lower|,|upper|) is at most G, "
+                        "0 < G < 1 (anytime search)")
     s.add_argument("--max-nodes", type=int, help="stop after expanding this many OR nodes")
-    s.add_argument("--time-limit", type=float, help="stop the search after S seconds")
+    s.add_argument("--time-limit", type=float, help="stop after S seconds (counted from the start of the run)")
     s.add_argument("--max-memory", type=float, metavar="MB",
-                   help="stop the search when the process's peak memory reaches MB")
+                   help="stop the search when the process's peak memory reaches MB (default: half of the "
+                        f"machine's memory, {_default_memory_text()})")
     s.add_argument("--tree", action="append", default=[], metavar="FILE",
                    help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
@@ -139,10 +146,10 @@ def _stage(timings: dict[str, float], name: str, fn, *args, **kwargs):
     return out
 
 
-def _progress(stats: SearchStats) -> None:
-    print(f"\r  searching: {stats.expanded} nodes expanded, {stats.seconds:.1f} s, "
-          f"{peak_memory_mb():.0f} MB", end="",
-          file=sys.stderr, flush=True)
+def _progress(p: Progress) -> None:
+    bounds = "" if p.lower is None else f", bounds [{p.lower:.3f}, {p.upper:.3f}]"
+    print(f"\r  searching ({p.solver}): {p.nodes} nodes expanded, {p.seconds:.1f} s, "
+          f"{peak_memory_mb():.0f} MB{bounds}   ", end="", file=sys.stderr, flush=True)
 
 
 def _print_warnings(warnings: Sequence[str]) -> None:
@@ -156,13 +163,29 @@ def _allow_depth(horizon: int) -> None:
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 8 * horizon + 1000))
 
 
-def cmd_solve(args: argparse.Namespace) -> int:
-    check_options(args.horizon, args.discount, args.target_model, args.beta)
-    _allow_depth(args.horizon)
+def _default_memory_text() -> str:
+    mb = default_memory_limit_mb()
+    return "unknown here" if mb is None else f"{mb:.0f} MB here"
+
+
+def _limits(args: argparse.Namespace) -> SearchLimits:
+    """The budgets of a solve from the flags; the memory limit defaults to a
+    share of the machine's memory."""
     for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit),
                     ("--max-memory", args.max_memory)):
-        if v is not None and v <= 0:
-            raise OptionError(f"{flag} must be positive, got {v}")
+        if v is not None and not (v > 0 and v != float("inf")):
+            raise OptionError(f"{flag} must be a positive finite number, got {v}")
+    gap = getattr(args, "gap", None)
+    if gap is not None and not 0.0 < gap < 1.0:
+        raise OptionError(f"--gap must lie strictly between 0 and 1, got {gap}")
+    memory = args.max_memory if args.max_memory is not None else default_memory_limit_mb()
+    return SearchLimits(args.max_nodes, args.time_limit, memory, gap)
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    budget = Budget(_limits(args))  # budgets count from the first second
+    check_options(args.horizon, args.discount, args.target_model, args.beta)
+    _allow_depth(args.horizon)
     pomdp_command.check_options(args)
     for path in args.tree:
         if Path(path).suffix.lower() not in FORMATS:
@@ -177,16 +200,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
     _print_warnings(model.warnings)
     shown = [False]
 
-    def progress(stats: SearchStats) -> None:
+    def progress(p: Progress) -> None:
         shown[0] = True
-        _progress(stats)
+        _progress(p)
 
-    search = AndOrSearch(model, SearchLimits(args.max_nodes, args.time_limit, args.max_memory),
-                         progress=None if args.json else progress)
-    result = _stage(timings, "search", search.solve)
+    result = _stage(timings, "search", solve_model, model, budget.limits, args.solver,
+                    None if args.json else progress, budget)
     if shown[0]:
         print(file=sys.stderr)
-    tree = build_plan_tree(search)
+    tree = result.plan
     for path in args.tree:
         write_tree(tree, task.goal_names, path)
     pomdp = (_stage(timings, "pomdp", pomdp_command.run, args, model, result.value if result.exact else None)
@@ -201,8 +223,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
             "value": result.value, "lower": result.lower, "upper": result.upper, "exact": result.exact,
             "variant": args.variant, "horizon": args.horizon, "discount": args.discount,
             "target_model": args.target_model, "beta": args.beta if args.target_model == "boltzmann" else None,
-            "nodes": result.stats.expanded, "seconds": sum(timings.values()),
-            "stage_seconds": timings, "stopped_by": result.stats.stopped_by, "sizes": sizes,
+            "nodes": result.nodes, "seconds": sum(timings.values()), "solver": result.solver,
+            "gap": result.gap, "stage_seconds": timings, "stopped_by": result.stopped_by, "sizes": sizes,
             "action_kinds": kinds, "first_action": tree.action, "warnings": list(model.warnings),
         }
         out.update(pomdp)
@@ -215,19 +237,20 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(f"  variant  {args.variant}, horizon {args.horizon}, discount {args.discount}, "
               f"target {args.target_model}" + (f" (beta {args.beta})" if args.target_model == "boltzmann" else ""))
         print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
-        print(f"  search   {result.stats.expanded} nodes expanded, {sizes['states']} hypothesis states, "
+        print(f"  search   {result.solver}: {result.nodes} nodes expanded, {sizes['states']} hypothesis states, "
               f"{sizes['observations']} observations seen")
         if result.exact:
             print(f"  value    {result.value:.4f} (exact)")
         else:
-            print(f"  value    in [{result.lower:.4f}, {result.upper:.4f}] -- stopped by {result.stats.stopped_by}; "
+            why = "reached the requested gap" if result.stopped_by == "gap" else f"stopped by {result.stopped_by}"
+            print(f"  value    in [{result.lower:.4f}, {result.upper:.4f}] (gap {100 * result.gap:.2f} %) -- {why}; "
                   "the plan below earns at least the lower bound")
         for line in pomdp_command.render_text(pomdp):
             print(line)
         print(f"  plan (first {args.steps} steps):")
         text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
         print("\n".join("    " + line for line in text.splitlines()))
-    return EXIT_OK if result.exact else EXIT_BUDGET
+    return EXIT_OK if result.exact or result.stopped_by == "gap" else EXIT_BUDGET
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
