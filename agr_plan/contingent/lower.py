@@ -92,6 +92,7 @@ class PointBasedLowerBound:
         self._own_mask = model.task.observer_mask
         self._vectors: list[list[AlphaVector]] = [[] for _ in range(self.horizon)]
         self._values: list[np.ndarray] = [np.full((4, 64), np.nan) for _ in range(self.horizon)]
+        self._ok: list[np.ndarray] = [np.zeros(64, dtype=bool) for _ in range(self.horizon)]
         self.own_task = OwnTaskPolicy(sparse)
         self.base = self._add_policy(self.own_task)
         self._add_policy(GreedyPolicy(sparse, self.own_task))
@@ -141,88 +142,116 @@ class PointBasedLowerBound:
         return new
 
     # -- values ----------------------------------------------------------------
+    def _valid(self, t: int) -> np.ndarray:
+        """Columns of step ``t`` where every vector of ``Γ_t`` is computed."""
+        v = self._ok[t]
+        n = self.sparse.local_size(t)
+        if n > len(v):
+            cap = len(v)
+            while cap < n:
+                cap *= 2
+            new = np.zeros(cap, dtype=bool)
+            new[:len(v)] = v
+            self._ok[t] = v = new
+        return v
+
+    def ensure(self, t: int, loc: np.ndarray) -> None:
+        """Compute every vector of ``Γ_t`` at the local ids ``loc``."""
+        if t >= self.horizon:
+            return
+        ok = self._valid(t)
+        bad = loc[~ok[loc]]
+        if len(bad):
+            cols = np.unique(bad)
+            self._evaluate(t, self._vectors[t], cols)
+            ok[cols] = True
+
+    def _evaluate(self, t: int, rows: list[AlphaVector], cols: np.ndarray) -> None:
+        """Values of ``rows`` (vectors of step ``t``) at local ids ``cols``,
+        vectorised over the columns: gather each needed action's transition
+        rows once, make the successors valid at ``t + 1``, then combine."""
+        sp = self.sparse
+        gids = sp.global_ids(t, cols)
+        own_of = sp.own_ids(gids)
+        owns = np.unique(own_of).tolist()
+        jobs = []  # (row, action, column mask or None)
+        needed: dict[int, ObserverAction] = {}
+        for alpha in rows:
+            if alpha.policy is None:
+                jobs.append((alpha, alpha.action, None))
+                needed[alpha.action.index] = alpha.action
+            else:
+                for k in owns:
+                    a = alpha.policy.action(t, sp.owns[k])
+                    if a is not None:
+                        jobs.append((alpha, a, own_of == k))
+                        needed[a.index] = a
+        last = t + 1 >= self.horizon
+        data = {}
+        successors = []
+        for idx, a in needed.items():
+            start, length, succ, prob, rew, obs = sp.rows(a, gids)
+            st, ln = start[gids], length[gids]
+            total = int(ln.sum())
+            gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(total)
+            owner = np.repeat(np.arange(len(gids)), ln)
+            s2 = None if last else sp.local(t + 1, succ[gather])
+            if s2 is not None:
+                successors.append(s2)
+            applicable = np.fromiter((a.operator.precondition.holds(sp.owns[k]) for k in own_of.tolist()),
+                                     dtype=bool, count=len(gids)) if len(owns) > 1 else \
+                np.full(len(gids), a.operator.precondition.holds(sp.owns[owns[0]]))
+            data[idx] = (owner, s2, prob[gather], prob[gather] * rew[gather], obs[gather], applicable)
+        if successors:
+            self.ensure(t + 1, np.concatenate(successors))
+        vals = self._grow(t, len(self._vectors[t]), self.sparse.local_size(t))
+        nxt = None if last else self._values[t + 1]
+        gamma = self.gamma
+        results: dict[int, np.ndarray] = {}
+        for alpha, a, mask in jobs:
+            owner, s2, p, pr, o, applicable = data[a.index]
+            contrib = pr
+            if not last:
+                crow = np.full(len(o), alpha.default.row, dtype=np.int64)
+                for ob, child in alpha.children.items():
+                    crow[o == ob] = child.row
+                contrib = pr + gamma * p * nxt[crow, s2]
+            v = np.bincount(owner, weights=contrib, minlength=len(gids))
+            v[~applicable] = NEG_INF
+            out = results.get(alpha.row)
+            if out is None:
+                out = results[alpha.row] = np.full(len(gids), NEG_INF)
+            if mask is None:
+                out[:] = v
+            else:
+                out[mask] = v[mask]
+        for r, out in results.items():
+            vals[r, cols] = out
+        for alpha in rows:  # vectors with no applicable action anywhere here
+            if alpha.row not in results:
+                vals[alpha.row, cols] = NEG_INF
+
     def values(self, alpha: AlphaVector, loc: np.ndarray) -> np.ndarray:
-        """``α`` at the local ids ``loc`` of step ``alpha.t`` (filled lazily)."""
+        """``α`` at the local ids ``loc`` of step ``alpha.t``."""
         t = alpha.t
         vals = self._grow(t, len(self._vectors[t]), self.sparse.local_size(t))
         out = vals[alpha.row, loc]
         missing = np.isnan(out)
         if missing.any():
-            todo = np.unique(loc[missing])
-            computed = self._compute(alpha, todo)
-            vals = self._values[t]
-            vals[alpha.row, todo] = computed
-            out = vals[alpha.row, loc]
+            self._evaluate(t, [alpha], np.unique(loc[missing]))
+            out = self._values[t][alpha.row, loc]
         return out
-
-    def _compute(self, alpha: AlphaVector, loc: np.ndarray) -> np.ndarray:
-        t = alpha.t
-        sp = self.sparse
-        gids = np.fromiter((sp.global_id(t, i) for i in loc.tolist()), dtype=np.int64, count=len(loc))
-        result = np.full(len(loc), NEG_INF)
-        if alpha.policy is None:
-            groups = {alpha.action: np.arange(len(loc))}
-        else:
-            by_action: dict[ObserverAction, list[int]] = {}
-            by_own: dict[int, list[int]] = {}
-            for k, g in enumerate(gids.tolist()):
-                by_own.setdefault(sp.hypotheses[g][1] & self._own_mask, []).append(k)
-            for own, ks in sorted(by_own.items()):
-                a = alpha.policy.action(t, own)
-                if a is not None:
-                    by_action.setdefault(a, []).extend(ks)
-            groups = {a: np.asarray(ks, dtype=np.int64) for a, ks in by_action.items()}
-        for a, ks in groups.items():
-            sel = gids[ks]
-            own_ok = np.fromiter((a.operator.precondition.holds(sp.hypotheses[g][1] & self._own_mask)
-                                  for g in sel.tolist()), dtype=bool, count=len(sel))
-            if not own_ok.all():
-                ks, sel = ks[own_ok], sel[own_ok]
-                if not len(ks):
-                    continue
-            start, length, succ, prob, rew, obs = sp.rows(a, sel)
-            st, ln = start[sel], length[sel]
-            total = int(ln.sum())
-            ends = np.cumsum(ln)
-            gather = np.repeat(st - ends + ln, ln) + np.arange(total)
-            owner = np.repeat(np.arange(len(sel)), ln)
-            p = prob[gather]
-            contrib = p * rew[gather]
-            if t + 1 < self.horizon:
-                o = obs[gather]
-                s2 = succ[gather]
-                cont = np.empty(total)
-                default = alpha.default
-                by_child: dict[int, tuple[AlphaVector, list[np.ndarray]]] = {}
-                for ob in np.unique(o).tolist():
-                    child = alpha.children.get(ob, default)
-                    entry = by_child.get(id(child))
-                    mask = o == ob
-                    if entry is None:
-                        by_child[id(child)] = (child, [mask])
-                    else:
-                        entry[1].append(mask)
-                for child, masks in by_child.values():
-                    mask = masks[0] if len(masks) == 1 else np.logical_or.reduce(masks)
-                    cont[mask] = self.values(child, sp.local(t + 1, s2[mask]))
-                contrib = contrib + self.gamma * p * cont
-            result[ks] = np.bincount(owner, weights=contrib, minlength=len(sel))
-        return result
 
     def best(self, t: int, loc: np.ndarray, probs: np.ndarray, start: int = 0) -> tuple[float, int]:
         """(max over vectors ``start..`` of ``b·α``, its row) at the belief
         with local ids ``loc``; (-inf, -1) when there are none."""
         if t >= self.horizon:
             return 0.0, 0
-        rows = self._vectors[t]
-        if start >= len(rows):
+        n = len(self._vectors[t])
+        if start >= n:
             return NEG_INF, -1
-        vals = self._grow(t, len(rows), self.sparse.local_size(t))
-        block = vals[start:len(rows)][:, loc]
-        missing = np.isnan(block)
-        if missing.any():
-            for r in np.flatnonzero(missing.any(axis=1)).tolist():
-                block[r] = self.values(rows[start + r], loc)
+        self.ensure(t, loc)
+        block = self._values[t][start:n][:, loc]
         with np.errstate(invalid="ignore"):
             dots = block @ probs
         dots = np.where(np.isnan(dots), NEG_INF, dots)
@@ -240,6 +269,12 @@ class PointBasedLowerBound:
         alpha = self._add(t, action, plan, None if last else self.base[t + 1])
         v = float(self.values(alpha, loc) @ probs)
         if v > current + tol * max(1.0, abs(current)):
+            ok = self._valid(t)
+            ok[loc] = False  # recomputed below with the other columns
+            cols = np.flatnonzero(ok[:self.sparse.local_size(t)])
+            if len(cols):
+                self._evaluate(t, [alpha], cols)
+            ok[loc] = True
             return v, alpha.row
         self._vectors[t].pop()  # not an improvement: take it back (the last row)
         self._values[t][alpha.row, :] = np.nan

@@ -85,13 +85,18 @@ class SparseModel:
         self._ids: dict[tuple[int, int], int] = {}
         self.hypotheses: list[tuple[int, int]] = []
         self._goal = _Grow(np.int64, -1)
+        #: own states interned: ``owns[own_of[i]]`` is hypothesis i's own state
+        self.owns: list[int] = []
+        self._own_ids: dict[int, int] = {}
+        self._own_of = _Grow(np.int64, -1)
         self.observations: list[Observation] = []
         self._obs_ids: dict[Observation, int] = {}
         self._rows = [_Rows() for _ in model.actions]
         self._applicable: dict[int, tuple[ObserverAction, ...]] = {}
         # per-step local numbering for the bounds
         self._g2l = [_Grow(np.int64, -1) for _ in range(model.horizon + 1)]
-        self._l2g: list[list[int]] = [[] for _ in range(model.horizon + 1)]
+        self._l2g = [_Grow(np.int64, -1) for _ in range(model.horizon + 1)]
+        self._nloc = [0] * (model.horizon + 1)
 
     # -- numbering ---------------------------------------------------------
     @property
@@ -105,6 +110,12 @@ class SparseModel:
             i = self._ids[key] = len(self.hypotheses)
             self.hypotheses.append(key)
             self._goal.ensure(i + 1)[i] = goal
+            own = state & self.own_mask
+            k = self._own_ids.get(own)
+            if k is None:
+                k = self._own_ids[own] = len(self.owns)
+                self.owns.append(own)
+            self._own_of.ensure(i + 1)[i] = k
         return i
 
     def observation_id(self, obs: Observation) -> int:
@@ -133,7 +144,11 @@ class SparseModel:
 
     def own(self, ids: np.ndarray) -> int:
         """The observer's own state of a belief (shared by its hypotheses)."""
-        return self.hypotheses[int(ids[0])][1] & self.own_mask
+        return self.owns[int(self._own_of.a[ids[0]])]
+
+    def own_ids(self, ids: np.ndarray) -> np.ndarray:
+        """Interned own-state ids of hypotheses (``owns[k]`` is the state)."""
+        return self._own_of.a[ids]
 
     def local(self, t: int, ids: np.ndarray) -> np.ndarray:
         """Step ``t``'s dense numbering of ``ids`` (new ids numbered now)."""
@@ -141,19 +156,22 @@ class SparseModel:
         loc = g2l[ids]
         new = loc < 0
         if new.any():
-            l2g = self._l2g[t]
-            fresh = ids[new]
-            fresh_unique = np.unique(fresh)  # ids are sorted within a belief anyway
-            g2l[fresh_unique] = np.arange(len(l2g), len(l2g) + len(fresh_unique))
-            l2g.extend(fresh_unique.tolist())
+            fresh = np.unique(ids[new])
+            n = self._nloc[t]
+            g2l[fresh] = np.arange(n, n + len(fresh))
+            self._l2g[t].ensure(n + len(fresh))[n:n + len(fresh)] = fresh
+            self._nloc[t] = n + len(fresh)
             loc = g2l[ids]
         return loc
 
     def local_size(self, t: int) -> int:
-        return len(self._l2g[t])
+        return self._nloc[t]
 
     def global_id(self, t: int, local: int) -> int:
-        return self._l2g[t][local]
+        return int(self._l2g[t].a[local])
+
+    def global_ids(self, t: int, loc: np.ndarray) -> np.ndarray:
+        return self._l2g[t].a[loc]
 
     # -- rows ----------------------------------------------------------------
     def _fill(self, action: ObserverAction, ids: np.ndarray) -> _Rows:

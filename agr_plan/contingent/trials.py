@@ -5,16 +5,23 @@ The finite-horizon, discounted version of heuristic search value iteration
 ``(t, belief)`` (memoised, so equal beliefs meet), every node keeps an upper
 bound ``U`` (:mod:`~agr_plan.contingent.upper`: corners + sawtooth points)
 and a lower bound ``L`` (:mod:`~agr_plan.contingent.lower`: alpha vectors).
+
 A *trial* walks down from the root: at each node it takes the action with
 the highest upper bound (optimism in the face of uncertainty) and the
 observation branch with the largest *weighted excess gap*
-``P(o) (U(b_o) - L(b_o) - ε γ^{-(t+1)})``, and stops where no branch has
-excess left; walking back up it *backs up* every node of the path: the
-upper bound by a Bellman backup over the children's upper bounds (recorded
-as a new sawtooth point), the lower bound by a point-based backup (a new
-alpha vector).  ``ε`` is half the current root gap, so trials keep going
-where the gap is largest and the root gap shrinks by at least the part the
-trial closed.
+``P(o) (γ (U(b_o) - L(b_o)) - ε γ^{-t})``, and stops at a node whose gap is
+below ``ε γ^{-t}`` or where no branch has excess left; walking back up it
+*backs up* every node of the path: the upper bound by a Bellman backup over
+the children's upper bounds (recorded as a new sawtooth point), the lower
+bound by a point-based backup (a new alpha vector).  ``ε`` is half the
+current root gap, so trials go where the gap is largest.
+
+Economy: an expanded node bounds each action by its fully observable
+Q-value at first, ``Σ_h b(h) Q_FO(h, a)``, and computes the action's
+outcomes and child *nodes* (whose lower bounds cost an alpha evaluation)
+only when a trial takes the action or a backup needs it.  An action whose
+upper bound falls below the node's lower bound is dropped for good (bounds
+only tighten).
 
 Both bounds are certified at every moment: ``U`` is a Bellman backup of
 valid upper bounds, ``L`` is what the alpha-vector policy earns.  The search
@@ -26,15 +33,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-from agr_plan.compile.model import AgrModel, Belief, ObserverAction
+from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.budget import Budget
-from agr_plan.contingent.sparse import SparseModel
-from agr_plan.contingent.lower import PointBasedLowerBound
+from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
+from agr_plan.contingent.sparse import Outcome, SparseModel
 from agr_plan.contingent.upper import SawtoothUpperBound
 
 TOL = 1e-9
@@ -48,19 +55,20 @@ def relative_gap(lower: float, upper: float) -> float:
     return (upper - lower) / scale
 
 
+def _tol(x: float) -> float:
+    return TOL * max(1.0, abs(x))
+
+
 class Node:
     """An OR node ``(t, belief)`` with its bounds: ``ids``/``probs`` the
     belief over numbered hypotheses, ``loc`` their step-``t`` numbering.
 
     ``lb_seen`` / ``ub_seen``: how many alpha vectors and sawtooth points of
     step ``t`` the bounds have been checked against (both families only
-    grow, so a refresh looks at the new ones only).  ``parts``: for a belief
-    over several goals, its goal-conditional beliefs with their weights
-    (``b = Σ_g b(g) b_g``), whose bounds give ``U(b) <= Σ_g b(g) U(b_g)``;
-    ``ub_own`` is the bound without them (corners, sawtooth, backups)."""
+    grow, so a refresh looks at the new ones only)."""
 
-    __slots__ = ("t", "ids", "probs", "loc", "own", "corner", "ub", "ub_own", "ub_seen", "lb", "lb_row",
-                 "lb_seen", "branches", "parts")
+    __slots__ = ("t", "ids", "probs", "loc", "own", "corner", "ub", "ub_seen", "lb", "lb_row",
+                 "lb_seen", "actions")
 
     def __init__(self, t: int, ids: np.ndarray, probs: np.ndarray, loc: np.ndarray, own: int) -> None:
         self.t = t
@@ -69,13 +77,13 @@ class Node:
         self.loc = loc
         self.own = own
         self.corner = 0.0
-        self.ub = self.ub_own = 0.0
+        self.ub = 0.0
         self.ub_seen = 0
         self.lb = 0.0
         self.lb_row = 0
         self.lb_seen = 0
-        self.branches: tuple[Branch, ...] | None = None
-        self.parts: tuple[tuple[float, Node], ...] = ()
+        #: per candidate action: a Branch, or (action, Q_FO bound) before it is made
+        self.actions: list[Branch | tuple[ObserverAction, float]] | None = None
 
     @property
     def gap(self) -> float:
@@ -83,14 +91,28 @@ class Node:
 
 
 class Branch:
-    """An AND node: an action at a node and its observation outcomes
-    ``(probability, expected reward, observation id, child)``."""
+    """An AND node: an action at a node, its observation ``outcomes`` (exact
+    posteriors), the *trimmed* posterior each child node stands for (its
+    hypotheses of least probability, ``trims[k]`` of the mass at most,
+    dropped), the corner bound of each trimmed posterior, and the child
+    nodes once made."""
 
-    __slots__ = ("action", "outcomes")
+    __slots__ = ("action", "outcomes", "trimmed", "trims", "corners", "children", "ceiling")
 
-    def __init__(self, action: ObserverAction, outcomes: tuple[tuple[float, float, int, Node], ...]) -> None:
+    def __init__(self, action: ObserverAction, outcomes: list[Outcome], trimmed: list[Outcome],
+                 trims: list[float], corners: list[float], children: list["Node | None"],
+                 ceiling: float = 0.0) -> None:
+        self.ceiling = ceiling  # an upper bound on the value of any belief of the children's step
         self.action = action
         self.outcomes = outcomes
+        self.trimmed = trimmed
+        self.trims = trims
+        self.corners = corners
+        self.children = children
+
+    @property
+    def complete(self) -> bool:
+        return all(c is not None for c in self.children)
 
 
 @dataclass
@@ -103,11 +125,17 @@ class AnytimeStats:
     upper_points: int = 0
     seconds: float = 0.0
     stopped_by: str | None = None  # a budget, or "gap" / "exact"
-    history: list = None  # [(seconds, lower, upper), ...] at each improvement
+    #: (seconds, lower, upper) of the root at each improvement
+    history: list[tuple[float, float, float]] = field(default_factory=list)
 
-    def __post_init__(self) -> None:
-        if self.history is None:
-            self.history = []
+
+@dataclass
+class AnytimeResult:
+    value: float
+    lower: float
+    upper: float
+    exact: bool
+    stats: AnytimeStats
 
 
 class AnytimeSearch:
@@ -128,7 +156,12 @@ class AnytimeSearch:
         self.lower = PointBasedLowerBound(self.sparse)
         self.upper = SawtoothUpperBound(self.sparse, budget)
         self.memo: dict[tuple[int, bytes], Node] = {}
-        self.decompose = False
+        self.refine_corners = False
+        #: child posteriors drop their least likely hypotheses up to this mass
+        self.trim_mass = 0.0
+        self.lb_top = None  # LB backups over the top-k actions by upper bound (None: all)
+        #: a trial stops where the gap is below this share of the root's (scaled by γ^-t)
+        self.eps_share = 0.8
         self.stats = AnytimeStats()
         self._next_progress = 1.0
         ids, probs = self.sparse.vector(model.initial_belief())
@@ -145,18 +178,9 @@ class AnytimeSearch:
         self.memo[(t, key)] = n
         self.stats.nodes += 1
         if t < self.horizon:
-            n.corner = n.ub = n.ub_own = self.upper.corner_value(t, loc, probs)
+            n.corner = n.ub = self.upper.corner_value(t, loc, probs)
             n.lb = -math.inf
             n.lb_row = -1
-            goals = sp.goals(ids)
-            if self.decompose and goals[0] != goals[-1]:  # ids are sorted by goal first
-                cuts = np.flatnonzero(np.diff(goals)) + 1
-                parts = []
-                for a, b in zip(np.concatenate(([0], cuts)).tolist(), np.concatenate((cuts, [len(ids)])).tolist()):
-                    w = float(probs[a:b].sum())
-                    pi, pp = ids[a:b], probs[a:b] / w
-                    parts.append((w, self.node(t, pi, pp, sp.key(pi, pp))))
-                n.parts = tuple(parts)
             self.refresh(n)
         return n
 
@@ -167,124 +191,252 @@ class AnytimeSearch:
         if t >= self.horizon:
             return
         lower = self.lower
-        if n.lb_seen < lower.count(t):
+        count = lower.count(t)
+        if n.lb_seen < count:
             v, row = lower.best(t, n.loc, n.probs, n.lb_seen)
             if v > n.lb:
                 n.lb, n.lb_row = v, row
-            n.lb_seen = lower.count(t)
-        n.ub_own, n.ub_seen = self.upper.refine(t, n.loc, n.probs, n.corner, n.ub_own, n.ub_seen)
-        ub = n.ub_own
-        if n.parts:
-            dec = 0.0
-            for w, part in n.parts:
-                self.refresh(part)
-                dec += w * part.ub
-            ub = min(ub, dec)
-        n.ub = max(min(n.ub, ub), n.lb)  # max: floating-point noise only, both are valid bounds
+            n.lb_seen = count
+        n.ub, n.ub_seen = self.upper.refine(t, n.loc, n.probs, n.corner, n.ub, n.ub_seen)
+        if self.refine_corners and len(n.ids) > 1:
+            m = self.upper.mixture(t, n.loc, n.probs, self.upper.corners(t, n.loc))
+            if m < n.ub:
+                n.ub = m
+        if n.ub < n.lb:  # floating-point noise only: both are valid bounds
+            n.ub = n.lb
 
-    def expand(self, n: Node) -> tuple[Branch, ...]:
-        if n.branches is None:
+    def expand(self, n: Node) -> list:
+        """The node's candidate actions, each bounded by its fully
+        observable Q-value until its branch is made."""
+        if n.actions is None:
             sp = self.sparse
-            branches = []
-            for a in sp.candidate_actions(n.ids, n.probs):
-                outs = tuple((o.probability, o.reward, o.obs, self.node(n.t + 1, o.ids, o.probs, o.key))
-                             for o in sp.outcomes(n.ids, n.probs, a))
-                branches.append(Branch(a, outs))
-            n.branches = tuple(branches)
+            fo = self.upper.fully_observable
+            acts = sp.candidate_actions(n.ids, n.probs)
+            n.actions = list(zip(acts, fo.q_values(n.t, acts, n.ids, n.probs).tolist()))
             self.stats.expanded += 1
             self.budget.nodes += 1
-        return n.branches
+        return n.actions
+
+    def branch(self, n: Node, k: int) -> Branch:
+        """Make action ``k``'s branch at ``n`` (outcomes and their corners)."""
+        entry = n.actions[k]
+        if isinstance(entry, Branch):
+            return entry
+        b = n.actions[k] = self._make_branch(n, entry[0])
+        return b
+
+    def _make_branch(self, n: Node, a: ObserverAction) -> Branch:
+        sp = self.sparse
+        t1 = n.t + 1
+        last = t1 >= self.horizon
+        outs = sp.outcomes(n.ids, n.probs, a)
+        trimmed, trims = [], []
+        for o in outs:
+            o2, d = self._trim(o)
+            trimmed.append(o2)
+            trims.append(d)
+        children: list[Node | None] = []
+        corners: list[float] = []
+        for o in trimmed:
+            c = self.memo.get((t1, o.key))
+            children.append(c)
+            if c is not None:
+                corners.append(c.corner)
+            elif last:
+                corners.append(0.0)
+            else:
+                corners.append(self.upper.corner_value(t1, sp.local(t1, o.ids), o.probs))
+        ceiling = self.upper.fully_observable.crude.ceiling(t1)
+        return Branch(a, outs, trimmed, trims, corners, children, ceiling)
+
+    def _trim(self, o: Outcome) -> tuple[Outcome, float]:
+        """The posterior without its least likely hypotheses, at most
+        ``trim_mass`` of it, renormalised; and the mass dropped."""
+        limit = self.trim_mass
+        probs = o.probs
+        if limit <= 0.0 or len(probs) < 2 or probs.min() > limit:
+            return o, 0.0
+        order = np.argsort(probs, kind="stable")
+        cum = np.cumsum(probs[order])
+        k = int(np.searchsorted(cum, limit, side="right"))
+        k = min(k, len(probs) - 1)
+        if k == 0:
+            return o, 0.0
+        keep = np.ones(len(probs), dtype=bool)
+        keep[order[:k]] = False
+        dropped = float(cum[k - 1])
+        return Outcome(o.probability, o.reward, o.obs, o.ids[keep], probs[keep] / (1.0 - dropped)), dropped
+
+    def child(self, n: Node, b: Branch, k: int) -> Node:
+        c = b.children[k]
+        if c is None:
+            o = b.trimmed[k]
+            c = b.children[k] = self.node(n.t + 1, o.ids, o.probs, o.key)
+        return c
+
+    def materialize(self, n: Node, b: Branch) -> None:
+        for k, c in enumerate(b.children):
+            if c is None:
+                self.child(n, b, k)
+            else:
+                self.refresh(c)
+
+    # -- bounds of an action -----------------------------------------------
+    def q_upper(self, b) -> float:
+        """Upper bound on Q(b, a).  A trimmed child stands for the exact
+        posterior ``(1 - d) b' + d b''``; by convexity its value is at most
+        ``(1 - d) U(b') + d · ceiling``."""
+        if not isinstance(b, Branch):
+            return b[1]
+        g = self.gamma
+        total = 0.0
+        for o, corner, d, c in zip(b.outcomes, b.corners, b.trims, b.children):
+            u = corner if c is None else c.ub
+            if d:
+                u = (1.0 - d) * u + d * b.ceiling
+            total += o.probability * (o.reward + g * u)
+        return total
+
+    def q_lower(self, b: Branch, t: int) -> float:
+        """Lower bound on Q(b, a) (every child made): each child's best
+        vector, valued on the exact posterior."""
+        g = self.gamma
+        total = 0.0
+        for o, d, c in zip(b.outcomes, b.trims, b.children):
+            v = c.lb
+            if d and t + 1 < self.horizon:
+                alpha = self.lower.vector(t + 1, c.lb_row)
+                v = float(self.lower.values(alpha, self.sparse.local(t + 1, o.ids)) @ o.probs)
+            total += o.probability * (o.reward + g * v)
+        return total
+
+    def _prune(self, n: Node) -> None:
+        """Drop actions whose upper bound cannot reach the node's lower
+        bound any more (sound: bounds only tighten)."""
+        keep = [b for b in n.actions if self.q_upper(b) >= n.lb - _tol(n.lb)]
+        if len(keep) < len(n.actions):
+            n.actions = keep
+
+    def _best_upper(self, n: Node) -> int:
+        """Index of the action with the highest upper bound, with its
+        branch made and its children refreshed (making a branch can only
+        lower its bound, so look again until the best one is made)."""
+        while True:
+            best, best_hi = -1, -math.inf
+            for k, b in enumerate(n.actions):
+                hi = self.q_upper(b)
+                if best < 0 or hi > best_hi + _tol(best_hi):
+                    best, best_hi = k, hi
+            entry = n.actions[best]
+            if isinstance(entry, Branch) and entry.complete:
+                return best
+            b = self.branch(n, best)
+            self.materialize(n, b)
 
     # -- backups -----------------------------------------------------------
-    def _q(self, branch: Branch) -> tuple[float, float]:
-        """(lower, upper) bound of Q(b, a) from the children's bounds."""
-        g = self.gamma
-        lo = hi = 0.0
-        for p, r, _, c in branch.outcomes:
-            lo += p * (r + g * c.lb)
-            hi += p * (r + g * c.ub)
-        return lo, hi
-
     def backup(self, n: Node) -> None:
-        """Bellman backup of both bounds at ``n`` (children refreshed first)."""
+        """Bellman backup of both bounds at ``n``: the upper bound over all
+        actions, the lower bound over the actions that can still beat it
+        (their branches made)."""
         if n.t >= self.horizon:
             return
-        branches = self.expand(n)
+        actions = self.expand(n)
         self.stats.backups += 1
-        if not branches:  # the observer cannot act: nothing more happens
+        if not actions:  # the observer cannot act: nothing more happens
             n.lb = n.ub = 0.0
             return
-        for b in branches:
-            for _, _, _, c in b.outcomes:
-                self.refresh(c)
-        best_lo, best_hi, lo_branch = -math.inf, -math.inf, None
-        for b in branches:
-            lo, hi = self._q(b)
-            if hi > best_hi:
-                best_hi = hi
-            if lo > best_lo:
-                best_lo, lo_branch = lo, b
         self.refresh(n)
-        if best_hi < n.ub_own - TOL * max(1.0, abs(n.ub_own)):
-            n.ub_own = best_hi
+        for k, entry in enumerate(actions):
+            if isinstance(entry, Branch):
+                for c in entry.children:
+                    if c is not None:
+                        self.refresh(c)
+        lo_branch, best_lo = None, -math.inf
+        order = sorted(range(len(actions)), key=lambda k: -self.q_upper(actions[k]))
+        if self.lb_top is not None:
+            order = order[:self.lb_top]
+        for k in order:
+            if self.q_upper(actions[k]) <= n.lb + _tol(n.lb):
+                continue
+            b = self.branch(n, k)
+            self.materialize(n, b)
+            lo = self.q_lower(b, n.t)
+            if lo > best_lo:
+                lo_branch, best_lo = b, lo
+        best_hi = max(self.q_upper(b) for b in actions)
+        if best_hi < n.ub - _tol(n.ub):
+            n.ub = best_hi
             self.upper.add_point(n.t, n.loc, n.probs, best_hi, n.corner)
-            n.ub = min(n.ub, best_hi)
-        if lo_branch is not None and best_lo > n.lb + TOL * max(1.0, abs(n.lb)):
-            children = {} if n.t + 1 >= self.horizon else {o: c.lb_row for _, _, o, c in lo_branch.outcomes}
-            added = self.lower.backup(n.t, n.loc, n.probs, lo_branch.action, children, n.lb)
+            if len(n.ids) == 1:
+                self.upper.set_single(n.t, int(n.loc[0]), max(best_hi, n.lb))
+        if lo_branch is not None and best_lo > n.lb + _tol(n.lb):
+            last = n.t + 1 >= self.horizon
+            plan = {} if last else {o.obs: c.lb_row for o, c in zip(lo_branch.trimmed, lo_branch.children)}
+            added = self.lower.backup(n.t, n.loc, n.probs, lo_branch.action, plan, n.lb)
             if added is not None:
                 n.lb, n.lb_row = added
                 n.lb_seen = self.lower.count(n.t)
         if n.ub < n.lb:
             n.ub = n.lb
+        self._prune(n)
 
     # -- trials ------------------------------------------------------------
-    def _trial(self, eps: float) -> None:
-        """One trial (see the module docstring); ``eps`` is the target gap
-        at the root, ``eps / γ^t`` at step ``t``."""
+    def _trial(self, eps: float, start: Node | None = None) -> list[Node]:
+        """One trial (see the module docstring) from the root or ``start``;
+        ``eps`` is the target gap at the root, ``eps / γ^t`` at step ``t``.
+        Returns the path."""
         path = []
-        n = self.root
+        n = self.root if start is None else start
         g = self.gamma
         while n.t < self.horizon:
             threshold = eps / g ** n.t if g > 0 else eps
             if n.gap <= threshold or self.budget.spent():
                 break
             path.append(n)
+            if not self.expand(n):
+                break
+            best = n.actions[self._best_upper(n)]
             nxt, excess = None, 0.0
-            # the goal-conditional parts
-            if n.parts:
-                for w, part in n.parts:
-                    e = w * (part.gap - threshold)
-                    if e > excess:
-                        nxt, excess = part, e
-            branches = self.expand(n)
-            best, best_hi = None, -math.inf
-            for b in branches:
-                for _, _, _, c in b.outcomes:
-                    self.refresh(c)
-                hi = self._q(b)[1]
-                if best is None or hi > best_hi + TOL * max(1.0, abs(best_hi)):
-                    best, best_hi = b, hi
-            if best is not None:
-                for p, _, _, c in best.outcomes:
-                    e = p * (g * c.gap - threshold)
-                    if e > excess:
-                        nxt, excess = c, e
+            for o, c in zip(best.outcomes, best.children):
+                e = o.probability * (g * c.gap - threshold)  # trims are negligible here
+                if e > excess:
+                    nxt, excess = c, e
             if nxt is None:
                 break
             n = nxt
         for node in reversed(path):
             self.backup(node)
         self.stats.trials += 1
+        return path
 
-    def solve(self) -> "AnytimeResult":
+    def _corner_trial(self, path: list[Node], eps: float) -> None:
+        """Tighten a corner: a trial from the single-hypothesis belief with
+        the largest weighted gap among the path's beliefs."""
+        best, score = None, 0.0
+        sp = self.sparse
+        for n in path:
+            if len(n.ids) < 2:
+                continue
+            single = self.upper._single_array(n.t)[n.loc]
+            gaps = np.minimum(self.upper.corners(n.t, n.loc), single) * n.probs
+            k = int(np.argmax(gaps))
+            if gaps[k] > score:
+                score, best = gaps[k], (n.t, n.ids[k:k + 1])
+        if best is None:
+            return
+        t, ids = best
+        probs = np.ones(1)
+        node = self.node(t, ids, probs, sp.key(ids, probs))
+        self._trial(eps, node)
+
+    def solve(self) -> AnytimeResult:
         root = self.root
         start = time.perf_counter()
         target = self.gap
         self._record(start)
         while True:
             self.refresh(root)
-            if root.gap <= TOL * max(1.0, abs(root.ub)):
+            if root.gap <= _tol(root.ub):
                 self.stats.stopped_by = "exact"
                 break
             if target is not None and relative_gap(root.lb, root.ub) <= target:
@@ -294,14 +446,17 @@ class AnytimeSearch:
                 self.stats.stopped_by = self.budget.stopped_by
                 break
             before = (root.lb, root.ub)
-            self._trial(0.5 * root.gap)
+            eps = self.eps_share * root.gap
+            path = self._trial(eps)
+            if self.refine_corners:
+                self._corner_trial(path, eps)
             if (root.lb, root.ub) != before:
                 self._record(start)
             self._report(start)
         self.stats.seconds = time.perf_counter() - start
         self.stats.alpha_vectors = self.lower.size
         self.stats.upper_points = self.upper.size
-        return AnytimeResult(root.lb, root.lb, root.ub, root.gap <= TOL * max(1.0, abs(root.ub)), self.stats)
+        return AnytimeResult(root.lb, root.lb, root.ub, root.gap <= _tol(root.ub), self.stats)
 
     def _record(self, start: float) -> None:
         self.stats.history.append((time.perf_counter() - start, self.root.lb, self.root.ub))
@@ -316,19 +471,25 @@ class AnytimeSearch:
             self.progress(self.stats)
 
     # -- the plan (agr_plan.contingent.plantree.PlanSource) ----------------
+    @property
+    def frontier(self) -> VectorPolicy:
+        return VectorPolicy(self.lower)
+
     def plan_root(self) -> Node:
         return self.root
 
-    def branch(self, n: Node, action: ObserverAction) -> Branch:
-        """The AND node of ``action`` at ``n`` (made now if the search did
-        not: e.g. an own-task action that the dominance merge dropped)."""
-        for b in self.expand(n) if n.branches is not None else ():
-            if b.action.index == action.index:
+    def _branch_for(self, n: Node, action: ObserverAction) -> Branch:
+        """The AND node of ``action`` at ``n`` with its children made (made
+        now if the search has none: e.g. an own-task action that the
+        dominance merge dropped, or a node it never expanded)."""
+        for k, entry in enumerate(n.actions or ()):
+            if (entry.action if isinstance(entry, Branch) else entry[0]).index == action.index:
+                b = self.branch(n, k)
+                self.materialize(n, b)
                 return b
-        sp = self.sparse
-        outs = tuple((o.probability, o.reward, o.obs, self.node(n.t + 1, o.ids, o.probs, o.key))
-                     for o in sp.outcomes(n.ids, n.probs, action))
-        return Branch(action, outs)
+        b = self._make_branch(n, action)
+        self.materialize(n, b)
+        return b
 
     def plan_step(self, n: Node, expand: bool = True):
         """The alpha-vector policy at ``n``: its action and branches where
@@ -340,27 +501,12 @@ class AnytimeSearch:
         if n.t >= self.horizon:
             return PlanStep(n.t, belief, None, 0.0, 0.0, "horizon")
         self.refresh(n)
-        if (n.branches is None and not expand) or self.budget.overrun():
+        if (n.actions is None and not expand) or self.budget.overrun():
             return PlanStep(n.t, belief, None, n.lb, n.ub, "frontier")
         action = self.lower.action_of(n.t, n.lb_row, n.own)
-        b = self.branch(n, action)
-        for _, _, _, c in b.outcomes:
-            self.refresh(c)
+        b = self._branch_for(n, action)
         obs = sp.observations
-        children = tuple(sorted(((obs[o], p, r, c) for p, r, o, c in b.outcomes), key=lambda x: x[0]))
-        status = "exact" if n.gap <= TOL * max(1.0, abs(n.ub)) else "bounded"
+        children = tuple(sorted(((obs[o.obs], o.probability, o.reward, c)
+                                 for o, c in zip(b.outcomes, b.children)), key=lambda x: x[0]))
+        status = "exact" if n.gap <= _tol(n.ub) else "bounded"
         return PlanStep(n.t, belief, action.index, n.lb, n.ub, status, children)
-
-    @property
-    def frontier(self):
-        from agr_plan.contingent.lower import VectorPolicy
-        return VectorPolicy(self.lower)
-
-
-@dataclass
-class AnytimeResult:
-    value: float
-    lower: float
-    upper: float
-    exact: bool
-    stats: AnytimeStats

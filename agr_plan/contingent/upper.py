@@ -24,12 +24,9 @@ be refreshed incrementally against the points added since its last check.
 from __future__ import annotations
 
 import math
-from typing import Callable
-
 import numpy as np
 
-from agr_plan.compile.model import AgrModel
-from agr_plan.contingent.bounds import FullyObservableBound
+from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.sparse import SparseModel
 
@@ -76,6 +73,16 @@ class CrudeBound:
         # h* is a bound on the target's steps only if the observer cannot move it
         self._timing = self._cmax is not None and not observer_written & model.target.mask & ~model.target.provided
 
+    def ceiling(self, t: int) -> float:
+        """An upper bound on V_t at every belief of step ``t``."""
+        m = self.model
+        steps = m.horizon - t
+        if steps <= 0:
+            return 0.0
+        g = m.discount
+        total = self.rmax * (steps if g == 1.0 else (1 - g ** steps) / (1 - g))
+        return total + max(0.0, m.goal_reward) + max(0.0, m.observer_goal_reward)
+
     def value(self, t: int, goal: int, state: int) -> float:
         m = self.model
         steps = m.horizon - t
@@ -98,6 +105,136 @@ class CrudeBound:
         return total
 
 
+class FullyObservableCorners:
+    """``V_FO(t, h)`` over numbered hypotheses, vectorised: the exact
+    finite-horizon value of the observer who knows the hypothesis (the
+    target's moves included), by backward induction over the layers of
+    hypotheses reachable from the requested ones.  When the budget's soft
+    deadline has passed, hypotheses not yet valued get the crude bound
+    instead (a Bellman backup of valid upper bounds stays valid)."""
+
+    def __init__(self, sparse: SparseModel, budget: Budget) -> None:
+        self.sparse = sparse
+        self.model = sparse.model
+        self.budget = budget
+        self.crude = CrudeBound(self.model)
+        self.gamma = self.model.discount
+        self._v = [np.full(16, np.nan) for _ in range(self.model.horizon + 1)]
+        self._v[self.model.horizon] = np.zeros(16)
+
+    def _array(self, t: int) -> np.ndarray:
+        v = self._v[t]
+        n = self.sparse.local_size(t)
+        if n > len(v):
+            cap = len(v)
+            while cap < n:
+                cap *= 2
+            new = np.full(cap, 0.0 if t == self.model.horizon else np.nan)
+            new[:len(v)] = v
+            self._v[t] = v = new
+        return v
+
+    def values(self, t: int, loc: np.ndarray) -> np.ndarray:
+        """``V_FO`` at step ``t``'s local ids (computed on demand)."""
+        v = self._array(t)
+        out = v[loc]
+        if np.isnan(out).any():
+            self._compute(t, np.unique(loc[np.isnan(out)]))
+            out = self._v[t][loc]
+        return out
+
+    def _groups(self, gids: np.ndarray) -> list[tuple[tuple, np.ndarray]]:
+        """Hypotheses grouped by own state: (applicable actions, positions)."""
+        sp = self.sparse
+        own_of = sp.own_ids(gids)
+        owns = np.unique(own_of)
+        if len(owns) == 1:
+            return [(sp.applicable(sp.owns[int(owns[0])]), np.arange(len(gids)))]
+        return [(sp.applicable(sp.owns[k]), np.flatnonzero(own_of == k)) for k in owns.tolist()]
+
+    def _compute(self, t: int, loc: np.ndarray) -> None:
+        sp = self.sparse
+        H = self.model.horizon
+        layers = [loc]
+        k = t
+        cut = None  # first layer valued by the crude bound
+        while k + 1 < H and len(layers[-1]):
+            if self.budget.soft_spent():
+                cut = len(layers) - 1
+                break
+            gids = sp.global_ids(k, layers[-1])
+            succ = []
+            for actions, ks in self._groups(gids):
+                sel = gids[ks]
+                for a in actions:
+                    start, length, s2, *_ = sp.rows(a, sel)
+                    st, ln = start[sel], length[sel]
+                    gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
+                    succ.append(s2[gather])
+            nxt = sp.local(k + 1, np.unique(np.concatenate(succ))) if succ else np.empty(0, np.int64)
+            v1 = self._array(k + 1)
+            layers.append(nxt[np.isnan(v1[nxt])])
+            k += 1
+        if cut is not None:
+            for j in range(cut, len(layers)):
+                kk = t + j
+                v = self._array(kk)
+                for i in layers[j].tolist():
+                    if v[i] != v[i]:
+                        g, s = sp.hypotheses[sp.global_id(kk, i)]
+                        v[i] = self.crude.value(kk, g, s)
+            layers = layers[:cut]
+        for j in range(len(layers) - 1, -1, -1):
+            kk = t + j
+            lay = layers[j]
+            if not len(lay):
+                continue
+            gids = sp.global_ids(kk, lay)
+            best = np.full(len(lay), -math.inf)
+            for actions, ks in self._groups(gids):
+                sel = gids[ks]
+                for a in actions:
+                    q = self._q(kk, a, sel)
+                    best[ks] = np.maximum(best[ks], q)
+            self._array(kk)[lay] = best
+
+    def _q(self, t: int, action: ObserverAction, gids: np.ndarray) -> np.ndarray:
+        """``Q_FO(t, h, a)`` per hypothesis (global ids); step t+1 valued."""
+        sp = self.sparse
+        start, length, s2, prob, rew, _ = sp.rows(action, gids)
+        st, ln = start[gids], length[gids]
+        total = int(ln.sum())
+        gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(total)
+        owner = np.repeat(np.arange(len(gids)), ln)
+        contrib = prob[gather] * rew[gather]
+        if t + 1 < self.model.horizon:
+            nxt = self.values(t + 1, sp.local(t + 1, s2[gather]))
+            contrib = contrib + self.gamma * prob[gather] * nxt
+        return np.bincount(owner, weights=contrib, minlength=len(gids))
+
+    def q_values(self, t: int, actions, ids: np.ndarray, probs: np.ndarray) -> np.ndarray:
+        """``Σ_h b(h) Q_FO(t, h, a)`` for each action: upper bounds on
+        ``Q(b, a)``, in one gather over all the actions' transition rows."""
+        sp = self.sparse
+        parts, owners, probs_parts, succs = [], [], [], []
+        for k, a in enumerate(actions):
+            start, length, s2, prob, rew, _ = sp.rows(a, ids)
+            st, ln = start[ids], length[ids]
+            gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
+            w = np.repeat(probs, ln) * prob[gather]
+            parts.append(w * rew[gather])
+            probs_parts.append(w)
+            succs.append(s2[gather])
+            owners.append(np.full(len(gather), k, dtype=np.int64))
+        if not parts:
+            return np.empty(0)
+        contrib = np.concatenate(parts)
+        if t + 1 < self.model.horizon:
+            nxt = self.values(t + 1, sp.local(t + 1, np.concatenate(succs)))
+            contrib = contrib + self.gamma * np.concatenate(probs_parts) * nxt
+        return np.bincount(np.concatenate(owners), weights=contrib, minlength=len(actions))
+
+
 class SawtoothUpperBound:
     """Corner values per step and the sawtooth over backed-up points."""
 
@@ -106,46 +243,58 @@ class SawtoothUpperBound:
         self.model = model
         self.sparse = sparse
         self.budget = budget
-        self.crude = CrudeBound(model)
-        self.fully_observable = FullyObservableBound(
-            model, fallback=self.crude.value, expired=budget.soft_spent)
+        self.fully_observable = FullyObservableCorners(sparse, budget)
         H = model.horizon
-        self._corners = [np.full(16, np.nan) for _ in range(H)]
         self._scratch = [np.zeros(16) for _ in range(H)]
         self._pid = [_Buffer(np.int64) for _ in range(H)]
         self._pp = [_Buffer(np.float64) for _ in range(H)]
-        self._starts: list[list[int]] = [[] for _ in range(H)]
+        self._starts = [_Buffer(np.int64) for _ in range(H)]
+        self._lengths = [_Buffer(np.int64) for _ in range(H)]
+        self._sigs = [_Buffer(np.uint64) for _ in range(H)]
         self._delta = [_Buffer(np.float64) for _ in range(H)]
+        #: upper bounds on V_t at single-hypothesis beliefs, tighter than
+        #: the fully observable corners (inf: none known yet)
+        self._single = [np.full(16, np.inf) for _ in range(H)]
+
+    def _single_array(self, t: int) -> np.ndarray:
+        a = self._single[t]
+        n = self.sparse.local_size(t)
+        if n > len(a):
+            cap = len(a)
+            while cap < n:
+                cap *= 2
+            new = np.full(cap, np.inf)
+            new[:len(a)] = a
+            self._single[t] = a = new
+        return a
+
+    def set_single(self, t: int, i: int, value: float) -> None:
+        """Record ``value >= V_t`` at the belief certain of hypothesis ``i``."""
+        a = self._single_array(t)
+        if value < a[i]:
+            a[i] = value
+
+    def mixture(self, t: int, loc: np.ndarray, probs: np.ndarray, corners: np.ndarray) -> float:
+        """``Σ_h b(h) U(t, δ_h)``: by convexity an upper bound at ``b``."""
+        return float(np.minimum(corners, self._single_array(t)[loc]) @ probs)
 
     def points(self, t: int) -> int:
-        return len(self._starts[t]) if t < self.model.horizon else 0
+        return self._starts[t].n if t < self.model.horizon else 0
 
     @property
     def size(self) -> int:
-        return sum(len(s) for s in self._starts)
+        return sum(s.n for s in self._starts)
+
+    @staticmethod
+    def signature(loc: np.ndarray) -> np.uint64:
+        """64-bit summary of a support: a point whose signature has a bit
+        the belief's lacks cannot lie in the belief's support (c = 0)."""
+        return np.bitwise_or.reduce(np.left_shift(np.uint64(1), (loc % 64).astype(np.uint64)))
 
     # -- corners -------------------------------------------------------------
     def corners(self, t: int, loc: np.ndarray) -> np.ndarray:
         """``C_t`` at the local ids (computed once each, then fixed)."""
-        c = self._corners[t]
-        n = self.sparse.local_size(t)
-        if n > len(c):
-            cap = len(c)
-            while cap < n:
-                cap *= 2
-            new = np.full(cap, np.nan)
-            new[:len(c)] = c
-            self._corners[t] = c = new
-        out = c[loc]
-        missing = np.isnan(out)
-        if missing.any():
-            fo = self.fully_observable.value
-            sp = self.sparse
-            for k in np.flatnonzero(missing).tolist():
-                i = int(loc[k])
-                g, s = sp.hypotheses[sp.global_id(t, i)]
-                c[i] = out[k] = fo(t, s, g)
-        return out
+        return self.fully_observable.values(t, loc)
 
     def corner_value(self, t: int, loc: np.ndarray, probs: np.ndarray) -> float:
         if t >= self.model.horizon:
@@ -157,7 +306,9 @@ class SawtoothUpperBound:
         """Record ``value >= V_t(b)`` at the belief (ids, probs)."""
         if value >= corner:
             return  # no better than the corners: nothing to add
-        self._starts[t].append(self._pid[t].n)
+        self._starts[t].extend(np.array([self._pid[t].n]))
+        self._lengths[t].extend(np.array([len(loc)]))
+        self._sigs[t].extend(np.array([self.signature(loc)], dtype=np.uint64))
         self._pid[t].extend(loc)
         self._pp[t].extend(probs)
         self._delta[t].extend(np.array([value - corner]))
@@ -167,10 +318,14 @@ class SawtoothUpperBound:
         """``min(current, sawtooth over points seen..)``, and the new count."""
         if t >= self.model.horizon:
             return 0.0, 0
-        starts = self._starts[t]
-        n = len(starts)
+        n = self._starts[t].n
         if seen >= n:
             return current, n
+        sig = self.signature(loc)
+        cand = np.flatnonzero((self._sigs[t].view(seen) & ~sig) == 0)
+        if not len(cand):
+            return current, n
+        cand += seen
         scratch = self._scratch[t]
         size = self.sparse.local_size(t)
         if size > len(scratch):
@@ -178,12 +333,13 @@ class SawtoothUpperBound:
             while cap < size:
                 cap *= 2
             self._scratch[t] = scratch = np.zeros(cap)
+        st = self._starts[t].data[cand]
+        ln = self._lengths[t].data[cand]
+        ends = np.cumsum(ln)
+        gather = np.repeat(st - ends + ln, ln) + np.arange(int(ends[-1]))
         scratch[loc] = probs
-        lo = starts[seen]
-        pid = self._pid[t].view(lo)
-        ratios = scratch[pid] / self._pp[t].view(lo)
-        offsets = np.asarray(starts[seen:], dtype=np.int64) - lo
-        c = np.minimum.reduceat(ratios, offsets)
+        ratios = scratch[self._pid[t].data[gather]] / self._pp[t].data[gather]
         scratch[loc] = 0.0
-        bound = corner + float(np.min(c * self._delta[t].view(seen)))
+        c = np.minimum.reduceat(ratios, ends - ln)
+        bound = corner + float(np.min(c * self._delta[t].data[cand]))
         return min(current, bound), n
