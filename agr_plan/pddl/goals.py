@@ -17,16 +17,10 @@ from agr_plan.pddl.ast import Atom
 from agr_plan.pddl.parser import Scope, parse_atom
 from agr_plan.pddl.problem import GoalHypothesis
 from agr_plan.pddl.sexpr import SList, Symbol
+from agr_plan.pddl.source import Source, read_source
 
 _WORD = re.compile(r"[^\s,()]+")
 _SEPARATORS = " \t\r\f\v,"
-
-
-def _read_lines(path: Path, what: str) -> list[str]:
-    try:
-        return path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
-    except OSError as e:
-        raise GoalsError(f"cannot read {what}: {e.strerror}", Location(str(path))) from None
 
 
 def _at(loc: Location, offset: int) -> Location:
@@ -94,20 +88,25 @@ def _goal_atom(text: str, start: int, close: int, loc: Location, scope: Scope | 
 
 
 def parse_goals(path: str | Path, scope: Scope, merge_duplicates: bool = False) -> tuple[GoalHypothesis, ...]:
-    """Read goal hypotheses; refuses an empty file and duplicate goals (the
+    """Read goal hypotheses from a file (see :func:`parse_goals_source`)."""
+    return parse_goals_source(read_source(path, GoalsError, "goals file"), scope, merge_duplicates)
+
+
+def parse_goals_source(src: Source, scope: Scope, merge_duplicates: bool = False) -> tuple[GoalHypothesis, ...]:
+    """Goal hypotheses; refuses an empty text and duplicate goals (the
     same set of atoms, in any order, on two lines) -- or, with
     ``merge_duplicates`` (benchmark ``hyps.dat`` files repeat lines), keeps
     the first of each."""
-    path = Path(path)
+    name = src.name
     goals: list[GoalHypothesis] = []
     seen: dict[frozenset[Atom], int] = {}
-    for i, raw in enumerate(_read_lines(path, "goals file"), start=1):
+    for i, raw in enumerate(src.text.splitlines(), start=1):
         line = raw.split(";", 1)[0]
         if not line.strip():
             continue
-        atoms = parse_atom_list(line, Location(str(path), i, 1), scope)
+        atoms = parse_atom_list(line, Location(name, i, 1), scope)
         if not atoms:
-            raise GoalsError("no atom on this line", Location(str(path), i, 1))
+            raise GoalsError("no atom on this line", Location(name, i, 1))
         key = frozenset(atoms)
         if key in seen:
             if merge_duplicates:
@@ -117,23 +116,28 @@ def parse_goals(path: str | Path, scope: Scope, merge_duplicates: bool = False) 
         goals.append(GoalHypothesis(tuple(atoms), i))
     if not goals:
         raise GoalsError("empty goals file: no goal hypothesis found (only blank lines and comments)",
-                         Location(str(path), 1, 1))
+                         Location(name, 1, 1))
     return tuple(goals)
 
 
 def parse_prior(path: str | Path, n_goals: int) -> tuple[float, ...]:
+    """Read a goal prior from a file (see :func:`parse_prior_source`)."""
+    return parse_prior_source(read_source(path, GoalsError, "prior file"), n_goals)
+
+
+def parse_prior_source(src: Source, n_goals: int) -> tuple[float, ...]:
     """One non-negative weight per line, in the order of the goals file;
     normalised to sum to 1."""
-    path = Path(path)
+    name = src.name
     weights: list[float] = []
     where: list[Location] = []
-    lines = _read_lines(path, "prior file")
+    lines = src.text.splitlines()
     for i, raw in enumerate(lines, start=1):
         text = raw.split(";", 1)[0]
         line = text.strip()
         if not line:
             continue
-        here = Location(str(path), i, len(text) - len(text.lstrip()) + 1)
+        here = Location(name, i, len(text) - len(text.lstrip()) + 1)
         try:
             w = float(line)
         except ValueError:
@@ -144,9 +148,9 @@ def parse_prior(path: str | Path, n_goals: int) -> tuple[float, ...]:
         where.append(here)
     if len(weights) != n_goals:
         # too many: point at the first extra weight; too few: at the end of the file
-        loc = where[n_goals] if len(weights) > n_goals else Location(str(path), max(len(lines), 1), 1)
+        loc = where[n_goals] if len(weights) > n_goals else Location(name, max(len(lines), 1), 1)
         raise GoalsError(f"the prior has {len(weights)} weight(s) for {n_goals} goal(s)", loc)
     total = sum(weights)
     if total <= 0:
-        raise GoalsError("the prior weights sum to 0", where[0] if where else Location(str(path), 1, 1))
+        raise GoalsError("the prior weights sum to 0", where[0] if where else Location(name, 1, 1))
     return tuple(w / total for w in weights)

@@ -16,32 +16,33 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from agr_plan.errors import Location, PddlSemanticError, PddlSyntaxError
+from agr_plan.errors import GoalsError, Location, PddlSemanticError, PddlSyntaxError
 from agr_plan.pddl.ast import Atom, Domain, Effect, ForallEffect, Problem, Reward, When
-from agr_plan.pddl.goals import parse_goals, parse_prior
-from agr_plan.pddl.parser import Scope, Vocabulary, parse_formula, parse_pddl_file
+from agr_plan.pddl.goals import parse_goals_source, parse_prior_source
+from agr_plan.pddl.parser import Scope, Vocabulary, parse_formula, parse_pddl_text
 from agr_plan.pddl.problem import AgrProblem
+from agr_plan.pddl.source import Source, read_source
 
 
-def _domain_and_problem(path: str, problem_path: str | None, role: str) -> tuple[Domain, Problem | None, str]:
-    domains, problems = parse_pddl_file(path)
+def _domain_and_problem(src: Source, problem_src: Source | None, role: str) -> tuple[Domain, Problem | None, str]:
+    domains, problems = parse_pddl_text(src.text, src.name)
     if len(domains) != 1:
-        where = domains[1].loc if domains else (problems[0].loc if problems else Location(path, 1, 1))
+        where = domains[1].loc if domains else (problems[0].loc if problems else Location(src.name, 1, 1))
         raise PddlSyntaxError(
             f"the {role} file must hold exactly one (define (domain ...)), found {len(domains)}", where)
-    ppath = path
-    if problem_path is not None:
+    pname = src.name
+    if problem_src is not None:
         if problems:
             raise PddlSemanticError(
-                f"the {role} problem is given twice: in this file and in {problem_path}",
+                f"the {role} problem is given twice: in this file and in {problem_src.name}",
                 problems[0].loc)
-        pdomains, problems = parse_pddl_file(problem_path, domains[0])
+        pdomains, problems = parse_pddl_text(problem_src.text, problem_src.name, domains[0])
         if pdomains:
             raise PddlSyntaxError("a problem file must not define a domain", pdomains[0].loc)
-        ppath = problem_path
+        pname = problem_src.name
     if len(problems) > 1:
         raise PddlSyntaxError(f"more than one {role} problem", problems[1].loc)
-    return domains[0], (problems[0] if problems else None), ppath
+    return domains[0], (problems[0] if problems else None), pname
 
 
 def _merge_vocabulary(target: Domain, observer: Domain, problems: list[Problem]) -> Vocabulary:
@@ -139,14 +140,35 @@ def load_agr_problem(
     prior_path: str | Path | None = None,
     goal_reward: float | None = None,
 ) -> AgrProblem:
-    """Read D_T, P_O and G_T, merge them, and check every symbol.
+    """Read D_T, P_O and G_T from files, merge them, and check every symbol
+    (see :func:`load_agr_sources`)."""
+    def opt(path: str | Path | None, error=PddlSyntaxError, what: str = "file") -> Source | None:
+        return read_source(path, error, what) if path is not None else None
+
+    return load_agr_sources(
+        read_source(domain_path), read_source(observer_path), read_source(goals_path, GoalsError, "goals file"),
+        target_problem=opt(target_problem), observer_problem=opt(observer_problem),
+        prior=opt(prior_path, GoalsError, "prior file"), goal_reward=goal_reward)
+
+
+def load_agr_sources(
+    domain: Source,
+    observer: Source,
+    goals_source: Source,
+    *,
+    target_problem: Source | None = None,
+    observer_problem: Source | None = None,
+    prior: Source | None = None,
+    goal_reward: float | None = None,
+) -> AgrProblem:
+    """Merge D_T, P_O and G_T given as texts, and check every symbol; error
+    locations carry each source's name.
 
     ``goal_reward`` overrides ``(= (goal-reward) R)`` of the observer's
     ``:init`` (default 0 when neither is given).
     """
-    dpath, opath, gpath = str(domain_path), str(observer_path), str(goals_path)
-    tdom, tprob, tppath = _domain_and_problem(dpath, str(target_problem) if target_problem else None, "target")
-    odom, oprob, oppath = _domain_and_problem(opath, str(observer_problem) if observer_problem else None, "observer")
+    tdom, tprob, tppath = _domain_and_problem(domain, target_problem, "target")
+    odom, oprob, oppath = _domain_and_problem(observer, observer_problem, "observer")
     if tprob is None:
         raise PddlSyntaxError(
             "no target problem: add (define (problem ...) (:init ...)) after the domain, "
@@ -179,20 +201,20 @@ def load_agr_problem(
         if key in tprob.numeric_init:
             raise PddlSemanticError(f"(= ({key}) ...) belongs in the observer's :init, not the target's",
                                     tprob.numeric_locs.get(key, tprob.loc))
-    goals = parse_goals(gpath, scope)
-    prior = parse_prior(prior_path, len(goals)) if prior_path else tuple(1.0 / len(goals) for _ in goals)
+    goals = parse_goals_source(goals_source, scope)
+    weights = parse_prior_source(prior, len(goals)) if prior is not None else tuple(1.0 / len(goals) for _ in goals)
     gr = goal_reward if goal_reward is not None else numeric.get("goal-reward", 0.0)
     observer_preds = frozenset(set(odom.predicates) - set(tdom.predicates))
     uses_costs = uses_action_costs(tdom)
-    files = {"target": dpath, "observer": opath, "goals": gpath,
+    files = {"target": domain.name, "observer": observer.name, "goals": goals_source.name,
              "target-problem": tppath, "observer-problem": oppath}
-    if prior_path:
-        files["prior"] = str(prior_path)
+    if prior is not None:
+        files["prior"] = prior.name
     return AgrProblem(
         types=dict(vocab.types), objects=dict(vocab.objects or {}), predicates=dict(vocab.predicates),
         observer_predicates=observer_preds, target_actions=tdom.actions,
         observer_actions=odom.actions, sensors=odom.sensors, init=tuple(dict.fromkeys(init)),
-        observer_goal=observer_goal, goals=goals, prior=prior, goal_reward=gr,
+        observer_goal=observer_goal, goals=goals, prior=weights, goal_reward=gr,
         observer_goal_reward=numeric.get("observer-goal-reward", 0.0),
         target_uses_costs=uses_costs, files=files,
     )

@@ -27,6 +27,7 @@ from agr_plan.pddl.ast import (
     is_subtype,
 )
 from agr_plan.pddl.sexpr import Node, SList, Symbol, read_sexprs
+from agr_plan.pddl.source import read_source
 
 SUPPORTED_REQUIREMENTS = frozenset({
     ":strips", ":typing", ":negative-preconditions", ":equality",
@@ -532,12 +533,8 @@ def parse_pddl_file(path: str | Path, domain: Domain | None = None) -> tuple[lis
     """Read every ``(define ...)`` in a file: domains first, then problems
     (a problem is checked against a domain of the same file if there is one,
     else against ``domain``, the one of a separate domain file)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig", errors="replace")
-    except OSError as e:
-        raise PddlSyntaxError(f"cannot read file: {e.strerror}", Location(str(path))) from None
-    return parse_pddl_text(text, str(path), domain)
+    src = read_source(path)
+    return parse_pddl_text(src.text, src.name, domain)
 
 
 def parse_pddl_text(text: str, filename: str,
