@@ -17,26 +17,28 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
+import re
 import sys
 import time
 from pathlib import Path
 from typing import Sequence
 
-from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
-from agr_plan.contingent.plantree import build_plan_tree
-from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats, peak_memory_mb
+from agr_plan import application
+from agr_plan.api import load
+from agr_plan.application import SolveOptions
+from agr_plan.compile import TARGET_MODELS, VARIANTS
+from agr_plan.contingent.search import SearchStats, peak_memory_mb
 from agr_plan.errors import AgrError, OptionError
-from agr_plan.evaluate.report import returns_markdown
+from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.evaluate.simulate import progress_bar
-from agr_plan.generators.corridor import corridor_files
-from agr_plan.pddl.loader import load_agr_problem
+from agr_plan.generators.corridor import check_corridor_size, corridor_files
+from agr_plan.jsonout import dumps
+from agr_plan.outfiles import check_output_dir, check_output_path
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.recognize import command as recognize_command
-from agr_plan.task.ground import ground
 from agr_plan.viz import FORMATS, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
@@ -61,12 +63,28 @@ def _add_input(p: argparse.ArgumentParser) -> None:
 
 
 def _add_model(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--variant", default="agr", choices=VARIANTS, help="model variant (default agr)")
+    p.add_argument("--variant", default="agr", choices=tuple(VARIANTS), help="model variant (default agr)")
     p.add_argument("--horizon", type=int, default=30, help="finite horizon H (default 30)")
     p.add_argument("--discount", type=float, default=0.95, help="discount in (0, 1] (default 0.95)")
-    p.add_argument("--target-model", default="optimal", choices=TARGET_MODELS,
-                   help="target policy: optimal (R&G 2009) or boltzmann (R&G 2010)")
-    p.add_argument("--beta", type=float, default=1.0, help="Boltzmann rationality (default 1.0)")
+    p.add_argument("--target-model", default="optimal", choices=tuple(TARGET_MODELS),
+                   help="target policy: " + "; ".join(f"{m.name}: {m.description}" for m in TARGET_MODELS.values()))
+    p.add_argument("--beta", type=float, help="Boltzmann rationality (default 1.0; only with --target-model boltzmann)")
+
+
+def _add_pomdp(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("POMDP export and SARSOP")
+    g.add_argument("--export-pomdp", metavar="FILE",
+                   help="write the flat POMDP of the model; format from the suffix: .pomdp (Cassandra) or .pomdpx")
+    g.add_argument("--time-indexed", action="store_true",
+                   help="export the finite-horizon problem exactly (the state carries t) instead of the "
+                        "stationary infinite-horizon one")
+    g.add_argument("--sarsop", action="store_true",
+                   help="solve the export with SARSOP's pomdpsol and read its policy back")
+    g.add_argument("--pomdpsol", metavar="PATH", help="the pomdpsol binary (default: the one on PATH)")
+    g.add_argument("--sarsop-timeout", type=float, metavar="S", default=pomdp_command.DEFAULT_TIMEOUT,
+                   help=f"SARSOP's time limit in seconds (default {pomdp_command.DEFAULT_TIMEOUT:g})")
+    g.add_argument("--precision", type=float, metavar="P",
+                   help="SARSOP's target gap between its bounds (default: SARSOP's, 1e-3)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -86,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    pomdp_command.add_arguments(s)
+    _add_pomdp(s)
     e = sub.add_parser("evaluate", help="simulate episodes per variant: returns table and entropy plots")
     _add_input(e)
     _add_model(e)
@@ -122,11 +140,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _stage(timings: dict[str, float], name: str, fn, *args, **kwargs):
-    t0 = time.perf_counter()
-    out = fn(*args, **kwargs)
-    timings[name] = time.perf_counter() - t0
-    return out
+#: library parameter -> the flag that sets it (the only place that knows both)
+FLAGS = {"max_memory_mb": "--max-memory"}
+
+
+def _flag(parameter: str) -> str:
+    return FLAGS.get(parameter, "--" + parameter.replace("_", "-"))
+
+
+def error_text(e: AgrError) -> str:
+    """The one-line message of ``e``, with library parameters named by
+    their flags (``horizon`` -> ``--horizon``)."""
+    if not isinstance(e, OptionError):
+        return str(e)
+    text = f"{_flag(e.parameter)} {e.detail}" if e.parameter else str(e)
+    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: _flag(m.group(1)), text)
 
 
 def _progress(stats: SearchStats) -> None:
@@ -135,99 +163,120 @@ def _progress(stats: SearchStats) -> None:
           file=sys.stderr, flush=True)
 
 
-def _allow_depth(horizon: int) -> None:
-    """The search and its bounds recurse once or twice per time step."""
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 8 * horizon + 1000))
+def _inputs(args: argparse.Namespace) -> list[str]:
+    return [f for f in (args.domain, args.observer, args.goals, args.target_problem, args.observer_problem,
+                        args.prior) if f is not None]
+
+
+def _solve_options(args: argparse.Namespace) -> SolveOptions:
+    options = SolveOptions(args.variant, args.horizon, args.discount, args.target_model, args.beta,
+                           args.goal_reward, args.time_limit, args.max_nodes, getattr(args, "max_memory", None))
+    options.check()
+    return options
+
+
+def _load(args: argparse.Namespace):
+    return load(args.domain, args.observer, args.goals, target_problem=args.target_problem,
+                observer_problem=args.observer_problem, prior=args.prior)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    check_options(args.horizon, args.discount, args.target_model, args.beta)
-    _allow_depth(args.horizon)
-    for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit),
-                    ("--max-memory", args.max_memory)):
-        if v is not None and v <= 0:
-            raise OptionError(f"{flag} must be positive, got {v}")
-    pomdp_command.check_options(args)
+    options = _solve_options(args)
+    pomdp = pomdp_command.PomdpOptions(args.export_pomdp, args.time_indexed, args.sarsop, args.pomdpsol,
+                                       args.sarsop_timeout, args.precision)
+    pomdp.check()
+    if args.steps < 1:
+        raise OptionError(f"--steps must be at least 1, got {args.steps}")
+    inputs = _inputs(args)
     for path in args.tree:
-        if Path(path).suffix.lower() not in FORMATS:
-            raise OptionError(f"--tree {path}: unknown format {Path(path).suffix!r}; use one of {', '.join(FORMATS)}")
-    timings: dict[str, float] = {}
-    problem = _stage(timings, "parse", load_agr_problem, args.domain, args.observer, args.goals,
-                     target_problem=args.target_problem, observer_problem=args.observer_problem,
-                     prior_path=args.prior, goal_reward=args.goal_reward)
-    task = _stage(timings, "ground", ground, problem)
-    model = _stage(timings, "compile", compile_agr, problem, args.variant, args.horizon, args.discount,
-                   args.target_model, args.beta, task=task)
+        check_output_path(path, option="--tree", formats=FORMATS, inputs=inputs)
+    if args.export_pomdp is not None:
+        check_output_path(args.export_pomdp, option="--export-pomdp", formats=pomdp_command.WRITERS,
+                          inputs=inputs + args.tree)
+    t0 = time.perf_counter()
+    problem = _load(args)
+    parse_seconds = time.perf_counter() - t0
     shown = [False]
 
     def progress(stats: SearchStats) -> None:
         shown[0] = True
         _progress(stats)
 
-    search = AndOrSearch(model, SearchLimits(args.max_nodes, args.time_limit, args.max_memory),
-                         progress=None if args.json else progress)
-    result = _stage(timings, "search", search.solve)
+    sol = application.solve(problem, options, progress=None if args.json else progress)
     if shown[0]:
         print(file=sys.stderr)
-    tree = build_plan_tree(search)
+    timings = {"parse": parse_seconds, **sol.timings}
+    model, task, tree = sol.model, sol.task, sol.plan
     for path in args.tree:
         write_tree(tree, task.goal_names, path)
-    pomdp = (_stage(timings, "pomdp", pomdp_command.run, args, model, result.value if result.exact else None)
-             if pomdp_command.requested(args) else {})
+    if pomdp.requested:
+        t0 = time.perf_counter()
+        pomdp_out = pomdp_command.run(pomdp, model, sol.value if sol.exact else None)
+        timings["pomdp"] = time.perf_counter() - t0
+    else:
+        pomdp_out = {}
     n_states, n_observations = model.explored()
     sizes = {"states": n_states, "actions": len(model.actions), "observations": n_observations,
              "goals": model.n_goals, "atoms": len(task.atoms), "target_operators": len(task.target_operators),
              "initial_hypotheses": len(model.initial_belief().entries)}
     kinds = model.counts()
+    params = options.target_parameters
     if args.json:
         out = {
-            "value": result.value, "lower": result.lower, "upper": result.upper, "exact": result.exact,
-            "variant": args.variant, "horizon": args.horizon, "discount": args.discount,
-            "target_model": args.target_model, "beta": args.beta if args.target_model == "boltzmann" else None,
-            "nodes": result.stats.expanded, "seconds": sum(timings.values()),
-            "stage_seconds": timings, "stopped_by": result.stats.stopped_by, "sizes": sizes,
+            "value": sol.value, "lower": sol.lower, "upper": sol.upper, "exact": sol.exact,
+            "variant": options.variant, "horizon": options.horizon, "discount": options.discount,
+            "target_model": options.target_model, "beta": params.get("beta"),
+            "nodes": sol.stats.expanded, "seconds": sum(timings.values()),
+            "stage_seconds": timings, "stopped_by": sol.stats.stopped_by, "sizes": sizes,
             "action_kinds": kinds, "first_action": tree.action,
         }
-        out.update(pomdp)
-        print(json.dumps(out, indent=1, sort_keys=True))
+        out.update(pomdp_out)
+        print(dumps(out))
     else:
         print(f"agr-plan: {args.domain} + {args.observer}, goals {args.goals}")
         print(f"  model    {sizes['goals']} goals, {sizes['atoms']} atoms, {len(task.target_operators)} target "
               f"operators, {len(model.actions)} observer actions ({kinds['P']} A_P / {kinds['O']} A_O / "
               f"{kinds['D']} A_D), {len(task.sensors)} sensor groundings")
-        print(f"  variant  {args.variant}, horizon {args.horizon}, discount {args.discount}, "
-              f"target {args.target_model}" + (f" (beta {args.beta})" if args.target_model == "boltzmann" else ""))
+        shown_params = "".join(f" ({k} {v})" for k, v in params.items())
+        print(f"  variant  {options.variant}, horizon {options.horizon}, discount {options.discount}, "
+              f"target {options.target_model}{shown_params}")
         print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
-        print(f"  search   {result.stats.expanded} nodes expanded, {sizes['states']} hypothesis states, "
+        print(f"  search   {sol.stats.expanded} nodes expanded, {sizes['states']} hypothesis states, "
               f"{sizes['observations']} observations seen")
-        if result.exact:
-            print(f"  value    {result.value:.4f} (exact)")
+        if sol.exact:
+            print(f"  value    {sol.value:.4f} (exact)")
         else:
-            print(f"  value    in [{result.lower:.4f}, {result.upper:.4f}] -- stopped by {result.stats.stopped_by}; "
+            print(f"  value    in [{sol.lower:.4f}, {sol.upper:.4f}] -- stopped by {sol.stats.stopped_by}; "
                   "the plan below earns at least the lower bound")
-        for line in pomdp_command.render_text(pomdp):
+        for line in pomdp_command.render_text(pomdp_out):
             print(line)
         print(f"  plan (first {args.steps} steps):")
         text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
         print("\n".join("    " + line for line in text.splitlines()))
-    return EXIT_OK if result.exact else EXIT_BUDGET
+    return EXIT_OK if sol.exact else EXIT_BUDGET
 
 
-def cmd_generate(args: argparse.Namespace) -> int:
-    out = Path(args.out)
-    if args.domain_kind == "corridor":
-        if args.size < 0:
-            raise OptionError(f"--size must be >= 0, got {args.size}")
-        files = corridor_files(args.size)
-    else:
-        from agr_plan.generators.map import map_files
-        files = map_files(args.width, args.height, args.stations, args.seed)
+def _write_files(out: Path, files: dict[str, str]) -> None:
     try:
         out.mkdir(parents=True, exist_ok=True)
         for name, text in sorted(files.items()):
             (out / name).write_text(text)
     except OSError as e:
         raise OptionError(f"cannot write to {out}: {e.strerror}") from None
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if args.domain_kind == "corridor":
+        check_corridor_size(args.size)
+        check_output_dir(out, option="--out")
+        files = corridor_files(args.size)
+    else:
+        from agr_plan.generators.map import check_map_options, map_files
+        check_map_options(args.width, args.height, args.stations)
+        check_output_dir(out, option="--out")
+        files = map_files(args.width, args.height, args.stations, args.seed)
+    _write_files(out, files)
     print(f"wrote {', '.join(sorted(files))} to {out}")
     return EXIT_OK
 
@@ -242,24 +291,20 @@ def _variants(text: str) -> tuple[str, ...]:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    check_options(args.horizon, args.discount, args.target_model, args.beta)
-    _allow_depth(args.horizon)
-    if args.episodes < 2:
-        raise OptionError(f"--episodes must be at least 2, got {args.episodes}")
-    if args.workers is not None and args.workers < 1:
-        raise OptionError(f"--workers must be positive, got {args.workers}")
+    options = _solve_options(args)
+    config = EvalConfig(_variants(args.variants), options.horizon, options.discount, options.target_model,
+                        options.beta, args.episodes, args.seed, args.workers, options.max_nodes,
+                        options.time_limit, args.policy, args.pomdpsol, args.sarsop_timeout,
+                        goal_reward=options.goal_reward)
+    config.check()
+    check_output_dir(args.out, option="--out", files=RETURNS_FILES, inputs=_inputs(args))
     if args.policy == "sarsop":
         find_pomdpsol(args.pomdpsol)  # fail before solving anything
-    problem = load_agr_problem(args.domain, args.observer, args.goals, target_problem=args.target_problem,
-                               observer_problem=args.observer_problem, prior_path=args.prior,
-                               goal_reward=args.goal_reward)
-    config = EvalConfig(_variants(args.variants), args.horizon, args.discount, args.target_model, args.beta,
-                        args.episodes, args.seed, args.workers, args.max_nodes, args.time_limit,
-                        args.policy, args.pomdpsol, args.sarsop_timeout)
-    result = evaluate(problem, ground(problem), config, progress=lambda v: progress_bar(f"{v:5s}"))
+    problem = _load(args)
+    result = evaluate(problem, None, config, progress=lambda v: progress_bar(f"{v:5s}"))
     paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:
-        print(json.dumps([dataclasses.asdict(r) for r in result.rows], indent=1))
+        print(dumps([dataclasses.asdict(r) for r in result.rows]))
     else:
         print(returns_markdown(list(result.rows)), end="")
         print("wrote " + ", ".join(str(p) for p in paths))
@@ -267,7 +312,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from agr_plan.evaluate.reproduce import reproduce
+    from agr_plan.evaluate.reproduce import REPRODUCE_FILES, check_reproduce_options, reproduce
+    check_reproduce_options(args.episodes, args.workers)
+    check_output_dir(args.out, option="--out", files=REPRODUCE_FILES)
     path = reproduce(Path(args.out), args.episodes, args.seed, args.workers,
                      progress=lambda v: progress_bar(v))
     print(f"wrote {path}")
@@ -287,7 +334,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "reproduce": cmd_reproduce, "recognize": recognize_command.run}
         return commands[args.command](args)
     except AgrError as e:
-        print(f"agr-plan: error: {e}", file=sys.stderr)
+        print(f"agr-plan: error: {error_text(e)}", file=sys.stderr)
         return e.exit_code
     except KeyboardInterrupt:
         print("agr-plan: interrupted", file=sys.stderr)

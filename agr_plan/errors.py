@@ -57,7 +57,17 @@ class GoalsError(InputError):
 
 
 class OptionError(InputError):
-    """A command-line value outside its domain (horizon, discount, beta, ...)."""
+    """An option value outside its domain (horizon, discount, beta, ...).
+
+    ``parameter`` names the library parameter (``"horizon"``, ``"beta"``);
+    the message is then ``"<parameter> <detail>"``, and ``cli.py`` -- which
+    alone knows the flags -- rewrites it as ``"--<flag> <detail>"``."""
+
+    def __init__(self, message: str, location: Location | None = None, *,
+                 parameter: str | None = None) -> None:
+        self.parameter = parameter
+        self.detail = message
+        super().__init__(f"{parameter} {message}" if parameter else message, location)
 
 
 class GroundingError(AgrError):
@@ -75,3 +85,8 @@ class SearchError(AgrError):
 
 class ExportError(AgrError):
     """A POMDP export or external-solver bridge failed."""
+
+
+class ExecutionError(AgrError):
+    """Running a plan online failed: an observation the belief rules out,
+    an atom that names nothing in the task, or a step past the horizon."""

@@ -92,3 +92,28 @@ def check_output_path(path: str | Path, *, option: str, formats: Iterable[str] |
         if inp is not None and Path(inp).resolve() == resolved:
             raise OptionError(f"{option} {path}: would overwrite the input file {inp}")
     return p
+
+
+def check_output_dir(path: str | Path, *, option: str, files: Iterable[str] = (),
+                     inputs: Iterable[str | Path] = ()) -> Path:
+    """Check before any work that the folder ``path`` can receive ``files``:
+    it is a writable directory, or it can be created (its nearest existing
+    ancestor is a writable directory); and each of ``files`` in it passes
+    :func:`check_output_path` (so none is an input).  Raises
+    :class:`OptionError` naming ``option``."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OptionError(f"{option} {path}: is a file, not a directory")
+    ancestor = p
+    while not ancestor.exists():
+        if ancestor.parent == ancestor:
+            break
+        ancestor = ancestor.parent
+    if ancestor.exists() and not ancestor.is_dir():
+        raise OptionError(f"{option} {path}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OptionError(f"{option} {path}: directory {ancestor} is not writable")
+    if p.is_dir():
+        for name in files:
+            check_output_path(p / name, option=option, inputs=inputs)
+    return p

@@ -18,29 +18,27 @@ import argparse
 import json
 import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
 WORKER = r"""
 import json, resource, sys, time
-from agr_plan.pddl.loader import load_agr_problem
-from agr_plan.compile import compile_agr
-from agr_plan.contingent.search import AndOrSearch
+from agr_plan import application, load_text
+from agr_plan.application import SolveOptions
 from agr_plan.contingent.baseline import naive_value
 from agr_plan.errors import SearchError
-d, cap = sys.argv[1], float(sys.argv[2])
-p = load_agr_problem(d + "/domain.pddl", d + "/observer.pddl", d + "/goals.txt")
-m = compile_agr(p)
-t0 = time.perf_counter(); r = AndOrSearch(m).solve(); t1 = time.perf_counter()
-states, obs = m.explored()
-out = {"value": r.value, "exact": r.exact, "nodes": r.stats.expanded, "seconds": t1 - t0,
-       "states": states, "goals": m.n_goals}
+files, cap = json.loads(sys.stdin.read()), float(sys.argv[1])
+p = load_text(files["domain.pddl"], files["observer.pddl"], files["goals.txt"])
+options = SolveOptions()
+sol = application.solve(p, options)
+states, obs = sol.model.explored()
+out = {"value": sol.value, "exact": sol.exact, "nodes": sol.stats.expanded, "seconds": sol.timings["search"],
+       "states": states, "goals": sol.model.n_goals}
 out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 if cap > 0:
-    m2 = compile_agr(p)
+    m2, _ = application.build_model(p, options)
     t0 = time.perf_counter()
     try:
-        v, n = naive_value(m2, time_limit=cap)
+        with application.recursion_headroom(options.horizon):
+            v, n = naive_value(m2, time_limit=cap)
         out["naive_seconds"] = time.perf_counter() - t0
         out["naive_value"] = v
     except SearchError:
@@ -49,8 +47,8 @@ print(json.dumps(out))
 """
 
 
-def run(directory: Path, cap: float) -> dict:
-    proc = subprocess.run([sys.executable, "-c", WORKER, str(directory), str(cap)],
+def run(files: dict[str, str], cap: float) -> dict:
+    proc = subprocess.run([sys.executable, "-c", WORKER, str(cap)], input=json.dumps(files),
                           capture_output=True, text=True, timeout=3600)
     if proc.returncode != 0:
         return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else str(proc.returncode)}
@@ -77,23 +75,18 @@ def main() -> int:
     header = ("instance", "goals", "states", "nodes", "search s", "peak MB", "exact", "value",
               "naive s", "speed-up")
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for name, files in instances:
-            d = Path(tmp, name)
-            d.mkdir()
-            for fname, text in files.items():
-                (d / fname).write_text(text)
-            big = name.startswith("corridor-") and int(name.split("-")[1]) >= 10
-            r = run(d, 0.0 if big else args.baseline_cap)
-            if "error" in r:
-                rows.append((name, "-", "-", "-", "-", "-", "-", r["error"][:40], "-", "-"))
-                continue
-            naive = r.get("naive_seconds")
-            rows.append((name, str(r["goals"]), str(r["states"]), str(r["nodes"]), f"{r['seconds']:.3f}",
-                         f"{r['peak_mb']:.0f}", "yes" if r["exact"] else "no", f"{r['value']:.3f}",
-                         "-" if naive is None else f"{naive:.3f}",
-                         "-" if naive is None else f"{naive / max(r['seconds'], 1e-9):.1f}x"))
-            print(" ".join(rows[-1]), file=sys.stderr, flush=True)
+    for name, files in instances:
+        big = name.startswith("corridor-") and int(name.split("-")[1]) >= 10
+        r = run(files, 0.0 if big else args.baseline_cap)
+        if "error" in r:
+            rows.append((name, "-", "-", "-", "-", "-", "-", r["error"][:40], "-", "-"))
+            continue
+        naive = r.get("naive_seconds")
+        rows.append((name, str(r["goals"]), str(r["states"]), str(r["nodes"]), f"{r['seconds']:.3f}",
+                     f"{r['peak_mb']:.0f}", "yes" if r["exact"] else "no", f"{r['value']:.3f}",
+                     "-" if naive is None else f"{naive:.3f}",
+                     "-" if naive is None else f"{naive / max(r['seconds'], 1e-9):.1f}x"))
+        print(" ".join(rows[-1]), file=sys.stderr, flush=True)
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
     line = "| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |"
     print(line)

@@ -1,48 +1,46 @@
-"""P_AGR: the joint observer/target model (DESIGN §2–4).
+"""P_AGR: the joint observer/target model (docs/design.md §2-§4).
 
-Entry point :func:`compile_agr`.
+Entry point :func:`compile_agr`.  The variants and target models it knows
+are registered in :mod:`agr_plan.compile.variants` and
+:mod:`agr_plan.compile.target_models`.
 """
 
 from __future__ import annotations
 
-import math
+from typing import Mapping
 
 from agr_plan.compile.checks import check_observer
-from agr_plan.compile.model import PENALTY, VARIANTS, AgrModel, Belief, ObserverAction, Observation, Outcome, Transition
-from agr_plan.compile.target import TARGET_MODELS, TargetModel
+from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Observation, Outcome, Transition
+from agr_plan.compile.target import TargetModel
+from agr_plan.compile.target_models import TARGET_MODELS
+from agr_plan.compile.variants import PENALTY, VARIANTS
 from agr_plan.errors import OptionError
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
 
 __all__ = ["AgrModel", "Belief", "ObserverAction", "Observation", "Outcome", "Transition",
-           "TargetModel", "compile_agr", "check_options", "VARIANTS", "TARGET_MODELS", "PENALTY"]
-
-
-def check_options(horizon: int, discount: float, target_model: str, beta: float) -> None:
-    """Validate the numeric options (raises :class:`OptionError`)."""
-    if not isinstance(horizon, int) or horizon < 0:
-        raise OptionError(f"--horizon must be a non-negative integer, got {horizon}")
-    if not (isinstance(discount, (int, float)) and 0.0 < discount <= 1.0):
-        raise OptionError(f"--discount must lie in (0, 1], got {discount}")
-    if target_model not in TARGET_MODELS:
-        raise OptionError(f"--target-model must be one of {', '.join(TARGET_MODELS)}, got {target_model!r}")
-    if not (math.isfinite(beta) and beta >= 0.0):
-        raise OptionError(f"--beta must be a finite non-negative number, got {beta}")
+           "TargetModel", "compile_agr", "VARIANTS", "TARGET_MODELS", "PENALTY"]
 
 
 def compile_agr(problem: AgrProblem, variant: str = "agr", horizon: int = 30, discount: float = 0.95,
-                target_model: str = "optimal", beta: float = 1.0, task: GroundTask | None = None) -> AgrModel:
+                target_model: str = "optimal", beta: float = 1.0, task: GroundTask | None = None,
+                target_parameters: Mapping[str, float] | None = None) -> AgrModel:
     """Compile the merged input into P_AGR.
 
     ``task`` may be passed to reuse a grounding (it must come from
-    ``ground(problem)``)."""
-    check_options(horizon, discount, target_model, beta)
+    ``ground(problem)``).  ``target_parameters`` override the target
+    model's parameters (``beta`` is the Boltzmann model's).  The options
+    are checked by :meth:`agr_plan.application.SolveOptions.check`; here
+    only the names are (an unknown one raises :class:`OptionError`)."""
     if variant not in VARIANTS:
-        raise OptionError(f"--variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
+        raise OptionError(f"must be one of {', '.join(VARIANTS)}, got {variant!r}", parameter="variant")
+    if target_model not in TARGET_MODELS:
+        raise OptionError(f"must be one of {', '.join(TARGET_MODELS)}, got {target_model!r}",
+                          parameter="target_model")
     check_observer(problem)
     task = task if task is not None else ground(problem)
-    target = TargetModel(task, target_model, beta)
+    target = TargetModel(task, target_model, beta, parameters=target_parameters)
     observe_schemas = frozenset(a.name for a in problem.observer_actions if a.observes)
     return AgrModel(task, target, variant, horizon, discount, problem.goal_reward,
                     problem.observer_goal_reward, problem.prior, observe_schemas)

@@ -1,4 +1,4 @@
-"""The compiled AGR model P_AGR (DESIGN §2–4; Amato & Baisero, "POMDP
+"""The compiled AGR model P_AGR (docs/design.md §2–§4; Amato & Baisero, "POMDP
 Representation").
 
 A *hypothesis* is a joint state ``s`` (observer's own atoms, hidden atoms and
@@ -33,18 +33,16 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from agr_plan.compile.target import TargetModel
+from agr_plan.compile.variants import VARIANTS
 from agr_plan.errors import OptionError
 from agr_plan.task.task import GroundTask, Operator, bits
 
-VARIANTS = ("agr", "ub", "lb-a", "lb-t")
-#: the paper's "very strong penalty" of the LB variants
-PENALTY = 1e6
 KIND_NAMES = {"P": "A_P (own task)", "O": "A_O (observation)", "D": "A_D (decision)"}
 
 
 @dataclass(frozen=True, slots=True)
 class ObserverAction:
-    """An observer action of P_AGR: ``kind`` is "P", "O" or "D" (DESIGN §4)."""
+    """An observer action of P_AGR: ``kind`` is "P", "O" or "D" (docs/design.md §4)."""
 
     index: int
     name: str
@@ -152,6 +150,7 @@ class AgrModel:
         self.task = task
         self.target = target
         self.variant = variant
+        self.variant_spec = spec = VARIANTS[variant]
         self.horizon = horizon
         self.discount = discount
         self.goal_reward = goal_reward
@@ -175,12 +174,7 @@ class AgrModel:
                 kind = "D"
             else:
                 kind = "P"
-            penalty = 0.0
-            if variant == "lb-a" and kind == "D":
-                penalty = -PENALTY
-            elif variant == "lb-t" and kind == "P" and any(r.amount > 0 for r in op.rewards):
-                penalty = -PENALTY
-            actions.append(ObserverAction(i, op.name, kind, op, penalty))
+            actions.append(ObserverAction(i, op.name, kind, op, spec.penalty_of(kind, op)))
         self.actions = tuple(actions)
         sensable = 0
         for op in task.observer_operators:
@@ -303,7 +297,7 @@ class AgrModel:
         active, inert = self.split_actions(belief)
         best_inert: dict[int, tuple[float, ObserverAction]] = {}
         for a in inert:
-            key = 0 if self.variant == "ub" else a.operator.observes
+            key = 0 if self.variant_spec.full_sensing else a.operator.observes
             r = self.expected_reward(belief, a)
             old = best_inert.get(key)
             if old is None or r > old[0]:
@@ -349,7 +343,7 @@ class AgrModel:
         return m
 
     def observe(self, action: ObserverAction, state: int) -> Observation:
-        if self.variant == "ub":
+        if self.variant_spec.full_sensing:
             sensed = self.sensable
         else:
             sensed = action.operator.observes | self.sensed_by_sensors(state)

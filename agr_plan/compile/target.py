@@ -1,4 +1,4 @@
-"""The target model: cost-to-go h*(s, g) and goal-directed policies (DESIGN §3).
+"""The target model: cost-to-go h*(s, g) and goal-directed policies (docs/design.md §3).
 
 The target plans in its own domain D_T.  Fluents that only the observer can
 change and that the target needs positively (a closed door) are *provided*:
@@ -7,12 +7,11 @@ target's chosen action is blocked only by such a fluent it waits.
 
 h*(s, g) is computed exactly by a backward Dijkstra over the target's
 reachable (projected) state space; states outside the explored space (e.g.
-reached after an observer intervention) are explored on demand.  Policies:
-
-* ``optimal`` (Ramírez & Geffner 2009): uniform over the actions that start
-  an optimal plan, i.e. ``c(a) + h*(s_a, g) = h*(s, g)``;
-* ``boltzmann`` (Ramírez & Geffner 2010, cost differences):
-  ``π(a | s, g) ∝ exp(-β (c(a) + h*(s_a, g) - h*(s, g)))``.
+reached after an observer intervention) are explored on demand.  The policy
+maps each action's ``c(a) + h*(s_a, g)`` and ``h*(s, g)`` to a distribution
+by the rule of a registered target model
+(:mod:`agr_plan.compile.target_models`: ``optimal``, Ramírez & Geffner 2009;
+``boltzmann``, Ramírez & Geffner 2010).
 
 A target whose goal is unreachable waits.
 """
@@ -20,17 +19,14 @@ A target whose goal is unreachable waits.
 from __future__ import annotations
 
 import heapq
-import math
 from collections import defaultdict
 from dataclasses import dataclass
+from typing import Mapping
 
+from agr_plan.compile.target_models import INF, TARGET_MODELS
 from agr_plan.errors import CompileError
 from agr_plan.task.successors import SuccessorGenerator
 from agr_plan.task.task import Condition, GroundTask, Operator
-
-INF = math.inf
-EPS = 1e-9
-TARGET_MODELS = ("optimal", "boltzmann")
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,15 +41,23 @@ class TargetModel:
     """h* tables and the policy π_T(a | s, g) of the target.
 
     ``policy(state, g)`` returns ``((probability, successor_state), ...)``
-    for a full joint state; the table is extended lazily and cached."""
+    for a full joint state; the table is extended lazily and cached.
+    ``model`` names a registered target model; its parameters are its
+    defaults, updated by ``parameters`` (and ``beta``, when it has one)."""
 
     def __init__(self, task: GroundTask, model: str = "optimal", beta: float = 1.0,
-                 max_states: int = 5_000_000) -> None:
+                 max_states: int = 5_000_000, *, parameters: Mapping[str, float] | None = None) -> None:
         if model not in TARGET_MODELS:
             raise ValueError(model)
         self.task = task
         self.model = model
-        self.beta = beta
+        self.spec = TARGET_MODELS[model]
+        params = dict(self.spec.parameters)
+        if "beta" in params:
+            params["beta"] = beta
+        params.update(parameters or {})
+        self.parameters = params
+        self.beta = params.get("beta", beta)
         self.max_states = max_states
         self.goals = task.goals
         target_written = 0
@@ -154,13 +158,7 @@ class TargetModel:
         out: tuple[tuple[float, int], ...] = ()
         if not self.goals[g].holds(x) and hx < INF:
             q = [(i, self.relaxed[i].op.cost + self._h[y][g]) for i, y in self._succ[x]]
-            if self.model == "optimal":
-                best = [i for i, v in q if v <= hx + EPS]
-                out = tuple((1.0 / len(best), i) for i in best)
-            else:
-                w = [(i, math.exp(-self.beta * (v - hx))) for i, v in q if v < INF]
-                z = sum(v for _, v in w)
-                out = tuple((v / z, i) for i, v in w if v > 0)
+            out = self.spec.distribution(q, hx, self.parameters)
         self._policy[key] = out
         return out
 

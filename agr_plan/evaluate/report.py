@@ -4,13 +4,17 @@ and per-step goal-entropy summaries (the data of its Figure 3)."""
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from agr_plan.evaluate.simulate import Episode
+from agr_plan.jsonout import dumps
+
+#: the files an evaluation writes into its output folder
+RETURNS_FILES = ("returns.md", "returns.csv", "returns.json", "entropy.csv", "entropy_transitions.csv",
+                 "entropy.png")
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,7 +73,7 @@ def write_returns(rows: list[ReturnsRow], out: Path) -> None:
         w.writerow(fields)
         for r in rows:
             w.writerow([r.variant, r.episodes] + [f"{getattr(r, k):.6f}" for k in fields[2:]])
-    (out / "returns.json").write_text(json.dumps([asdict(r) for r in rows], indent=1) + "\n")
+    (out / "returns.json").write_text(dumps([asdict(r) for r in rows]) + "\n")
     (out / "returns.md").write_text(returns_markdown(rows))
 
 

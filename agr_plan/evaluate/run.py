@@ -10,36 +10,66 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from agr_plan.compile import compile_agr
+from agr_plan import application
+from agr_plan.application import SolveOptions, check_finite
 from agr_plan.compile.model import AgrModel, Belief, Observation
-from agr_plan.contingent.plantree import build_plan_tree
-from agr_plan.contingent.search import AndOrSearch, SearchLimits
-from agr_plan.errors import ExportError
-from agr_plan.evaluate.plots import plot_entropy
-from agr_plan.evaluate.report import ReturnsRow, returns_row, write_entropy_csv, write_returns
+from agr_plan.compile.variants import VARIANTS
 from agr_plan.contingent.plantree import PlanExecutor
+from agr_plan.errors import ExportError, OptionError
+from agr_plan.evaluate.plots import plot_entropy
+from agr_plan.evaluate.report import RETURNS_FILES, ReturnsRow, returns_row, write_entropy_csv, write_returns
 from agr_plan.evaluate.simulate import Episode, simulate
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pomdp.bridge import solve_with_sarsop
 from agr_plan.pomdp.policy import ModelPolicy
+from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
+
+#: the observer's policies ``evaluate`` can run: our plan tree, or SARSOP's
+#: alpha vectors on a time-indexed export
+POLICIES = ("tree", "sarsop")
 
 
 @dataclass(frozen=True, slots=True)
 class EvalConfig:
+    """The options of an evaluation: the variants to solve and the solve
+    options they share (see :class:`~agr_plan.application.SolveOptions`),
+    the episodes (count, seed, worker processes), and the policy run."""
+
     variants: tuple[str, ...] = ("agr", "ub", "lb-a", "lb-t")
     horizon: int = 30
     discount: float = 0.95
     target_model: str = "optimal"
-    beta: float = 1.0
+    beta: float | None = None
     episodes: int = 1000
     seed: int = 0
     workers: int | None = None
     max_nodes: int | None = None
     time_limit: float | None = None
-    policy: str = "tree"  # "tree" (our plan) or "sarsop" (SARSOP's alpha vectors)
+    policy: str = "tree"  # one of POLICIES
     pomdpsol: str | None = None
     sarsop_timeout: float = 60.0
+    goal_reward: float | None = None
+
+    def solve_options(self, variant: str) -> SolveOptions:
+        return SolveOptions(variant, self.horizon, self.discount, self.target_model, self.beta,
+                            self.goal_reward, self.time_limit, self.max_nodes)
+
+    def check(self) -> None:
+        """Raise :class:`OptionError` (naming the parameter) before any work."""
+        if not self.variants:
+            raise OptionError("must name at least one variant", parameter="variants")
+        for v in self.variants:
+            if v not in VARIANTS:
+                raise OptionError(f"unknown variant {v!r}; choose from {', '.join(VARIANTS)}", parameter="variants")
+            self.solve_options(v).check()
+        check_finite("episodes", self.episodes, integer=True, minimum=2)
+        check_finite("seed", self.seed, integer=True)
+        if self.workers is not None:
+            check_finite("workers", self.workers, integer=True, positive=True)
+        if self.policy not in POLICIES:
+            raise OptionError(f"must be one of {', '.join(POLICIES)}, got {self.policy!r}", parameter="policy")
+        check_finite("sarsop_timeout", self.sarsop_timeout, positive=True)
 
 
 class AlphaVectorExecutor:
@@ -76,24 +106,27 @@ class EvalResult:
     exact: dict[str, bool]
 
 
-def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
+def evaluate(problem: AgrProblem, task: GroundTask | None, config: EvalConfig,
              progress: Callable[[str], Callable[[int, int], None]] | None = None) -> EvalResult:
-    """Solve and simulate every variant of ``config``."""
+    """Solve and simulate every variant of ``config`` (``task``: a grounding
+    of ``problem`` to reuse, or None)."""
+    config.check()
+    task = task if task is not None else ground(problem)
     rows, per_variant, exact = [], {}, {}
     for v in config.variants:
-        model = compile_agr(problem, v, config.horizon, config.discount, config.target_model, config.beta, task=task)
+        options = config.solve_options(v)
         if config.policy == "sarsop":
+            model, _ = application.build_model(problem, options, task)
             sol = solve_with_sarsop(model, True, config.pomdpsol, config.sarsop_timeout)
             make = (lambda m=model, pol=sol.policy: AlphaVectorExecutor(m, pol))
             value = sol.value if sol.value is not None else float("nan")
             exact[v] = sol.value is not None
         else:
-            search = AndOrSearch(model, SearchLimits(config.max_nodes, config.time_limit))
-            result = search.solve()
-            tree = build_plan_tree(search)
-            make = (lambda m=model, r=tree: PlanExecutor(m, r))
-            value = result.value
-            exact[v] = result.exact
+            solution = application.solve(problem, options, task=task)
+            model = solution.model
+            make = (lambda m=model, r=solution.plan: PlanExecutor(m, r))
+            value = solution.value
+            exact[v] = solution.exact
         eps = simulate(model, make, config.episodes, config.seed, config.workers, progress(v) if progress else None)
         per_variant[v] = eps
         rows.append(returns_row(v, eps, value))
@@ -108,5 +141,4 @@ def write_outputs(result: EvalResult, out: Path, title: str = "") -> list[Path]:
     write_returns(list(result.rows), out)
     write_entropy_csv(result.episodes, out)
     plot_entropy(result.episodes, out / "entropy.png", title)
-    return [out / n for n in ("returns.md", "returns.csv", "returns.json", "entropy.csv",
-                              "entropy_transitions.csv", "entropy.png")]
+    return [out / n for n in RETURNS_FILES]

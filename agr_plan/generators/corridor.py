@@ -11,6 +11,17 @@ passes its door, so a correct opening nets +100 and a wrong one -100.
 
 from __future__ import annotations
 
+from agr_plan.errors import OptionError
+
+#: the largest corridor ``generate corridor`` writes (2 * size + 1 doors)
+MAX_SIZE = 10_000
+
+
+def check_corridor_size(n: int) -> None:
+    """Raise :class:`OptionError` unless ``n`` is an integer in [0, MAX_SIZE]."""
+    if not isinstance(n, int) or isinstance(n, bool) or not 0 <= n <= MAX_SIZE:
+        raise OptionError(f"must be an integer from 0 to {MAX_SIZE}, got {n!r}", parameter="size")
+
 
 def position_name(i: int) -> str:
     return f"p{i}" if i >= 0 else f"m{-i}"

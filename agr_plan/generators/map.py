@@ -48,6 +48,8 @@ import random
 from collections import deque
 from dataclasses import dataclass
 
+from agr_plan.errors import OptionError
+
 Cell = tuple[int, int]  # (x, y): column, row; row 0 is the top
 
 #: The bundled map; legend in the module docstring.
@@ -227,6 +229,27 @@ PAPER_LAYOUT = parse_layout(PAPER_LAYOUT_TEXT)
 
 
 # -- random maps --------------------------------------------------------
+
+#: the largest grid side ``generate map`` accepts (visibility is quadratic in
+#: the cells, and the AGR model of a larger map is far beyond exact search)
+MAX_SIDE = 40
+
+
+def check_map_options(width: int, height: int, stations: int) -> None:
+    """Raise :class:`OptionError` (naming the parameter) unless a random map
+    of this size with this many task stations can be drawn: sides 1 to
+    :data:`MAX_SIDE`, at least one station, and room for the stations, the
+    work station and both starts."""
+    for name, v in (("width", width), ("height", height)):
+        if not isinstance(v, int) or isinstance(v, bool) or not 1 <= v <= MAX_SIDE:
+            raise OptionError(f"must be an integer from 1 to {MAX_SIDE}, got {v!r}", parameter=name)
+    if not isinstance(stations, int) or isinstance(stations, bool) or stations < 1:
+        raise OptionError(f"must be a positive integer, got {stations!r}", parameter="stations")
+    if width * height < stations + 3:
+        raise OptionError(f"{stations} do not fit a {width}x{height} grid: it has {width * height} cells for "
+                          f"{stations} stations, a work station and two starts (at most {width * height - 3})",
+                          parameter="stations")
+
 
 def generate_layout(width: int, height: int, stations: int, seed: int, *,
                     wall_fraction: float = 0.25) -> MapLayout:

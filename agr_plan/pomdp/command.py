@@ -1,11 +1,13 @@
-"""The ``--export-pomdp`` / ``--sarsop`` options of ``agr-plan`` (DESIGN §6).
+"""The POMDP export and SARSOP run that ``agr-plan solve`` offers
+(``--export-pomdp`` / ``--sarsop``; docs/design.md §6).
 
-``add_arguments(parser)`` adds the options; ``run(args, model,
-search_value)`` exports the already compiled model and, with ``--sarsop``,
-solves the export with SARSOP's ``pomdpsol`` and reads its policy back.  It
-returns a plain dict (JSON-ready; :func:`render_text` formats it) and raises
-:class:`OptionError` for bad option values, :class:`ExportError` when the
-export or the solver fails.
+:class:`PomdpOptions` holds the options (``cli.py`` builds it from its
+flags); ``run(options, model, search_value)`` exports the already compiled
+model and, with ``sarsop``, solves the export with SARSOP's ``pomdpsol`` and
+reads its policy back.  It returns a plain dict (JSON-ready;
+:func:`render_text` formats it) and raises :class:`OptionError` (naming the
+parameter) for bad option values, :class:`ExportError` when the export or
+the solver fails.
 
 Which values compare: a *time-indexed* export is exactly the H-step problem,
 so SARSOP's bounds bracket the search's value.  A *stationary* export is the
@@ -18,10 +20,10 @@ comparable with the search's value in both modes.
 
 from __future__ import annotations
 
-import argparse
 import math
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from agr_plan.compile.model import AgrModel
@@ -37,74 +39,74 @@ DEFAULT_TIMEOUT = 60.0
 POLICY_EVAL_SECONDS = 30.0
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group("POMDP export and SARSOP")
-    g.add_argument("--export-pomdp", metavar="FILE",
-                   help="write the flat POMDP of the model; format from the suffix: .pomdp (Cassandra) or .pomdpx")
-    g.add_argument("--time-indexed", action="store_true",
-                   help="export the finite-horizon problem exactly (the state carries t) instead of the "
-                        "stationary infinite-horizon one")
-    g.add_argument("--sarsop", action="store_true",
-                   help="solve the export with SARSOP's pomdpsol and read its policy back")
-    g.add_argument("--pomdpsol", metavar="PATH", help="the pomdpsol binary (default: the one on PATH)")
-    g.add_argument("--sarsop-timeout", type=float, metavar="S", default=DEFAULT_TIMEOUT,
-                   help=f"SARSOP's time limit in seconds (default {DEFAULT_TIMEOUT:g})")
-    g.add_argument("--precision", type=float, metavar="P",
-                   help="SARSOP's target gap between its bounds (default: SARSOP's, 1e-3)")
+@dataclass(frozen=True, slots=True)
+class PomdpOptions:
+    """``export_pomdp``: the file to write (format from its suffix, one of
+    :data:`WRITERS`), or None; ``time_indexed``: export the H-step problem
+    exactly instead of the stationary one; ``sarsop``: solve the export with
+    ``pomdpsol`` (the binary ``pomdpsol``, default the one on PATH) within
+    ``sarsop_timeout`` seconds to gap ``precision`` (default SARSOP's)."""
+
+    export_pomdp: str | None = None
+    time_indexed: bool = False
+    sarsop: bool = False
+    pomdpsol: str | None = None
+    sarsop_timeout: float = DEFAULT_TIMEOUT
+    precision: float | None = None
+
+    @property
+    def requested(self) -> bool:
+        """Whether the options ask for an export or a SARSOP run."""
+        return self.export_pomdp is not None or self.sarsop
+
+    def check(self) -> None:
+        """Raise :class:`OptionError` for inconsistent or out-of-range
+        options (called before the search, so that a typo fails fast)."""
+        path = self.export_pomdp
+        if path is not None and Path(path).suffix.lower() not in WRITERS:
+            raise OptionError(f"{path}: unknown format {Path(path).suffix!r}; use one of {', '.join(WRITERS)}",
+                              parameter="export_pomdp")
+        timeout = self.sarsop_timeout
+        if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
+            raise OptionError(f"must be a positive number of seconds, got {timeout}", parameter="sarsop_timeout")
+        precision = self.precision
+        if precision is not None and not (math.isfinite(precision) and precision > 0):
+            raise OptionError(f"must be positive, got {precision}", parameter="precision")
+        if not self.sarsop:
+            if path is None and self.time_indexed:
+                raise OptionError("needs `export_pomdp` or `sarsop`", parameter="time_indexed")
+            for name, value in (("pomdpsol", self.pomdpsol), ("precision", precision)):
+                if value is not None:
+                    raise OptionError("needs `sarsop`", parameter=name)
 
 
-def check_options(args: argparse.Namespace) -> None:
-    """Raise :class:`OptionError` for inconsistent or out-of-range options
-    (call it before the search, so that a typo fails fast)."""
-    path = getattr(args, "export_pomdp", None)
-    if path is not None and Path(path).suffix.lower() not in WRITERS:
-        raise OptionError(f"--export-pomdp {path}: unknown format {Path(path).suffix!r}; "
-                          f"use one of {', '.join(WRITERS)}")
-    timeout = getattr(args, "sarsop_timeout", None)
-    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
-        raise OptionError(f"--sarsop-timeout must be a positive number of seconds, got {timeout}")
-    precision = getattr(args, "precision", None)
-    if precision is not None and not (math.isfinite(precision) and precision > 0):
-        raise OptionError(f"--precision must be positive, got {precision}")
-    if not getattr(args, "sarsop", False):
-        if path is None and getattr(args, "time_indexed", False):
-            raise OptionError("--time-indexed needs --export-pomdp or --sarsop")
-        if getattr(args, "pomdpsol", None) is not None or precision is not None:
-            raise OptionError("--pomdpsol and --precision need --sarsop")
-
-
-def requested(args: argparse.Namespace) -> bool:
-    """Whether the options ask for an export or a SARSOP run."""
-    return getattr(args, "export_pomdp", None) is not None or getattr(args, "sarsop", False)
-
-
-def run(args: argparse.Namespace, model: AgrModel, search_value: float | None) -> dict:
+def run(options: PomdpOptions, model: AgrModel, search_value: float | None) -> dict:
     """Export ``model`` / run SARSOP as the options ask; ``{}`` when they ask
     for neither.  ``search_value`` is the AND-OR search's value (or None),
     reported next to SARSOP's bounds."""
-    check_options(args)
-    if not requested(args):
+    options.check()
+    if not options.requested:
         return {}
-    time_indexed = bool(getattr(args, "time_indexed", False))
-    exe = find_pomdpsol(getattr(args, "pomdpsol", None)) if args.sarsop else None  # fail before the export
+    time_indexed = options.time_indexed
+    exe = find_pomdpsol(options.pomdpsol) if options.sarsop else None  # fail before the export
     with tempfile.TemporaryDirectory(prefix="agr-plan-pomdp-") as tmp:
-        path = Path(args.export_pomdp) if args.export_pomdp is not None else Path(tmp) / "model.pomdp"
+        path = Path(options.export_pomdp) if options.export_pomdp is not None else Path(tmp) / "model.pomdp"
         t0 = time.perf_counter()
         flat = flatten(model, time_indexed)
         t1 = time.perf_counter()
         index = WRITERS[path.suffix.lower()](flat, path)
         t2 = time.perf_counter()
         out: dict = {"pomdp": {
-            "file": str(path) if args.export_pomdp is not None else None,
+            "file": str(path) if options.export_pomdp is not None else None,
             "format": path.suffix.lower()[1:], "mode": "time-indexed" if time_indexed else "stationary",
             "states": len(flat.states), "actions": len(flat.actions), "observations": len(flat.observations),
             "inapplicable_reward": flat.inapplicable_reward,
             "seconds": {"flatten": t1 - t0, "write": t2 - t1},
         }}
-        if not args.sarsop:
+        if not options.sarsop:
             return out
-        policy_path = path.with_suffix(".policy") if args.export_pomdp is not None else Path(tmp) / "model.policy"
-        res = run_sarsop(path, policy_path, exe, timeout=args.sarsop_timeout, precision=args.precision)
+        policy_path = path.with_suffix(".policy") if options.export_pomdp is not None else Path(tmp) / "model.policy"
+        res = run_sarsop(path, policy_path, exe, timeout=options.sarsop_timeout, precision=options.precision)
         if res.policy.n_states != len(flat.states):
             raise ExportError(f"SARSOP's policy has {res.policy.n_states} states, the export {len(flat.states)}")
         start = list(flat.start)
@@ -117,7 +119,7 @@ def run(args: argparse.Namespace, model: AgrModel, search_value: float | None) -
             "lower": res.lower, "upper": res.upper, "seconds": res.seconds, "loading_seconds": res.loading_seconds,
             "wall_seconds": res.wall_seconds, "stopped_by": res.stopped_by, "alphas": len(res.policy.vectors),
             "objective": f"{model.horizon}-step" if time_indexed else "infinite-horizon discounted",
-            "policy_file": str(policy_path) if args.export_pomdp is not None else None,
+            "policy_file": str(policy_path) if options.export_pomdp is not None else None,
             "first_action": model.actions[_model_action(index, first)].name,
             "policy_value": pv, "horizon": model.horizon, "search_value": search_value,
         }

@@ -10,13 +10,13 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 import subprocess
 from pathlib import Path
 
 from agr_plan.contingent.plantree import PlanNode
 from agr_plan.errors import ExportError
+from agr_plan.jsonout import dumps
 
 FORMATS = (".txt", ".json", ".dot", ".png")
 
@@ -40,24 +40,32 @@ def render_text(root: PlanNode, goal_names: tuple[str, ...], max_depth: int | No
             head += f" in [{n.lower:.3f}, {n.upper:.3f}]"
         return head + f"  H_g={n.entropy:.2f}  ({_top_goals(n, goal_names)})"
 
-    def rec(n: PlanNode, depth: int) -> None:
+    # depth first with an explicit stack (plans are as deep as the horizon):
+    # an item is a line to print, or a node and its indentation depth
+    stack: list[str | tuple[PlanNode, int]] = [(root, 0)]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, str):
+            lines.append(item)
+            continue
+        n, depth = item
         pad = "  " * depth
         if n.id in printed:
             lines.append(f"{pad}-> see #{n.id}")
-            return
+            continue
         printed.add(n.id)
         lines.append(pad + node_line(n))
         if max_depth is not None and n.time >= max_depth and n.children:
             lines.append(f"{pad}  ...")
-            return
+            continue
+        todo: list[str | tuple[PlanNode, int]] = []
         for e in n.children:
             if len(n.children) == 1 and e.label == "none":
-                rec(e.child, depth)
+                todo.append((e.child, depth))
                 continue
-            lines.append(f"{pad}  [{e.label}] p={e.probability:.3f}")
-            rec(e.child, depth + 2)
-
-    rec(root, 0)
+            todo.append(f"{pad}  [{e.label}] p={e.probability:.3f}")
+            todo.append((e.child, depth + 2))
+        stack.extend(reversed(todo))
     return "\n".join(lines) + "\n"
 
 
@@ -76,7 +84,8 @@ def tree_dict(root: PlanNode, goal_names: tuple[str, ...]) -> dict:
 
 
 def render_json(root: PlanNode, goal_names: tuple[str, ...]) -> str:
-    return json.dumps(tree_dict(root, goal_names), indent=1, sort_keys=True) + "\n"
+    """The tree as strict JSON (non-finite bounds as null, see :mod:`agr_plan.jsonout`)."""
+    return dumps(tree_dict(root, goal_names)) + "\n"
 
 
 def _esc(s: str) -> str:

@@ -1,10 +1,9 @@
-"""The --export-pomdp / --sarsop options (agr_plan.pomdp.command): option
-checks, the export it writes, and the SARSOP report (with a stand-in
+"""The POMDP export / SARSOP options (agr_plan.pomdp.command.PomdpOptions):
+option checks, the export it writes, and the SARSOP report (with a stand-in
 pomdpsol, and with the real one when it is on PATH)."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 
@@ -14,16 +13,11 @@ from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch
 from agr_plan.errors import ExportError, OptionError
 from agr_plan.pomdp import command
+from agr_plan.pomdp.command import PomdpOptions
 from agr_plan.pomdp.evaluate import optimal_value
 from agr_plan.pomdp.reader import read_pomdp
 from tests.helpers import corridor_problem
 from tests.pomdp.pomdp_cases import fake_pomdpsol
-
-
-def parse(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser()
-    command.add_arguments(parser)
-    return parser.parse_args(argv)
 
 
 @pytest.fixture(scope="module")
@@ -32,31 +26,30 @@ def model(tmp_path_factory):
 
 
 def test_defaults_ask_for_nothing(model):
-    args = parse([])
-    assert (args.export_pomdp, args.time_indexed, args.sarsop, args.pomdpsol, args.precision) == \
-        (None, False, False, None, None)
-    assert args.sarsop_timeout == command.DEFAULT_TIMEOUT
-    assert command.run(args, model, None) == {}
+    options = PomdpOptions()
+    assert not options.requested and options.sarsop_timeout == command.DEFAULT_TIMEOUT
+    assert command.run(options, model, None) == {}
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--export-pomdp", "out.txt"], "unknown format '.txt'"),
-    (["--time-indexed"], "--time-indexed needs"),
-    (["--export-pomdp", "a.pomdp", "--precision", "0.1"], "need --sarsop"),
-    (["--sarsop", "--sarsop-timeout", "0"], "--sarsop-timeout must be"),
-    (["--sarsop", "--precision", "-1"], "--precision must be positive"),
+@pytest.mark.parametrize("kwargs, parameter, message", [
+    ({"export_pomdp": "out.txt"}, "export_pomdp", "unknown format '.txt'"),
+    ({"time_indexed": True}, "time_indexed", "needs `export_pomdp` or `sarsop`"),
+    ({"export_pomdp": "a.pomdp", "precision": 0.1}, "precision", "needs `sarsop`"),
+    ({"sarsop": True, "sarsop_timeout": 0}, "sarsop_timeout", "must be a positive"),
+    ({"sarsop": True, "sarsop_timeout": float("nan")}, "sarsop_timeout", "must be a positive"),
+    ({"sarsop": True, "precision": -1}, "precision", "must be positive"),
 ])
-def test_bad_options(model, argv, message):
-    with pytest.raises(OptionError, match=message):
-        command.run(parse(argv), model, None)
+def test_bad_options(model, kwargs, parameter, message):
+    with pytest.raises(OptionError, match=message) as e:
+        command.run(PomdpOptions(**kwargs), model, None)
+    assert e.value.parameter == parameter
 
 
 @pytest.mark.parametrize("suffix", [".pomdp", ".pomdpx"])
 @pytest.mark.parametrize("time_indexed", [False, True])
 def test_export_writes_the_file_and_reports_its_sizes(tmp_path, model, suffix, time_indexed):
     path = tmp_path / f"out{suffix}"
-    argv = ["--export-pomdp", str(path)] + (["--time-indexed"] if time_indexed else [])
-    out = command.run(parse(argv), model, 1.0)
+    out = command.run(PomdpOptions(str(path), time_indexed), model, 1.0)
     json.dumps(out)  # JSON-ready
     p = out["pomdp"]
     assert p["file"] == str(path) and p["format"] == suffix[1:]
@@ -73,13 +66,13 @@ def test_export_writes_the_file_and_reports_its_sizes(tmp_path, model, suffix, t
 def test_sarsop_with_a_missing_binary(tmp_path, model, monkeypatch):
     monkeypatch.setenv("PATH", str(tmp_path))
     with pytest.raises(ExportError, match="not on PATH"):
-        command.run(parse(["--sarsop"]), model, None)
+        command.run(PomdpOptions(sarsop=True), model, None)
     assert list(tmp_path.iterdir()) == []  # it failed before exporting anything
 
 
 def test_sarsop_report_with_a_stand_in_binary(tmp_path, model):
     exe = fake_pomdpsol(tmp_path / "bin")
-    out = command.run(parse(["--sarsop", "--pomdpsol", str(exe), "--precision", "0.5"]), model, 123.0)
+    out = command.run(PomdpOptions(sarsop=True, pomdpsol=str(exe), precision=0.5), model, 123.0)
     s = out["sarsop"]
     assert (s["lower"], s["upper"], s["stopped_by"], s["search_value"]) == (204.805, 204.806, "precision", 123.0)
     assert s["policy_file"] is None and out["pomdp"]["file"] is None  # temporary files
@@ -89,15 +82,14 @@ def test_sarsop_report_with_a_stand_in_binary(tmp_path, model):
     text = command.render_text(out)
     assert "sarsop   [204.8050, 204.8060]" in text[1] and "search: 123.0000" in text[2]
     kept = tmp_path / "kept.pomdp"
-    out = command.run(parse(["--sarsop", "--pomdpsol", str(exe), "--export-pomdp", str(kept), "--time-indexed"]),
-                      model, None)
+    out = command.run(PomdpOptions(str(kept), time_indexed=True, sarsop=True, pomdpsol=str(exe)), model, None)
     assert out["sarsop"]["policy_file"] == str(tmp_path / "kept.policy") and out["sarsop"]["objective"] == "30-step"
 
 
 @pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")
 def test_sarsop_report_with_the_real_binary(tmp_path, model):
     exact = AndOrSearch(model).solve().value
-    out = command.run(parse(["--sarsop", "--time-indexed", "--sarsop-timeout", "60"]), model, exact)
+    out = command.run(PomdpOptions(time_indexed=True, sarsop=True, sarsop_timeout=60), model, exact)
     s = out["sarsop"]
     assert s["lower"] - 1e-2 <= exact <= s["upper"] + 1e-2
     assert s["policy_value"] <= exact + 1e-9 and s["policy_value"] >= s["lower"] - 1e-2

@@ -1,0 +1,96 @@
+"""The public Python API of agr-plan (documented, with examples the tests
+run, in docs/api.md)::
+
+    import agr_plan
+    problem = agr_plan.load("domains/corridor/domain.pddl", "domains/corridor/observer.pddl",
+                            "domains/corridor/goals.txt")
+    solution = agr_plan.solve(problem, horizon=30)
+    policy = solution.policy()
+    policy.action()                     # '(work)'
+
+* :func:`load` / :func:`load_text` read the three inputs (docs/design.md §1)
+  from files or from strings;
+* :func:`solve` runs the one pipeline (:mod:`agr_plan.application`):
+  options checked first, then ground, compile, search, plan;
+* :class:`~agr_plan.application.Solution` carries the value, the bounds, the
+  plan tree and the model; :meth:`Solution.policy` runs the plan online;
+* :func:`from_unified_planning` builds a problem from unified-planning
+  objects (the package is imported only when it is called).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+from agr_plan.application import SolveOptions, Solution
+from agr_plan.application import solve as _solve
+from agr_plan.contingent.online import Policy
+from agr_plan.contingent.search import SearchStats
+from agr_plan.pddl.loader import load_agr_problem, load_agr_sources
+from agr_plan.pddl.problem import AgrProblem
+from agr_plan.pddl.source import Source
+
+#: the lifted, merged and checked input (target domain, observer problem, goals)
+Problem = AgrProblem
+
+__all__ = ["Problem", "Solution", "Policy", "SolveOptions", "load", "load_text", "solve", "from_unified_planning"]
+
+
+def load(domain: str | Path, observer: str | Path, goals: str | Path, *,
+         target_problem: str | Path | None = None, observer_problem: str | Path | None = None,
+         prior: str | Path | None = None) -> Problem:
+    """Read the target's domain (with its start problem, unless
+    ``target_problem`` is given), the observer's problem (domain and problem,
+    unless ``observer_problem``), the goals file and optionally a prior file
+    (one weight per goal line).  Errors name file, line and column."""
+    return load_agr_problem(domain, observer, goals, target_problem=target_problem,
+                            observer_problem=observer_problem, prior_path=prior)
+
+
+def load_text(domain_text: str, observer_text: str, goals_text: str, *, target_problem_text: str | None = None,
+              observer_problem_text: str | None = None, prior_text: str | None = None) -> Problem:
+    """:func:`load` from strings; error locations name ``<domain>``,
+    ``<observer>``, ``<goals>``, ``<target-problem>``,
+    ``<observer-problem>`` and ``<prior>``."""
+    def src(name: str, text: str | None) -> Source | None:
+        if text is None:
+            return None
+        if not isinstance(text, str):
+            raise TypeError(f"{name.strip('<>')} text must be a str, got {type(text).__name__}")
+        return Source(name, text)
+
+    return load_agr_sources(src("<domain>", domain_text), src("<observer>", observer_text),  # type: ignore[arg-type]
+                            src("<goals>", goals_text), target_problem=src("<target-problem>", target_problem_text),
+                            observer_problem=src("<observer-problem>", observer_problem_text),
+                            prior=src("<prior>", prior_text))
+
+
+def solve(problem: Problem, *, variant: str = "agr", horizon: int = 30, discount: float = 0.95,
+          target_model: str = "optimal", beta: float | None = None, goal_reward: float | None = None,
+          time_limit: float | None = None, max_nodes: int | None = None, max_memory_mb: float | None = None,
+          progress: Callable[[SearchStats], None] | None = None) -> Solution:
+    """Solve ``problem``: the expected discounted return over ``horizon``
+    steps, maximised by an exact AND-OR search (docs/design.md §5).
+
+    ``variant``: ``agr`` (the model), ``ub``, ``lb-a``, ``lb-t`` (the
+    paper's bounds); ``target_model``: ``optimal`` or ``boltzmann`` (with
+    ``beta``, default 1.0; ``beta`` with another model is refused);
+    ``goal_reward`` overrides the observer's ``(= (goal-reward) R)``.
+    Budgets ``time_limit`` (s), ``max_nodes`` (OR nodes expanded) and
+    ``max_memory_mb``: when one is hit, ``Solution.exact`` is False and
+    ``[lower, upper]`` brackets the optimum; the plan returned earns
+    ``value == lower``.  ``progress(stats)`` is called about once a second.
+    Bad options raise :class:`~agr_plan.errors.OptionError` naming the
+    parameter, before any work."""
+    options = SolveOptions(variant, horizon, discount, target_model, beta, goal_reward, time_limit, max_nodes,
+                           max_memory_mb)
+    return _solve(problem, options, progress=progress)
+
+
+def from_unified_planning(target: Any, observer: Any, goals: Any, **kwargs: Any) -> Problem:
+    """A problem from unified-planning objects: see
+    :func:`agr_plan.interop.unified_planning.from_unified_planning` (needs
+    the ``unified-planning`` package)."""
+    from agr_plan.interop.unified_planning import from_unified_planning as convert
+    return convert(target, observer, goals, **kwargs)

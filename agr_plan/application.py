@@ -1,0 +1,219 @@
+"""The application layer: one pipeline from a loaded problem to a plan.
+
+:func:`solve` is the only place where the stages run in sequence -- the
+command line, ``evaluate``, ``reproduce``, the public API
+(:mod:`agr_plan.api`) and the benchmarks build a :class:`SolveOptions` and
+call it:
+
+1. every option is checked (:meth:`SolveOptions.check`) before any work;
+   errors are :class:`~agr_plan.errors.OptionError` naming the *parameter*
+   (``horizon``, ``beta``), which ``cli.py`` alone turns into a flag;
+2. the problem is grounded (unless a grounding is passed in to be reused),
+   compiled into P_AGR (docs/design.md §2-§4), searched with the AND-OR
+   branch and bound under the budgets (§5), and the plan tree is extracted;
+3. the recursion limit is raised for the horizon around the work (the search
+   and its bounds recurse once or twice per time step) and restored after,
+   so no caller has to raise it.
+
+The result is a :class:`Solution`: the root's bounds, the search statistics,
+the plan tree and the compiled model, with per-stage timings; its
+:meth:`Solution.policy` runs the plan online against any simulator.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Callable, Iterator
+
+from agr_plan.compile import compile_agr
+from agr_plan.compile.model import AgrModel
+from agr_plan.compile.target_models import TARGET_MODELS, target_model_spec
+from agr_plan.compile.variants import VARIANTS
+from agr_plan.contingent.online import Policy
+from agr_plan.contingent.plantree import PlanNode, build_plan_tree
+from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats
+from agr_plan.errors import OptionError
+from agr_plan.pddl.problem import AgrProblem
+from agr_plan.task.ground import ground
+from agr_plan.task.task import GroundTask
+
+#: the longest horizon accepted: the search holds one stack frame chain and
+#: one belief per step, so memory grows linearly (about 55 MB per 1000 steps
+#: on the corridor); beyond this a run is a typo rather than a model
+MAX_HORIZON = 10_000
+
+
+def check_finite(parameter: str, value: object, *, positive: bool = False, minimum: float | None = None,
+                 maximum: float | None = None, integer: bool = False) -> None:
+    """Raise :class:`OptionError` naming ``parameter`` unless ``value`` is a
+    finite number (an integer if ``integer``) within the given bounds."""
+    kind = "an integer" if integer else "a finite number"
+    ok_type = (isinstance(value, int) if integer else isinstance(value, (int, float))) and not isinstance(value, bool)
+    if not ok_type or (not integer and not math.isfinite(value)):  # type: ignore[arg-type]
+        raise OptionError(f"must be {kind}, got {value!r}", parameter=parameter)
+    if positive and not value > 0:  # type: ignore[operator]
+        raise OptionError(f"must be positive, got {value}", parameter=parameter)
+    if minimum is not None and value < minimum:  # type: ignore[operator]
+        raise OptionError(f"must be at least {minimum:g}, got {value}", parameter=parameter)
+    if maximum is not None and value > maximum:  # type: ignore[operator]
+        raise OptionError(f"must be at most {maximum:g}, got {value}", parameter=parameter)
+
+
+@dataclass(frozen=True, slots=True)
+class SolveOptions:
+    """The options of one solve.  ``beta`` is the Boltzmann target's
+    rationality (None: its default, 1.0; refused with any other target
+    model); ``goal_reward`` overrides the observer's ``(= (goal-reward) R)``;
+    ``time_limit`` (seconds), ``max_nodes`` (OR nodes expanded) and
+    ``max_memory_mb`` (peak memory of the process) are the search budgets
+    (None: unlimited)."""
+
+    variant: str = "agr"
+    horizon: int = 30
+    discount: float = 0.95
+    target_model: str = "optimal"
+    beta: float | None = None
+    goal_reward: float | None = None
+    time_limit: float | None = None
+    max_nodes: int | None = None
+    max_memory_mb: float | None = None
+
+    def check(self) -> None:
+        """Raise :class:`OptionError` (naming the parameter) on the first
+        value outside its domain."""
+        if self.variant not in VARIANTS:
+            raise OptionError(f"must be one of {', '.join(VARIANTS)}, got {self.variant!r}", parameter="variant")
+        if self.target_model not in TARGET_MODELS:
+            raise OptionError(f"must be one of {', '.join(TARGET_MODELS)}, got {self.target_model!r}",
+                              parameter="target_model")
+        h = self.horizon
+        if not isinstance(h, int) or isinstance(h, bool) or not 0 <= h <= MAX_HORIZON:
+            raise OptionError(f"must be an integer from 0 to {MAX_HORIZON} (the longest horizon accepted), "
+                              f"got {h!r}", parameter="horizon")
+        check_finite("discount", self.discount)
+        if not 0.0 < self.discount <= 1.0:
+            raise OptionError(f"must lie in (0, 1], got {self.discount}", parameter="discount")
+        spec = target_model_spec(self.target_model)
+        if self.beta is not None:
+            if "beta" not in spec.parameters:
+                users = [m.name for m in TARGET_MODELS.values() if "beta" in m.parameters]
+                raise OptionError(f"applies only with `target_model` {' or '.join(users)}, "
+                                  f"not {self.target_model!r}", parameter="beta")
+            check_finite("beta", self.beta, minimum=0.0)
+        if self.goal_reward is not None:
+            check_finite("goal_reward", self.goal_reward)
+        if self.time_limit is not None:
+            check_finite("time_limit", self.time_limit, positive=True)
+        if self.max_nodes is not None:
+            check_finite("max_nodes", self.max_nodes, integer=True, positive=True)
+        if self.max_memory_mb is not None:
+            check_finite("max_memory_mb", self.max_memory_mb, positive=True)
+
+    @property
+    def target_parameters(self) -> dict[str, float]:
+        """The target model's parameters, defaults filled in."""
+        params = dict(target_model_spec(self.target_model).parameters)
+        if self.beta is not None and "beta" in params:
+            params["beta"] = self.beta
+        return params
+
+    @property
+    def limits(self) -> SearchLimits:
+        return SearchLimits(self.max_nodes, self.time_limit, self.max_memory_mb)
+
+
+@dataclass(frozen=True, slots=True)
+class Solution:
+    """The result of :func:`solve`.
+
+    ``value`` is what the returned plan earns in expectation from ``t = 0``
+    (``== lower``); ``[lower, upper]`` brackets the optimum, with
+    ``exact`` when they meet (else the search stopped by a budget:
+    ``stats.stopped_by``).  ``plan`` is the root of the plan tree,
+    ``model`` the compiled P_AGR, ``task`` its grounding, ``problem`` the
+    lifted input it was solved for, ``timings`` the seconds per stage
+    (ground, compile, search, plan)."""
+
+    value: float
+    lower: float
+    upper: float
+    exact: bool
+    stats: SearchStats
+    plan: PlanNode
+    model: AgrModel
+    task: GroundTask
+    problem: AgrProblem
+    options: SolveOptions
+    timings: dict[str, float]
+
+    @property
+    def goal_names(self) -> tuple[str, ...]:
+        return self.task.goal_names
+
+    def policy(self) -> Policy:
+        """A fresh online executor of the plan at ``t = 0`` (see
+        :class:`~agr_plan.contingent.online.Policy`)."""
+        return Policy(self.model, self.plan, self.problem.predicates, self.problem.objects)
+
+
+@contextlib.contextmanager
+def recursion_headroom(horizon: int) -> Iterator[None]:
+    """Raise the recursion limit for a search of ``horizon`` steps (the
+    search and its bounds recurse once or twice per step) and restore it."""
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 8 * horizon + 1000))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
+
+
+def with_goal_reward(problem: AgrProblem, options: SolveOptions) -> AgrProblem:
+    """``problem`` with the goal reward of ``options`` (when it sets one)."""
+    if options.goal_reward is None:
+        return problem
+    return dataclasses.replace(problem, goal_reward=float(options.goal_reward))
+
+
+def build_model(problem: AgrProblem, options: SolveOptions, task: GroundTask | None = None,
+                timings: dict[str, float] | None = None) -> tuple[AgrModel, GroundTask]:
+    """Check the options, ground (unless ``task`` is given: a grounding of
+    the same problem to reuse) and compile.  Returns (model, task)."""
+    options.check()
+    timings = {} if timings is None else timings
+    problem = with_goal_reward(problem, options)
+    t0 = time.perf_counter()
+    if task is None:
+        task = ground(problem)
+    t1 = time.perf_counter()
+    params = options.target_parameters
+    model = compile_agr(problem, options.variant, options.horizon, options.discount, options.target_model,
+                        params.get("beta", 1.0), task=task)
+    t2 = time.perf_counter()
+    timings["ground"], timings["compile"] = t1 - t0, t2 - t1
+    return model, task
+
+
+def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: GroundTask | None = None,
+          progress: Callable[[SearchStats], None] | None = None) -> Solution:
+    """Ground, compile, search and extract the plan (see the module
+    docstring).  ``progress`` is called with the search statistics about
+    once a second during long searches."""
+    options.check()
+    timings: dict[str, float] = {}
+    with recursion_headroom(options.horizon):
+        model, task = build_model(problem, options, task, timings)
+        t0 = time.perf_counter()
+        search = AndOrSearch(model, options.limits, progress=progress)
+        result = search.solve()
+        t1 = time.perf_counter()
+        plan = build_plan_tree(search)
+        t2 = time.perf_counter()
+    timings["search"], timings["plan"] = t1 - t0, t2 - t1
+    return Solution(result.value, result.lower, result.upper, result.exact, result.stats, plan, model, task,
+                    with_goal_reward(problem, options), options, timings)

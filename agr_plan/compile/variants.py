@@ -1,0 +1,81 @@
+"""The registry of model variants (docs/design.md §4; Amato & Baisero,
+"Bounds").
+
+A variant changes P_AGR in two places only, and each entry states both:
+
+* its *penalty rule*: an extra reward added to an observer action, from the
+  action's kind (``"P"`` own task, ``"O"`` observation, ``"D"`` decision)
+  and its ground operator;
+* its *sensing rule*: whether every sensable atom is observed after every
+  step, for free (``full_sensing``), or only what the action's ``:observe``
+  and the implicit sensors reveal.
+
+``agr`` is the model as written; ``ub`` (full sensing) bounds its value from
+above, ``lb-a`` (deciding for the target is forbidden) and ``lb-t``
+(working on the own task is forbidden) from below:
+V(lb-a), V(lb-t) <= V(agr) <= V(ub).  The paper's "very strong penalty"
+is the parameter ``penalty`` (10^6).
+
+Adding a variant means adding one :class:`Variant` to :data:`VARIANTS`
+(and its tests); the compiler, the command line's choices, ``evaluate``
+and ``reproduce`` read them from here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from agr_plan.task.task import Operator
+
+#: the paper's "very strong penalty" of the LB variants
+PENALTY = 1e6
+
+PenaltyRule = Callable[[str, Operator, float], float]
+
+
+def _no_penalty(kind: str, op: Operator, penalty: float) -> float:
+    return 0.0
+
+
+def _penalise_decisions(kind: str, op: Operator, penalty: float) -> float:
+    return -penalty if kind == "D" else 0.0
+
+
+def _penalise_own_task(kind: str, op: Operator, penalty: float) -> float:
+    return -penalty if kind == "P" and any(r.amount > 0 for r in op.rewards) else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Variant:
+    """One variant: its name (the ``--variant`` value), a one-line
+    description, its penalty rule ``rule(kind, operator, penalty) -> extra
+    reward``, its sensing rule, and the bound it gives on V(agr)
+    (``"upper"``, ``"lower"`` or ``None`` for the model itself)."""
+
+    name: str
+    description: str
+    rule: PenaltyRule
+    full_sensing: bool = False
+    bound: str | None = None
+    penalty: float = PENALTY
+
+    def penalty_of(self, kind: str, op: Operator) -> float:
+        """The extra reward of an observer action of ``kind`` under this variant."""
+        return self.rule(kind, op, self.penalty)
+
+
+VARIANTS: dict[str, Variant] = {v.name: v for v in (
+    Variant("agr", "the model as written", _no_penalty),
+    Variant("ub", "every sensable atom observed after every step, for free", _no_penalty,
+            full_sensing=True, bound="upper"),
+    Variant("lb-a", "every A_D action (deciding for the target) costs an extra 10^6",
+            _penalise_decisions, bound="lower"),
+    Variant("lb-t", "every A_P action with a positive reward (the own task) costs an extra 10^6",
+            _penalise_own_task, bound="lower"),
+)}
+
+
+def variant_spec(name: str) -> Variant:
+    """The registered variant ``name`` (KeyError if unknown)."""
+    return VARIANTS[name]
