@@ -110,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model(e)
     e.add_argument("--episodes", type=int, default=1000, help="episodes per variant (default 1000)")
     e.add_argument("--seed", type=int, default=0, help="seed of the episodes (default 0)")
-    e.add_argument("--variants", default="agr,ub,lb-a,lb-t", help="comma-separated variants")
+    e.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated variants (default: all)")
     e.add_argument("--policy", default="tree", choices=("tree", "sarsop"),
                    help="the observer's policy: our plan tree, or SARSOP's (needs pomdpsol)")
     e.add_argument("--pomdpsol", metavar="PATH", help="with --policy sarsop: the pomdpsol binary (default: PATH)")

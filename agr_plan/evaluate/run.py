@@ -36,7 +36,7 @@ class EvalConfig:
     options they share (see :class:`~agr_plan.application.SolveOptions`),
     the episodes (count, seed, worker processes), and the policy run."""
 
-    variants: tuple[str, ...] = ("agr", "ub", "lb-a", "lb-t")
+    variants: tuple[str, ...] = tuple(VARIANTS)
     horizon: int = 30
     discount: float = 0.95
     target_model: str = "optimal"
