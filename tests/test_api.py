@@ -146,3 +146,10 @@ def test_solution_policy_is_fresh_each_time():
     a.action()
     a.observe(["(at p0)"])
     assert a.time == 1 and b.time == 0
+
+
+def test_from_unified_planning_without_the_package_says_how_to_install_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "unified_planning", None)
+    monkeypatch.setitem(sys.modules, "unified_planning.model", None)
+    with pytest.raises(agr_plan.errors.InputError, match="pip install unified-planning"):
+        agr_plan.from_unified_planning(object(), object(), [])
