@@ -1,4 +1,4 @@
-"""The flat POMDP of a compiled AGR model (DESIGN §6).
+"""The flat POMDP of a compiled AGR model (docs/design.md §6).
 
 A flat state is one hypothesis ``(goal, state)`` of :class:`AgrModel` -- the
 hidden state, the target's goal and the observer's own atoms together --
@@ -48,12 +48,13 @@ from __future__ import annotations
 import math
 import re
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Hashable, Iterable
 
 from agr_plan.compile.model import AgrModel, Observation
 from agr_plan.errors import ExportError
+from agr_plan.pomdp.arrays import FlatArrays, check_arrays, flat_arrays
 from agr_plan.task.task import bits
 
 #: default bound on the number of flat states :func:`flatten` enumerates
@@ -109,6 +110,7 @@ class FlatPomdp:
     time_indexed: bool = False
     horizon: int | None = None
     inapplicable_reward: float | None = None
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def index_maps(self) -> IndexMaps:
         def build(keys: tuple, names: tuple[str, ...]) -> dict:
@@ -116,48 +118,32 @@ class FlatPomdp:
         return IndexMaps(build(self.state_keys, self.states), build(self.action_keys, self.actions),
                          build(self.observation_keys, self.observations))
 
+    def arrays(self) -> FlatArrays:
+        """The model as numpy arrays (:mod:`~agr_plan.pomdp.arrays`), built
+        once and cached."""
+        cached = self._cache.get("arrays")
+        if cached is None:
+            cached = self._cache["arrays"] = flat_arrays(self)
+        return cached
+
     def expected_rewards(self) -> tuple[tuple[float, ...], ...]:
         """``r[a][s]``: the expected immediate reward of ``a`` in ``s``."""
-        return tuple(tuple(sum(p * r for _, p, r in row) for row in rows) for rows in self.transitions)
+        return tuple(tuple(float(x) for x in row) for row in self.arrays().reward)
 
     def check(self, tolerance: float = TOLERANCE) -> None:
         """Raise :class:`ExportError` unless every transition and observation
         row and the start belief are probability distributions over valid
         indices (sums within ``tolerance`` of 1) and rewards are finite."""
-        ns, na, no = len(self.states), len(self.actions), len(self.observations)
+        na = len(self.actions)
         if not 0.0 < self.discount <= 1.0:
             raise ExportError(f"discount {self.discount} outside (0, 1]")
         for kind, names in (("state", self.states), ("action", self.actions), ("observation", self.observations)):
             if not names:
                 raise ExportError(f"the model has no {kind}s")
-        _check_distribution(self.start, ns, tolerance, "the start belief")
         if len(self.transitions) != na or len(self.emissions) != na:
             raise ExportError(f"{na} actions but {len(self.transitions)} transition and "
                               f"{len(self.emissions)} observation tables")
-        for a in range(na):
-            rows, erows = self.transitions[a], self.emissions[a]
-            if len(rows) != ns or len(erows) != ns:
-                raise ExportError(f"action {self.actions[a]}: tables have {len(rows)} / {len(erows)} rows "
-                                  f"for {ns} states")
-            for s in range(ns):
-                row = rows[s]
-                where = f"T({self.actions[a]}, {self.states[s]})"
-                _check_distribution(tuple((t, p) for t, p, _ in row), ns, tolerance, where)
-                if not all(math.isfinite(r) for _, _, r in row):
-                    raise ExportError(f"{where}: a reward is not finite")
-                _check_distribution(erows[s], no, tolerance, f"O({self.actions[a]}, {self.states[s]})")
-
-
-def _check_distribution(entries, size: int, tolerance: float, where: str) -> None:
-    total = 0.0
-    for i, p in entries:
-        if not 0 <= i < size:
-            raise ExportError(f"{where}: index {i} out of range 0..{size - 1}")
-        if not (math.isfinite(p) and -tolerance <= p <= 1.0 + tolerance):
-            raise ExportError(f"{where}: probability {p} outside [0, 1]")
-        total += p
-    if abs(total - 1.0) > tolerance:
-        raise ExportError(f"{where}: probabilities sum to {total!r}, not 1")
+        check_arrays(self.arrays(), (self.states, self.actions, self.observations), tolerance)
 
 
 # --------------------------------------------------------------------------- names
@@ -384,7 +370,7 @@ def flatten(model: AgrModel, time_indexed: bool = False, max_states: int = MAX_S
     obs_names = unique_names(["end" if o == END else observation_name(model, o) for o in obs_keys])
     action_names = unique_names([sanitize(a.name) for a in actions])
     comments = [
-        "agr-plan export of the compiled AGR model (DESIGN.md, section 6)",
+        "agr-plan export of the compiled AGR model (docs/design.md, section 6)",
         f"variant {model.variant}, discount {model.discount}, horizon {model.horizon}, "
         + ("time-indexed: state t<H, absorbing zero-reward 'end' after step H-1" if time_indexed
            else "stationary: infinite-horizon discounted (the H-step value is the AGR value)"),

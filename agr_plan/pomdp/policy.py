@@ -23,11 +23,12 @@ the AGR model through the export's :class:`IndexMaps`, for simulators.
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
+
+import numpy as np
 
 from agr_plan.compile.model import Belief
 from agr_plan.errors import ExportError
@@ -49,21 +50,29 @@ class AlphaVector:
 FlatBelief = Mapping[int, float] | Sequence[tuple[int, float]] | Sequence[float]
 
 
-def _pairs(belief: FlatBelief, n: int) -> list[tuple[int, float]]:
-    if isinstance(belief, Mapping):
-        pairs = list(belief.items())
+def _arrays(belief: FlatBelief, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(state indices, probabilities) of a flat belief in any accepted form."""
+    states = getattr(belief, "states", None)
+    if isinstance(states, np.ndarray):  # evaluate.SparseBelief
+        idx, probs = states, belief.probs  # type: ignore[union-attr]
+    elif isinstance(belief, Mapping):
+        idx = np.fromiter(belief.keys(), dtype=np.int64, count=len(belief))
+        probs = np.fromiter(belief.values(), dtype=float, count=len(belief))
     else:
         items = list(belief)
         if items and isinstance(items[0], (tuple, list)):
-            pairs = [(int(s), float(p)) for s, p in items]
+            idx = np.array([int(s) for s, _ in items], dtype=np.int64)
+            probs = np.array([float(p) for _, p in items], dtype=float)
         else:
             if len(items) != n:
                 raise ExportError(f"a dense belief needs {n} probabilities, got {len(items)}")
-            pairs = [(s, float(p)) for s, p in enumerate(items) if p]
-    for s, _ in pairs:
-        if not 0 <= s < n:
-            raise ExportError(f"belief state {s} outside the policy's {n} states")
-    return pairs
+            dense = np.asarray(items, dtype=float)
+            idx = np.flatnonzero(dense)
+            probs = dense[idx]
+    if len(idx) and (idx.min() < 0 or idx.max() >= n):
+        bad = int(idx[(idx < 0) | (idx >= n)][0])
+        raise ExportError(f"belief state {bad} outside the policy's {n} states")
+    return idx, probs
 
 
 class AlphaVectorPolicy:
@@ -82,26 +91,26 @@ class AlphaVectorPolicy:
         self.n_states = n_states
         self.n_obs_values = n_obs_values
         self.model = model
+        #: the vectors as one matrix, with their actions and observed-state values
+        self.matrix = np.array([v.values for v in self.vectors], dtype=float).reshape(len(self.vectors), n_states)
+        actions = np.array([v.action for v in self.vectors], dtype=np.int64)
+        obs_values = np.array([v.obs_value for v in self.vectors], dtype=np.int64)
+        self._by_obs = {k: (self.matrix[obs_values == k], actions[obs_values == k]) for k in range(n_obs_values)}
 
     def __repr__(self) -> str:
         return f"AlphaVectorPolicy({len(self.vectors)} vectors over {self.n_states} states)"
 
     # -- queries ------------------------------------------------------------
     def best(self, belief: FlatBelief, obs_value: int = 0) -> tuple[int, float]:
-        """(action index, value lower bound) of the best vector at ``belief``."""
-        pairs = _pairs(belief, self.n_states)
-        best_value = -math.inf
-        best_action = None
-        for v in self.vectors:
-            if v.obs_value != obs_value:
-                continue
-            values = v.values
-            x = sum(p * values[s] for s, p in pairs)
-            if x > best_value:
-                best_value, best_action = x, v.action
-        if best_action is None:
+        """(action index, value lower bound) of the best vector at ``belief``
+        (the first of the best, as SARSOP picks)."""
+        idx, probs = _arrays(belief, self.n_states)
+        matrix, actions = self._by_obs.get(obs_value, (None, None))
+        if matrix is None or not len(matrix):
             raise ExportError(f"the policy has no vector for obsValue {obs_value}")
-        return best_action, best_value
+        values = matrix[:, idx] @ probs
+        i = int(np.argmax(values))
+        return int(actions[i]), float(values[i])
 
     def action(self, belief: FlatBelief, obs_value: int = 0) -> int:
         return self.best(belief, obs_value)[0]

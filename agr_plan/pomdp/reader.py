@@ -18,12 +18,23 @@ Supported, following SARSOP's ``doc/POMDP/PomdpFileFormat.html``:
 The result is a :class:`FlatPomdp` whose rewards are the expectations over
 observations of ``R(a, s, s', o)``; it is checked (every row sums to 1) unless
 ``check=False``.  Errors are :class:`PomdpFileError`, with file and line.
+
+Files made of single explicit entries -- ``T: a : s : s' p``,
+``O: a : s' : o p``, ``R: a : s : s' : * r`` and ``R: a : s : * : * r``,
+which is all that :mod:`~agr_plan.pomdp.cassandra` writes -- take a
+vectorised path: the body is split into tokens once, names are resolved per
+distinct token, numbers are converted by numpy, and "a later entry
+overrides an earlier one" is a stable sort.  Anything else (wildcards,
+rows, matrices, indices for names, a malformed line) is read by the general
+parser, which also reports every error; both give the same model.
 """
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
+
+import numpy as np
 
 from agr_plan.errors import AgrError, InputError, Location
 from agr_plan.pomdp.flat import FlatPomdp
@@ -147,7 +158,11 @@ class _Reader:
         return range(len(self.names[kind])) if ref is None else (ref,)
 
     # -- the file -------------------------------------------------------------
-    def read(self, check: bool) -> FlatPomdp:
+    def read(self, check: bool, body: str | None = None) -> FlatPomdp:
+        """Parse the preamble and the start belief from the tokens, then the
+        body: from the tokens (the general path), or -- when ``body`` is the
+        text after the start belief -- by :func:`_explicit_body`, falling
+        back to the general path (None) when it cannot."""
         t = self.t
         while t.peek() in PREAMBLE:
             key = t.next("a preamble line")
@@ -173,6 +188,17 @@ class _Reader:
         ns, no = len(self.names["state"]), len(self.names["observation"])
         na = len(self.names["action"])
         start = self._start(ns)
+        if body is not None:
+            if t.pos != t.n:
+                return None  # type: ignore[return-value]
+            tables = _explicit_body(body, self.index, ns, na, no, self.sign)
+            if tables is None:
+                return None  # type: ignore[return-value]
+            pomdp = FlatPomdp(
+                states=self.names["state"], actions=self.names["action"], observations=self.names["observation"],
+                discount=float(self.discount), start=tuple(sorted(start.items())),
+                transitions=tables[0], emissions=tables[1])
+            return self._checked(pomdp, check)
         self.trans: list[list[dict[int, float] | None]] = [[None] * ns for _ in range(na)]
         self.emit: list[list[dict[int, float] | None]] = [[None] * ns for _ in range(na)]
         self.rules: dict[tuple[bool, ...], dict[tuple, tuple[int, float]]] = {}
@@ -189,7 +215,9 @@ class _Reader:
                 raise t.error(f"{tok!r} must come before the T:, O: and R: specifications", line)
             else:
                 raise t.error(f"expected T:, O: or R:, found {tok!r}", line)
-        pomdp = self._build(start, ns, na, no)
+        return self._checked(self._build(start, ns, na, no), check)
+
+    def _checked(self, pomdp: FlatPomdp, check: bool) -> FlatPomdp:
         if check:
             try:
                 pomdp.check()
@@ -350,8 +378,118 @@ class _Reader:
             transitions=tuple(transitions), emissions=tuple(emissions))
 
 
-def parse_pomdp(text: str, name: str = "<string>", check: bool = True) -> FlatPomdp:
-    """Parse the text of a ``.pomdp`` file (``name`` is used in errors)."""
+#: the first line of the body: a T:, O: or R: specification
+_BODY = re.compile(r"^[ \t]*[TOR][ \t]*:", re.MULTILINE)
+
+
+def _last_wins(keys: np.ndarray) -> np.ndarray:
+    """Indices of the last occurrence of each key, in key order."""
+    order = np.argsort(keys, kind="stable")
+    k = keys[order]
+    last = np.append(k[1:] != k[:-1], True) if len(k) else np.zeros(0, dtype=bool)
+    return order[last]
+
+
+def _explicit_body(text: str, index: dict[str, dict[str, int]], ns: int, na: int, no: int,
+                   sign: float) -> tuple[tuple, tuple] | None:
+    """(transitions, emissions) of a body made only of single explicit
+    entries (see the module docstring), or None."""
+    toks = re.sub(r"#[^\n]*", "", text).replace(":", " : ").split()
+    if not toks:
+        return None
+    ids: dict[str, int] = {}
+    code = np.fromiter((ids.setdefault(w, len(ids)) for w in toks), dtype=np.int64, count=len(toks))
+    words = list(ids)
+
+    def lookup(kind: str) -> np.ndarray:
+        table = index[kind]
+        return np.array([table.get(w, -1) for w in words], dtype=np.int64)
+
+    state, action, obs = lookup("state"), lookup("action"), lookup("observation")
+    colon = np.array([w == ":" for w in words])[code]
+    star = np.array([w == "*" for w in words])[code]
+    heads = {w: ids.get(w, -1) for w in ("T", "O", "R")}
+    head = np.flatnonzero(np.isin(code, list(heads.values())))
+    if not len(head) or head[0] != 0:
+        return None
+    length = np.diff(np.append(head, len(toks)))
+    kind = code[head]
+    is_t, is_o, is_r = kind == heads["T"], kind == heads["O"], kind == heads["R"]
+    if not ((length[is_t | is_o] == 8).all() and (length[is_r] == 10).all()):
+        return None
+    for off in (1, 3, 5):
+        if not colon[head + off].all():
+            return None
+    rh = head[is_r]
+    if not (colon[rh + 7].all() and star[rh + 8].all()):
+        return None
+    numbers = np.where(is_r, head + 9, head + 7)
+    try:
+        values = np.array([float(toks[i]) for i in numbers.tolist()])
+    except ValueError:
+        return None
+    if not np.isfinite(values).all():
+        return None
+    th, oh = head[is_t], head[is_o]
+    ta, ts, ts2 = action[code[th + 2]], state[code[th + 4]], state[code[th + 6]]
+    oa, os2, oo = action[code[oh + 2]], state[code[oh + 4]], obs[code[oh + 6]]
+    ra, rs = action[code[rh + 2]], state[code[rh + 4]]
+    wild = star[rh + 6]
+    rs2 = np.where(wild, 0, state[code[rh + 6]])
+    if min(ta.min(initial=0), ts.min(initial=0), ts2.min(initial=0), oa.min(initial=0), os2.min(initial=0),
+           oo.min(initial=0), ra.min(initial=0), rs.min(initial=0), rs2.min(initial=0)) < 0:
+        return None  # an index for a name, or an unknown name: the general parser says which
+    tp, op, rv = values[is_t], values[is_o], sign * values[is_r]
+    # transitions: the last entry of each (a, s, s') wins; zeros are no entry
+    tkey = (ta * ns + ts) * ns + ts2
+    keep = _last_wins(tkey)
+    keep = keep[tp[keep] != 0.0]
+    ta, ts, ts2, tp, tkey = ta[keep], ts[keep], ts2[keep], tp[keep], tkey[keep]
+    # rewards: the later of the matching (a, s, s') and (a, s, *) entries
+    order = np.arange(len(rv))
+    reward = np.zeros(len(tkey))
+    best = np.full(len(tkey), -1)
+    for mask, keys, probe in ((~wild, (ra * ns + rs) * ns + rs2, tkey), (wild, ra * ns + rs, ta * ns + ts)):
+        k, v, o = keys[mask], rv[mask], order[mask]
+        last = _last_wins(k)
+        k, v, o = k[last], v[last], o[last]
+        if not len(k):
+            continue
+        i = np.minimum(np.searchsorted(k, probe), len(k) - 1)
+        hit = (k[i] == probe) & (o[i] > best)
+        reward[hit], best[hit] = v[i][hit], o[i][hit]
+    okey = (oa * ns + os2) * no + oo
+    keep = _last_wins(okey)
+    keep = keep[op[keep] != 0.0]
+    transitions = _rows(ta * ns + ts, na * ns, ns, (ts2, tp, reward))
+    emissions = _rows(oa[keep] * ns + os2[keep], na * ns, ns, (oo[keep], op[keep]))
+    return transitions, emissions
+
+
+def _rows(row: np.ndarray, n_rows: int, ns: int, columns: tuple[np.ndarray, ...]) -> tuple:
+    """Per action, per state: the tuple of entries (sorted by row, then by
+    the first column) of the stacked rows ``row``."""
+    counts = np.bincount(row, minlength=n_rows).tolist()
+    entries = list(zip(*(c.tolist() for c in columns)))
+    out, pos = [], 0
+    for a in range(n_rows // ns):
+        rows = []
+        for s in range(a * ns, (a + 1) * ns):
+            c = counts[s]
+            rows.append(tuple(entries[pos:pos + c]))
+            pos += c
+        out.append(tuple(rows))
+    return tuple(out)
+
+
+def parse_pomdp(text: str, name: str = "<string>", check: bool = True, vectorised: bool = True) -> FlatPomdp:
+    """Parse the text of a ``.pomdp`` file (``name`` is used in errors);
+    ``vectorised=False`` forces the general parser."""
+    m = _BODY.search(text) if vectorised else None
+    if m is not None:
+        fast = _Reader(text[:m.start()], name).read(check, body=text[m.start():])
+        if fast is not None:
+            return fast
     return _Reader(text, name).read(check)
 
 

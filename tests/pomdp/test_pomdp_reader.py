@@ -5,12 +5,16 @@ worked out by hand below."""
 from __future__ import annotations
 
 import io
+import re
 
 import pytest
 
+from agr_plan.pomdp import reader
 from agr_plan.pomdp.cassandra import write_cassandra
 from agr_plan.pomdp.evaluate import optimal_value, policy_value
+from agr_plan.pomdp.flat import flatten
 from agr_plan.pomdp.reader import PomdpFileError, parse_pomdp, read_pomdp
+from tests.helpers import compile_corridor
 from tests.pomdp.pomdp_cases import TIGER, TIGER_EXPLICIT
 
 LISTEN, OPEN_LEFT, OPEN_RIGHT = 0, 1, 2
@@ -166,3 +170,84 @@ def test_unchecked_reading_keeps_a_broken_model(tmp_path):
     assert [s2 for s2, _, _ in p.transitions[0][0]] == [0, 1]
     with pytest.raises(PomdpFileError, match="cannot read"):
         read_pomdp(tmp_path / "missing.pomdp")
+
+
+def same_model(a, b) -> None:
+    for field in ("states", "actions", "observations", "discount", "start", "transitions", "emissions"):
+        assert getattr(a, field) == getattr(b, field), field
+
+
+@pytest.mark.parametrize("time_indexed", [False, True])
+def test_the_vectorised_path_reads_exports_as_the_general_parser_does(monkeypatch, tmp_path, time_indexed):
+    model = compile_corridor(tmp_path, 2, horizon=6)
+    buf = io.StringIO()
+    write_cassandra(flatten(model, time_indexed), buf)
+    text = buf.getvalue()
+    general = parse_pomdp(text, "x.pomdp", vectorised=False)
+    # the vectorised path never calls the general body parser
+    monkeypatch.setattr(reader._Reader, "_matrix_spec", lambda *a: pytest.fail("general path taken"))
+    monkeypatch.setattr(reader._Reader, "_reward_spec", lambda *a: pytest.fail("general path taken"))
+    same_model(parse_pomdp(text, "x.pomdp"), general)
+
+
+OVERRIDES = """discount: 0.5
+values: cost
+states: a b
+actions: go
+observations: x y
+start: 0.25 0.75
+T: go : a : a 0.3
+T: go : a : b 0.7
+T: go : a : a 0.5   # overrides the first entry
+T: go : a : b 0.5
+T: go : b : b 1.0
+T: go : b : a 0.0   # a zero entry is no entry
+O: go : a : x 1.0
+O: go : b : y 0.2
+O: go : b : x 0.8
+O: go : b : y 0.0
+O: go : b : x 1.0
+R: go : a : * : * 4.0
+R: go : a : b : * 6.0  # later and more specific: wins for (a, b)
+R: go : b : b : * 1.0
+R: go : b : * : * 2.0  # later: wins over the explicit one
+"""
+
+
+def test_later_entries_override_earlier_ones_on_both_paths():
+    fast, general = parse_pomdp(OVERRIDES), parse_pomdp(OVERRIDES, vectorised=False)
+    same_model(fast, general)
+    assert fast.transitions[0] == (((0, 0.5, -4.0), (1, 0.5, -6.0)), ((1, 1.0, -2.0),))
+    assert fast.emissions[0] == (((0, 1.0),), ((0, 1.0),))
+
+
+@pytest.mark.parametrize("line", ["T: go : a : 1 1.0", "T: go : * : b 1.0", "T: go : a : b inf",
+                                  "O: go : a : uniform", "T: go : a : c 1.0"])
+def test_anything_else_takes_the_general_path(line):
+    text = OVERRIDES + line + "\n"
+    try:
+        general = parse_pomdp(text, vectorised=False, check=False)
+    except PomdpFileError as e:
+        with pytest.raises(PomdpFileError, match=re.escape(e.message)):
+            parse_pomdp(text, check=False)
+        return
+    same_model(parse_pomdp(text, check=False), general)
+
+
+CHAIN = """discount: 1.0
+values: reward
+states: s
+actions: stay
+observations: o
+T: stay : s : s 1.0
+O: stay : s : o 1.0
+R: stay : s : * : * 1.0
+"""
+
+
+def test_the_evaluators_need_no_recursion_at_long_horizons():
+    import sys
+    p = parse_pomdp(CHAIN)
+    horizon = 5 * sys.getrecursionlimit()
+    assert optimal_value(p, horizon) == pytest.approx(horizon)
+    assert policy_value(p, horizon, lambda b, k: 0) == pytest.approx(horizon)
