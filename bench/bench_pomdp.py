@@ -24,6 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from tables import markdown_table
+
 from agr_plan import application, load
 from agr_plan.application import SolveOptions
 from agr_plan.pomdp.cassandra import write_cassandra
@@ -104,11 +106,7 @@ def main() -> int:
             for time_indexed in (False, True):
                 rows.append(run(domain.strip(), time_indexed, args.repeat, Path(tmp)))
                 print(" ".join(rows[-1]), file=sys.stderr, flush=True)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    print("| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |")
-    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
-    for r in rows:
-        print("| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |")
+    print(markdown_table(header, rows))
     return 0
 
 

@@ -19,6 +19,8 @@ import json
 import subprocess
 import sys
 
+from tables import markdown_table
+
 WORKER = r"""
 import json, resource, sys, time
 from agr_plan import application, load_text
@@ -87,12 +89,7 @@ def main() -> int:
                      "-" if naive is None else f"{naive:.3f}",
                      "-" if naive is None else f"{naive / max(r['seconds'], 1e-9):.1f}x"))
         print(" ".join(rows[-1]), file=sys.stderr, flush=True)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    line = "| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |"
-    print(line)
-    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
-    for r in rows:
-        print("| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |")
+    print(markdown_table(header, rows))
     return 0
 
 

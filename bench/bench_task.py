@@ -20,6 +20,8 @@ import time
 from collections import deque
 from pathlib import Path
 
+from tables import markdown_table
+
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.task.ground import ground
 from agr_plan.task.successors import SuccessorGenerator
@@ -87,14 +89,6 @@ def bfs(task) -> tuple[int, float]:
     return len(seen), time.perf_counter() - t0
 
 
-def table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> str:
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    out = ["| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |",
-           "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
-    out += ["| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |" for r in rows]
-    return "\n".join(out)
-
-
 def main() -> int:
     rows = []
     for w in (10, 20, 30):
@@ -102,7 +96,7 @@ def main() -> int:
             task, tp, tg = load(tmp, grid_files(w, False))
         rows.append((f"grid {w}x{w}", f"{tp:.3f}", f"{tg:.3f}", str(len(task.atoms)),
                      str(len(task.target_operators))))
-    print(table(("problem", "parse s", "ground s", "atoms", "target ops"), rows))
+    print(markdown_table(("problem", "parse s", "ground s", "atoms", "target ops"), rows))
     print()
     rows = []
     for n in (12, 18):
@@ -110,7 +104,7 @@ def main() -> int:
             task, _, _ = load(tmp, grid_files(n, True))
         states, secs = bfs(task)
         rows.append((f"2 agents {n}x{n}", str(states), f"{secs:.3f}", f"{states / secs:,.0f}"))
-    print(table(("problem", "reachable states", "BFS s", "expansions/s"), rows))
+    print(markdown_table(("problem", "reachable states", "BFS s", "expansions/s"), rows))
     return 0
 
 
