@@ -38,6 +38,7 @@ from agr_plan.contingent.online import Policy
 from agr_plan.contingent.plantree import PlanNode, build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats
 from agr_plan.errors import OptionError
+from agr_plan.pddl.parser import MAX_NUMBER
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
@@ -106,7 +107,7 @@ class SolveOptions:
                                   f"not {self.target_model!r}", parameter="beta")
             check_finite("beta", self.beta, minimum=0.0)
         if self.goal_reward is not None:
-            check_finite("goal_reward", self.goal_reward)
+            check_finite("goal_reward", self.goal_reward, minimum=-MAX_NUMBER, maximum=MAX_NUMBER)
         if self.time_limit is not None:
             check_finite("time_limit", self.time_limit, positive=True)
         if self.max_nodes is not None:
@@ -200,14 +201,19 @@ def build_model(problem: AgrProblem, options: SolveOptions, task: GroundTask | N
 
 
 def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: GroundTask | None = None,
-          progress: Callable[[SearchStats], None] | None = None) -> Solution:
+          progress: Callable[[SearchStats], None] | None = None,
+          warn: Callable[[str], None] | None = None) -> Solution:
     """Ground, compile, search and extract the plan (see the module
     docstring).  ``progress`` is called with the search statistics about
-    once a second during long searches."""
+    once a second during long searches; ``warn`` with each of the model
+    checks' warnings (``model.warnings``) as soon as the model is compiled,
+    before the search."""
     options.check()
     timings: dict[str, float] = {}
     with recursion_headroom(options.horizon):
         model, task = build_model(problem, options, task, timings)
+        for w in model.warnings if warn is not None else ():
+            warn(w)
         t0 = time.perf_counter()
         search = AndOrSearch(model, options.limits, progress=progress)
         result = search.solve()

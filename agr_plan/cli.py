@@ -6,7 +6,10 @@ maps errors to exit codes (documented in the README):
 * 3 -- stopped by a budget (``--max-nodes`` / ``--time-limit`` /
   ``--max-memory``): the bounds
   reached so far are printed;
-* 1 -- an internal error (a bug: please report it).
+* 1 -- an internal error (a bug: please report it);
+* 130 -- interrupted (Ctrl-C), 143 -- terminated (SIGTERM): one line on
+  stderr, outputs being written are left as they were;
+* 141 -- stdout was closed by its reader (``agr-plan ... | head``): quietly.
 
 Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
 --goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize`` and
@@ -17,9 +20,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import io
 import os
 import re
+import select
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Sequence
@@ -35,7 +42,7 @@ from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.generators.corridor import check_corridor_size, corridor_files
 from agr_plan.jsonout import dumps
-from agr_plan.outfiles import check_output_dir, check_output_path
+from agr_plan.outfiles import check_output_dir, check_output_path, make_dir, write_text
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.recognize import command as recognize_command
@@ -43,6 +50,8 @@ from agr_plan.viz import FORMATS, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
+#: 128 + the signal's number, as a shell reports a process killed by it
+EXIT_INTERRUPTED, EXIT_BROKEN_PIPE, EXIT_TERMINATED = 130, 141, 143
 
 
 class _Parser(argparse.ArgumentParser):
@@ -163,6 +172,12 @@ def _progress(stats: SearchStats) -> None:
           file=sys.stderr, flush=True)
 
 
+def _print_warnings(warnings: Sequence[str]) -> None:
+    """The model checks' warnings (data on the compiled model), one line each."""
+    for w in warnings:
+        print(f"agr-plan: warning: {w}", file=sys.stderr)
+
+
 def _inputs(args: argparse.Namespace) -> list[str]:
     return [f for f in (args.domain, args.observer, args.goals, args.target_problem, args.observer_problem,
                         args.prior) if f is not None]
@@ -202,7 +217,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         shown[0] = True
         _progress(stats)
 
-    sol = application.solve(problem, options, progress=None if args.json else progress)
+    sol = application.solve(problem, options, progress=None if args.json else progress,
+                            warn=lambda w: _print_warnings([w]))
     if shown[0]:
         print(file=sys.stderr)
     timings = {"parse": parse_seconds, **sol.timings}
@@ -228,7 +244,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             "target_model": options.target_model, "beta": params.get("beta"),
             "nodes": sol.stats.expanded, "seconds": sum(timings.values()),
             "stage_seconds": timings, "stopped_by": sol.stats.stopped_by, "sizes": sizes,
-            "action_kinds": kinds, "first_action": tree.action,
+            "action_kinds": kinds, "first_action": tree.action, "warnings": list(model.warnings),
         }
         out.update(pomdp_out)
         print(dumps(out))
@@ -256,15 +272,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_OK if sol.exact else EXIT_BUDGET
 
 
-def _write_files(out: Path, files: dict[str, str]) -> None:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        for name, text in sorted(files.items()):
-            (out / name).write_text(text)
-    except OSError as e:
-        raise OptionError(f"cannot write to {out}: {e.strerror}") from None
-
-
 def cmd_generate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.domain_kind == "corridor":
@@ -276,7 +283,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
         check_map_options(args.width, args.height, args.stations)
         check_output_dir(out, option="--out")
         files = map_files(args.width, args.height, args.stations, args.seed)
-    _write_files(out, files)
+    make_dir(out, "--out")
+    for name, text in sorted(files.items()):
+        write_text(out / name, text)
     print(f"wrote {', '.join(sorted(files))} to {out}")
     return EXIT_OK
 
@@ -302,6 +311,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         find_pomdpsol(args.pomdpsol)  # fail before solving anything
     problem = _load(args)
     result = evaluate(problem, None, config, progress=lambda v: progress_bar(f"{v:5s}"))
+    _print_warnings(result.warnings)
     paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:
         print(dumps([dataclasses.asdict(r) for r in result.rows]))
@@ -321,10 +331,84 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C's KeyboardInterrupt, so
+    the same cleanup runs (``finally`` blocks, atomic outputs, worker pools)."""
+
+
+class _TrackedStream:
+    """``sys.stderr`` while :func:`main` runs: remembers whether the text
+    written last left a line open (a progress bar's ``\\r...`` without a
+    newline), so that a closing message starts on a line of its own."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.open_line = False
+
+    def write(self, text: str) -> int:
+        n = self.stream.write(text)
+        if text:
+            self.open_line = not text.endswith("\n")
+        return n
+
+    def __getattr__(self, name: str):
+        return getattr(self.stream, name)
+
+
+def _say(err: _TrackedStream, message: str) -> None:
+    """One closing line on stderr, never glued to a progress line."""
+    try:
+        err.write(("\n" if err.open_line else "") + message + "\n")
+        err.flush()
+    except (OSError, ValueError):  # stderr itself is gone
+        pass
+
+
+def _on_sigterm(owner: int):
+    def handler(signum, frame) -> None:
+        if os.getpid() != owner:  # a forked worker: die by the signal, as its pool expects
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise Terminated()
+    return handler
+
+
+def _stdout_is_gone() -> bool:
+    """Whether stdout is a pipe whose reader has gone away (``agr-plan ... |
+    head``): poll reports POLLERR on such a pipe, so a BrokenPipeError from
+    any other pipe is not mistaken for it.  If gone, stdout is pointed at
+    /dev/null so that the interpreter's last flush at exit stays quiet too."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, ValueError, io.UnsupportedOperation):
+        return False
+    if hasattr(select, "poll"):
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        if not any(events & select.POLLERR for _, events in poller.poll(0)):
+            return False
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    except OSError:
+        pass
+    return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command; returns the exit code (see the module docstring).
+    Ctrl-C exits 130 ("agr-plan: interrupted"), SIGTERM 143 ("agr-plan:
+    terminated"), a closed stdout (``| head``) 141 without a word."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
         argv = ["solve"] + argv
+    err = _TrackedStream(sys.stderr)
+    previous_stderr, sys.stderr = sys.stderr, err
+    previous_sigterm = None
+    if threading.current_thread() is threading.main_thread():
+        previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm(os.getpid()))
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
@@ -334,20 +418,33 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "reproduce": cmd_reproduce, "recognize": recognize_command.run}
         return commands[args.command](args)
     except AgrError as e:
-        print(f"agr-plan: error: {error_text(e)}", file=sys.stderr)
+        _say(err, f"agr-plan: error: {error_text(e)}")
         return e.exit_code
+    except Terminated:
+        _say(err, "agr-plan: terminated")
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
-        print("agr-plan: interrupted", file=sys.stderr)
-        return 130
+        _say(err, "agr-plan: interrupted")
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        if _stdout_is_gone():
+            return EXIT_BROKEN_PIPE
+        _say(err, "agr-plan: internal error: BrokenPipeError (a bug; rerun with AGR_PLAN_DEBUG=1 for the "
+                  "traceback and please report it)")
+        return EXIT_INTERNAL
     except RecursionError:
-        print("agr-plan: internal error: recursion too deep (horizon too large for this build)", file=sys.stderr)
+        _say(err, "agr-plan: internal error: recursion too deep (horizon too large for this build)")
         return EXIT_INTERNAL
     except Exception as e:  # a bug: one line, the traceback on request
         if os.environ.get("AGR_PLAN_DEBUG"):
             raise
-        print(f"agr-plan: internal error: {type(e).__name__}: {e} "
-              "(a bug; rerun with AGR_PLAN_DEBUG=1 for the traceback and please report it)", file=sys.stderr)
+        _say(err, f"agr-plan: internal error: {type(e).__name__}: {e} "
+                  "(a bug; rerun with AGR_PLAN_DEBUG=1 for the traceback and please report it)")
         return EXIT_INTERNAL
+    finally:
+        sys.stderr = previous_stderr
+        if previous_sigterm is not None:
+            signal.signal(signal.SIGTERM, previous_sigterm)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from typing import Mapping
 
 from agr_plan.compile.checks import check_observer
 from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Observation, Outcome, Transition
+from agr_plan.compile.sanity import check_model
 from agr_plan.compile.target import TargetModel
 from agr_plan.compile.target_models import TARGET_MODELS
 from agr_plan.compile.variants import PENALTY, VARIANTS
@@ -32,7 +33,10 @@ def compile_agr(problem: AgrProblem, variant: str = "agr", horizon: int = 30, di
     ``ground(problem)``).  ``target_parameters`` override the target
     model's parameters (``beta`` is the Boltzmann model's).  The options
     are checked by :meth:`agr_plan.application.SolveOptions.check`; here
-    only the names are (an unknown one raises :class:`OptionError`)."""
+    only the names are (an unknown one raises :class:`OptionError`).  The
+    model is checked before it is returned (:mod:`agr_plan.compile.sanity`):
+    a degenerate one raises :class:`~agr_plan.errors.DegenerateModelError`,
+    and what is worth a warning is in ``model.warnings``."""
     if variant not in VARIANTS:
         raise OptionError(f"must be one of {', '.join(VARIANTS)}, got {variant!r}", parameter="variant")
     if target_model not in TARGET_MODELS:
@@ -42,5 +46,7 @@ def compile_agr(problem: AgrProblem, variant: str = "agr", horizon: int = 30, di
     task = task if task is not None else ground(problem)
     target = TargetModel(task, target_model, beta, parameters=target_parameters)
     observe_schemas = frozenset(a.name for a in problem.observer_actions if a.observes)
-    return AgrModel(task, target, variant, horizon, discount, problem.goal_reward,
-                    problem.observer_goal_reward, problem.prior, observe_schemas)
+    model = AgrModel(task, target, variant, horizon, discount, problem.goal_reward,
+                     problem.observer_goal_reward, problem.prior, observe_schemas)
+    model.warnings = check_model(problem, task, model)
+    return model

@@ -19,6 +19,7 @@ from agr_plan.errors import ExportError, OptionError
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import RETURNS_FILES, ReturnsRow, returns_row, write_entropy_csv, write_returns
 from agr_plan.evaluate.simulate import Episode, simulate
+from agr_plan.outfiles import make_dir
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pomdp.bridge import solve_with_sarsop
 from agr_plan.pomdp.policy import ModelPolicy
@@ -104,6 +105,8 @@ class EvalResult:
     rows: tuple[ReturnsRow, ...]
     episodes: dict[str, list[Episode]]
     exact: dict[str, bool]
+    #: the compiled models' warnings (``AgrModel.warnings``), each once, in order
+    warnings: tuple[str, ...] = ()
 
 
 def evaluate(problem: AgrProblem, task: GroundTask | None, config: EvalConfig,
@@ -113,6 +116,7 @@ def evaluate(problem: AgrProblem, task: GroundTask | None, config: EvalConfig,
     config.check()
     task = task if task is not None else ground(problem)
     rows, per_variant, exact = [], {}, {}
+    warnings: dict[str, None] = {}
     for v in config.variants:
         options = config.solve_options(v)
         if config.policy == "sarsop":
@@ -127,17 +131,15 @@ def evaluate(problem: AgrProblem, task: GroundTask | None, config: EvalConfig,
             make = (lambda m=model, r=solution.plan: PlanExecutor(m, r))
             value = solution.value
             exact[v] = solution.exact
+        warnings.update(dict.fromkeys(model.warnings))
         eps = simulate(model, make, config.episodes, config.seed, config.workers, progress(v) if progress else None)
         per_variant[v] = eps
         rows.append(returns_row(v, eps, value))
-    return EvalResult(tuple(rows), per_variant, exact)
+    return EvalResult(tuple(rows), per_variant, exact, tuple(warnings))
 
 
 def write_outputs(result: EvalResult, out: Path, title: str = "") -> list[Path]:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ExportError(f"cannot create {out}: {e.strerror}") from None
+    make_dir(out, "--out")
     write_returns(list(result.rows), out)
     write_entropy_csv(result.episodes, out)
     plot_entropy(result.episodes, out / "entropy.png", title)
