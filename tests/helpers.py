@@ -218,7 +218,7 @@ def grid_files(width: int, height: int, walls: frozenset = frozenset(), start=(0
 
 
 class CorridorSpec:
-    """The corridor of the paper written out by hand (DESIGN §2-4), with no
+    """The corridor of the paper written out by hand (docs/design.md §2–§4), with no
     use of the code under test: a hypothesis is ``(g, pos, door_open)`` with
     ``g`` and ``pos`` integers in -n..n (``pos`` None once the target has
     passed) and ``door_open`` whether the goal door is open (other doors

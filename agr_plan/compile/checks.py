@@ -1,4 +1,4 @@
-"""Compile-time checks of the AGR reading of P_O (DESIGN §2).
+"""Compile-time checks of the AGR reading of P_O (docs/design.md §1, "Ownership").
 
 * An observer action may only be conditioned, in its precondition, on what
   the observer knows: its own fluents and static facts.  A precondition over

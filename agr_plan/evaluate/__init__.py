@@ -1,1 +1,1 @@
-"""Simulation of episodes, the returns table and goal-entropy figures (DESIGN §7)."""
+"""Simulation of episodes, the returns table and goal-entropy figures (docs/design.md §7)."""

@@ -1,5 +1,5 @@
 """``agr-plan reproduce``: the paper's Table 1 and Figure 3 on the corridor
-and the map, our numbers beside the paper's (docs/design.md §7).
+and the map, our numbers beside the paper's (docs/design.md §7, §10).
 
 The domains are generated afresh (``corridor_files(10)``,
 ``paper_map_files()``), so the command does not depend on the working

@@ -1,4 +1,4 @@
-"""Simulated episodes of an observer policy against the target (DESIGN §7).
+"""Simulated episodes of an observer policy against the target (docs/design.md §7).
 
 An episode draws the true goal from the prior, starts in the initial state,
 and for ``t = 0 .. H-1`` lets the observer pick an action from its policy,

@@ -1,4 +1,4 @@
-"""Load and merge the three AGR inputs (DESIGN §1).
+"""Load and merge the three AGR inputs (docs/design.md §1).
 
 ``domain.pddl`` holds D_T and (unless ``target_problem`` is given) a problem
 whose ``:init`` is the target's start; its ``:goal``, if any, is ignored (the

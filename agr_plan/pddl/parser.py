@@ -1,6 +1,6 @@
 """Interpret S-expressions as PDDL domains and problems.
 
-Supported (DESIGN §1): ``:strips :typing :negative-preconditions :equality
+Supported (docs/design.md §1): ``:strips :typing :negative-preconditions :equality
 :conditional-effects :quantified-preconditions :action-costs`` (and what they
 imply: ``:adl`` parts ``:disjunctive-preconditions``, ``:existential-`` and
 ``:universal-preconditions``), ``(either t1 t2 ...)`` types, numeric effects

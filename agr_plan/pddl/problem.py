@@ -1,7 +1,7 @@
 """The merged, lifted AGR input: D_T with its start state, P_O, and G_T.
 
 Built by :func:`agr_plan.pddl.loader.load_agr_problem`.  Ownership follows
-DESIGN §1: actions read from the target's file are the target's, those read
+docs/design.md §1: actions read from the target's file are the target's, those read
 from the observer's file the observer's; fluents over predicates declared
 only in the observer's file are the observer's own (always known), every
 other fluent is hidden.

@@ -1,4 +1,4 @@
-"""POMDP export of P_AGR and the SARSOP bridge (DESIGN §6).
+"""POMDP export of P_AGR and the SARSOP bridge (docs/design.md §6).
 
 * :mod:`~agr_plan.pomdp.flat` -- the reachable flat model (stationary or
   time-indexed) with readable names and index maps back to the model;

@@ -1,4 +1,4 @@
-"""P_AGR of the corridor (DESIGN §2–4): sizes, observation classes, the
+"""P_AGR of the corridor (docs/design.md §2–§4): sizes, observation classes, the
 step semantics checked by hand, and every transition checked against an
 independent hand-written corridor model (tests.helpers.CorridorSpec)."""
 
@@ -346,7 +346,7 @@ def test_h_star_ignores_door_state(agr):
 
 
 def test_a_goal_that_holds_at_the_start_is_never_paid(tmp_path):
-    """DESIGN §1: the goal reward is paid in the step in which the goal
+    """docs/design.md §1: the goal reward is paid in the step in which the goal
     first holds; (at p0) holds before any step, so it is never paid, and
     the target, its goal reached, stays put."""
     from tests.helpers import load_files

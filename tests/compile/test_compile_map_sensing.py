@@ -1,4 +1,4 @@
-"""Implicit line-of-sight sensing on the map (DESIGN §1, "Implicit (S^o)"):
+"""Implicit line-of-sight sensing on the map (docs/design.md §1, "Implicit (S^o)"):
 seeing an empty cell is information too."""
 
 from __future__ import annotations

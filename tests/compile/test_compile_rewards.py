@@ -1,4 +1,4 @@
-"""Reward sources and target action costs (DESIGN §1 "Rewards", §3) on a
+"""Reward sources and target action costs (docs/design.md §1 "Rewards", §3) on a
 tiny hand-made problem whose values are computed by hand."""
 
 from __future__ import annotations

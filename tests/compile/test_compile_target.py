@@ -1,4 +1,4 @@
-"""The target model (DESIGN §3): h* against brute-force BFS that the test
+"""The target model (docs/design.md §3): h* against brute-force BFS that the test
 builds itself, and the optimal / Boltzmann policies against their formulas."""
 
 from __future__ import annotations
@@ -180,7 +180,7 @@ def map_state_space(domain_text: str):
     """The target's state graph of a map, built by hand from the PDDL facts:
     nodes (cell or None once completed, visited stations, helped station);
     edges move / visit / complete, as the domain defines them (offered is
-    provided, as DESIGN §3 says)."""
+    provided, as docs/design.md §3 says)."""
     adj: dict = {}
     for a, b in facts(domain_text, "adj"):
         adj.setdefault(a, []).append(b)

@@ -1,4 +1,4 @@
-"""The variants of P_AGR (DESIGN §4): UB senses everything after every
+"""The variants of P_AGR (docs/design.md §4): UB senses everything after every
 step; LB-A penalises exactly the decision actions, LB-T exactly the
 own-task actions with a positive reward; nothing else changes."""
 

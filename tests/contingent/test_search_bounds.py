@@ -1,5 +1,5 @@
-"""Values of the variants, their ordering (DESIGN §4), the paper's numbers
-(DESIGN §10) and the anytime bounds of a budgeted search (DESIGN §5)."""
+"""Values of the variants, their ordering (docs/design.md §4), the paper's numbers
+(docs/design.md §10) and the anytime bounds of a budgeted search (docs/design.md §5)."""
 
 from __future__ import annotations
 
@@ -95,7 +95,7 @@ def test_variant_order_on_the_paper_map():
     assert v["lb-a"].value <= v["agr"].value + 1e-9
     assert v["lb-t"].value <= v["agr"].value + 1e-9
     assert v["agr"].value <= v["ub"].value + 1e-9
-    # DESIGN §10: one move to the work station, then work
+    # docs/design.md §10: one move to the work station, then work
     assert v["lb-a"].value == pytest.approx(-1 + 5 * sum(GAMMA ** t for t in range(1, H)), abs=1e-9)
     assert v["lb-a"].value == pytest.approx(72.54, abs=0.01)
 

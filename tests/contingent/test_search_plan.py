@@ -1,4 +1,4 @@
-"""The plan behind a search result (DESIGN §5): the plan tree built from a
+"""The plan behind a search result (docs/design.md §5): the plan tree built from a
 search, run by PlanExecutor, must earn (in expectation, computed exactly)
 the value the search reports -- SearchResult.value is documented as "the
 value of the plan returned", also after a budgeted search."""

@@ -1,4 +1,4 @@
-"""Exports are byte-identical across runs and hash seeds (DESIGN §6): two
+"""Exports are byte-identical across runs and hash seeds (docs/design.md §6): two
 interpreters with different ``PYTHONHASHSEED`` values write the same bytes,
 and so does this process."""
 
