@@ -157,13 +157,25 @@ def _flag(parameter: str) -> str:
     return FLAGS.get(parameter, "--" + parameter.replace("_", "-"))
 
 
+def _option_names(parser: argparse.ArgumentParser) -> set[str]:
+    """The destinations of every option of ``parser`` and its subcommands."""
+    names = set()
+    for action in parser._actions:  # noqa: SLF001 - argparse offers no public walk
+        if action.option_strings:
+            names.add(action.dest)
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            for sub in action.choices.values():
+                names |= _option_names(sub)
+    return names
+
+
 def error_text(e: AgrError) -> str:
     """The one-line message of ``e``, with library parameters named by
-    their flags (``horizon`` -> ``--horizon``)."""
-    if not isinstance(e, OptionError):
-        return str(e)
-    text = f"{_flag(e.parameter)} {e.detail}" if e.parameter else str(e)
-    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: _flag(m.group(1)), text)
+    their flags: an :class:`OptionError`'s ``parameter`` (``horizon`` ->
+    ``--horizon``), and any parameter the message quotes in backticks."""
+    text = f"{_flag(e.parameter)} {e.detail}" if isinstance(e, OptionError) and e.parameter else str(e)
+    names = _option_names(build_parser()) | set(FLAGS)
+    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: _flag(m.group(1)) if m.group(1) in names else m.group(0), text)
 
 
 def _progress(stats: SearchStats) -> None:
@@ -200,6 +212,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     pomdp = pomdp_command.PomdpOptions(args.export_pomdp, args.time_indexed, args.sarsop, args.pomdpsol,
                                        args.sarsop_timeout, args.precision)
     pomdp.check()
+    if pomdp.sarsop:
+        find_pomdpsol(pomdp.pomdpsol)  # fail before solving anything
     if args.steps < 1:
         raise OptionError(f"--steps must be at least 1, got {args.steps}")
     inputs = _inputs(args)

@@ -152,3 +152,10 @@ def test_solve_json_is_strict_json(capsys):
     out = strict_json(capsys.readouterr().out)
     assert out["exact"] is False and out["lower"] <= out["upper"]
     assert out["beta"] is None and "non_finite" not in out
+
+
+def test_library_errors_quoting_a_parameter_name_its_flag(capsys, tmp_path):
+    # the SARSOP runner's error names `pomdpsol`; the command line says --pomdpsol
+    line = fails(capsys, MISSING + ["--sarsop", "--pomdpsol", str(tmp_path / "nowhere")], "--pomdpsol",
+                 "not an executable file")  # and before the inputs are read
+    assert "`" not in line

@@ -50,7 +50,7 @@ def _domains() -> dict[str, dict[str, str]]:
 def reproduce(out: Path, episodes: int = 1000, seed: int = 0, workers: int | None = None,
               progress: Callable[[str], Callable[[int, int], None]] | None = None) -> Path:
     check_reproduce_options(episodes, workers)
-    make_dir(out, "--out")
+    make_dir(out, "`out`")
     results: dict[str, EvalResult] = {}
     for name, files in _domains().items():
         problem = load_agr_sources(*(Source(f"<{name}:{f}>", files[f])
@@ -58,7 +58,7 @@ def reproduce(out: Path, episodes: int = 1000, seed: int = 0, workers: int | Non
         cfg = EvalConfig(ORDER, episodes=episodes, seed=seed, workers=workers)
         res = evaluate(problem, None, cfg, progress=(lambda v, n=name: progress(f"{n} {v}")) if progress else None)
         results[name] = res
-        data = make_dir(out / f"{name}-data", "--out")
+        data = make_dir(out / f"{name}-data", "`out`")
         write_returns(list(res.rows), data)
         write_entropy_csv(res.episodes, data)
         plot_entropy(res.episodes, out / f"{name}-entropy.png", f"{name} domain")

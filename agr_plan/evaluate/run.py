@@ -139,7 +139,7 @@ def evaluate(problem: AgrProblem, task: GroundTask | None, config: EvalConfig,
 
 
 def write_outputs(result: EvalResult, out: Path, title: str = "") -> list[Path]:
-    make_dir(out, "--out")
+    make_dir(out, "`out`")
     write_returns(list(result.rows), out)
     write_entropy_csv(result.episodes, out)
     plot_entropy(result.episodes, out / "entropy.png", title)

@@ -62,12 +62,12 @@ def find_pomdpsol(path: str | None = None) -> str:
         if p.is_dir():
             p = p / BINARY
         if not (p.is_file() and os.access(p, os.X_OK)):
-            raise ExportError(f"--pomdpsol {path}: not an executable file")
+            raise ExportError(f"`pomdpsol` {path}: not an executable file")
         return str(p)
     found = shutil.which(BINARY)
     if found is None:
         raise ExportError("SARSOP's pomdpsol is not on PATH: build it from https://github.com/AdaCompNUS/sarsop "
-                          "(cd src && make) and add it to PATH, or pass --pomdpsol PATH")
+                          "(cd src && make) and add it to PATH, or pass its path as `pomdpsol`")
     return found
 
 

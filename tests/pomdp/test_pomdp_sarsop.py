@@ -38,7 +38,7 @@ def test_parse_output_takes_the_final_row():
 
 def test_missing_binary_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", str(tmp_path))
-    with pytest.raises(ExportError, match="not on PATH.*--pomdpsol"):
+    with pytest.raises(ExportError, match="not on PATH.*`pomdpsol`"):
         find_pomdpsol()
     (tmp_path / "not-executable").write_text("")
     with pytest.raises(ExportError, match="not an executable"):
