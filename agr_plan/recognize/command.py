@@ -11,11 +11,11 @@ reports accuracy, spread and time.  ``add_parser`` registers the subcommand,
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 
 from agr_plan.errors import OptionError
+from agr_plan.jsonout import dumps
 from agr_plan.recognize.dataset import ProgressBar, discover, run_dataset
 from agr_plan.recognize.heuristics import HEURISTICS
 from agr_plan.recognize.loader import load_recognition_problem
@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
                                   true_goal_path=args.true_goal)
     rec = recognize(rp, planner, args.method, args.beta)
     if args.json:
-        print(json.dumps(_json_goals(rec, rp.true_goal), indent=1))
+        print(dumps(_json_goals(rec, rp.true_goal)))
     else:
         _print_text(rec, args, rp.true_goal, _planner_label(planner))
     return EXIT_OK
@@ -159,10 +159,10 @@ def _run_dataset(args: argparse.Namespace) -> int:
     result = run_dataset(sources, planner, args.method, args.beta, progress)
     summary, groups = result.summary, result.groups()
     if args.json:
-        print(json.dumps({"dataset": args.dataset, "method": args.method, "beta": args.beta,
-                          "planner": args.planner, "summary": summary.as_json(),
-                          "groups": {k: v.as_json() for k, v in groups.items()},
-                          "problems": [s.as_json() for s in result.scores]}, indent=1))
+        print(dumps({"dataset": args.dataset, "method": args.method, "beta": args.beta,
+                     "planner": args.planner, "summary": summary.as_json(),
+                     "groups": {k: v.as_json() for k, v in groups.items()},
+                     "problems": [s.as_json() for s in result.scores]}))
         return EXIT_OK
     beta = f", beta {args.beta:g}" if args.method == "rg2010" else ""
     print(f"recognize --dataset {args.dataset}: {len(sources)} problems; {args.method}{beta}, "
