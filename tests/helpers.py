@@ -351,3 +351,17 @@ class CorridorSpec:
             return best
 
         return v(0, self.initial_belief())
+
+
+# --------------------------------------------------------------------------- plans
+
+
+def solve_plan(problem, variant: str = "agr", horizon: int = 30, max_nodes: int | None = None):
+    """(model, search result, plan root) of ``problem`` solved by the AND-OR
+    search (with a node budget when ``max_nodes`` is given)."""
+    from agr_plan.contingent.plantree import build_plan_tree
+    from agr_plan.contingent.search import AndOrSearch, SearchLimits
+    model = compile_agr(problem, variant, horizon)
+    search = AndOrSearch(model, SearchLimits(max_nodes=max_nodes))
+    result = search.solve()
+    return model, result, build_plan_tree(search)

@@ -48,6 +48,7 @@ class PlanNode:
     status: str  # "exact", "bounded", "horizon", "frontier"
     children: tuple[PlanEdge, ...] = field(default=())
     belief: Belief | None = field(default=None, repr=False)
+    goal_names: tuple[str, ...] = field(default=(), repr=False)  # the goals' texts, for goal_marginal
 
     def walk(self) -> Iterator["PlanNode"]:
         """Every node reachable from here once, breadth first."""
@@ -60,6 +61,17 @@ class PlanNode:
                 if e.child.id not in seen:
                     seen.add(e.child.id)
                     queue.append(e.child)
+
+    def goals(self, goal_names: tuple[str, ...] | None = None) -> dict[str, float]:
+        """Goal text -> marginal probability, the nonzero ones in goal order."""
+        names = goal_names or self.goal_names
+        return {(names[g] if g < len(names) else f"g{g}"): p for g, p in enumerate(self.goal_marginal) if p > 0}
+
+    def to_networkx(self, goal_names: tuple[str, ...] | None = None):
+        """The plan from here as a ``networkx.DiGraph`` (see
+        :func:`agr_plan.contingent.graph.plan_to_networkx`)."""
+        from agr_plan.contingent.graph import plan_to_networkx
+        return plan_to_networkx(self, goal_names)
 
     def child_for(self, observation: Observation) -> "PlanNode":
         for e in self.children:
@@ -118,7 +130,8 @@ def build_plan_tree(search: AndOrSearch, max_nodes: int | None = None) -> PlanNo
             for obs, p, r, ck in edges.get(key, ()))
         nodes[key] = PlanNode(
             ids[key], t, b.goal_marginal(model.n_goals), b.entropy(model.n_goals), len(b.entries),
-            model.actions[a].name if a is not None else None, a, lo, lo, hi, status, children, b)
+            model.actions[a].name if a is not None else None, a, lo, lo, hi, status, children, b,
+            model.task.goal_names)
     return nodes[root]
 
 
