@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Sequence
 
 from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
+from agr_plan.contingent.compact import STYLES
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats, peak_memory_mb
 from agr_plan.errors import AgrError, OptionError
@@ -32,12 +33,13 @@ from agr_plan.evaluate.report import returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.generators.corridor import corridor_files
+from agr_plan.outfiles import check_output_path
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.recognize import command as recognize_command
 from agr_plan.task.ground import ground
-from agr_plan.viz import FORMATS, render_text, write_tree
+from agr_plan.viz import FORMATS, PlanMeta, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
@@ -83,7 +85,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-memory", type=float, metavar="MB",
                    help="stop the search when the process's peak memory reaches MB")
     s.add_argument("--tree", action="append", default=[], metavar="FILE",
-                   help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
+                   help="write the plan; format from the suffix: " + "/".join(FORMATS) + " (repeatable)")
+    s.add_argument("--tree-style", default="compact", choices=STYLES,
+                   help="pictures (.dot/.png/.svg/.pdf/.html): the compact policy graph (default) or the full tree")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     pomdp_command.add_arguments(s)
@@ -149,8 +153,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
             raise OptionError(f"{flag} must be positive, got {v}")
     pomdp_command.check_options(args)
     for path in args.tree:
-        if Path(path).suffix.lower() not in FORMATS:
-            raise OptionError(f"--tree {path}: unknown format {Path(path).suffix!r}; use one of {', '.join(FORMATS)}")
+        check_output_path(path, option="--tree", formats=FORMATS,
+                          inputs=(args.domain, args.observer, args.goals))
     timings: dict[str, float] = {}
     problem = _stage(timings, "parse", load_agr_problem, args.domain, args.observer, args.goals,
                      target_problem=args.target_problem, observer_problem=args.observer_problem,
@@ -170,8 +174,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if shown[0]:
         print(file=sys.stderr)
     tree = build_plan_tree(search)
+    meta = PlanMeta(Path(args.domain).parent.name, args.variant, args.horizon, args.discount)
     for path in args.tree:
-        write_tree(tree, task.goal_names, path)
+        write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
     pomdp = (_stage(timings, "pomdp", pomdp_command.run, args, model, result.value if result.exact else None)
              if pomdp_command.requested(args) else {})
     n_states, n_observations = model.explored()

@@ -87,7 +87,7 @@ def test_tree_files(tmp_path, capsys):
             backup = sum(c["probability"] * (c["reward"] + 0.95 * nodes[c["node"]]["value"]) for c in n["children"])
             assert n["value"] == pytest.approx(backup, abs=1e-6)
     dot = files[2].read_text()
-    assert dot.startswith("digraph contingent_plan {") and "shape=box" in dot and dot.rstrip().endswith("}")
+    assert dot.startswith("digraph policy {") and "shape=box" in dot and dot.rstrip().endswith("}")
     text = files[0].read_text()
     assert text.startswith("#0 t=0 ")
 
@@ -106,7 +106,8 @@ def test_text_output_shows_stages_and_value(capsys):
     (["--beta", "-2"], "--beta"),
     (["--variant", "best"], "--variant"),
     (["--max-nodes", "0"], "--max-nodes"),
-    (["--tree", "plan.svg"], ".svg"),
+    (["--tree", "plan.bmp"], ".bmp"),
+    (["--tree-style", "tiny"], "--tree-style"),
 ])
 def test_bad_options_give_one_line_and_exit_2(capsys, extra, needle):
     code = main(CORRIDOR + extra)
@@ -190,12 +191,13 @@ def test_memory_budget_stops_with_bounds(capsys):
 
 
 def test_plan_outputs_do_not_depend_on_the_hash_seed(tmp_path):
-    """Plan trees (text, JSON, DOT) are byte-identical under two hash seeds."""
+    """Plan files (text, JSON, DOT, GraphML, SVG, HTML) are byte-identical
+    under two hash seeds."""
     import os
     d = ROOT / "domains/map"
     outs = []
     for seed in ("0", "12345"):
-        files = [tmp_path / f"plan-{seed}.{ext}" for ext in ("txt", "json", "dot")]
+        files = [tmp_path / f"plan-{seed}.{ext}" for ext in ("txt", "json", "dot", "graphml", "svg", "html")]
         argv = [sys.executable, "-m", "agr_plan.cli", str(d / "domain.pddl"), str(d / "observer.pddl"),
                 "--goals", str(d / "goals.txt")]
         for f in files:

@@ -1,24 +1,38 @@
-"""Render a plan tree (:class:`~agr_plan.contingent.plantree.PlanNode`).
+"""Render a plan (:class:`~agr_plan.contingent.plantree.PlanNode`) to files.
 
-* text: indented, observations as branch labels; a node already printed is
-  shown once and then referenced as ``-> see #id`` (the plan is a DAG);
-* JSON: ``{"root": id, "nodes": [...]}`` with every node once, edges by id;
-* DOT: ``digraph contingent_plan`` in the style of PO-PRP and CPOR: action
-  nodes as ellipses, observation nodes as boxes, leaves as double circles;
-* PNG: the DOT piped through Graphviz's ``dot`` when it is on PATH.
+Data (always the whole plan, every node once):
+
+* ``.txt``: indented, observations as branch labels; a node already printed
+  is shown once and then referenced as ``-> see #id`` (the plan is a DAG);
+* ``.json``: ``{"root": id, "nodes": [...]}`` with every node once, edges by id;
+* ``.graphml``: the plan's ``networkx`` graph (``PlanNode.to_networkx()``)
+  through networkx's GraphML writer.
+
+Pictures, of the compact policy graph (default) or the full tree
+(``style="full"``; :mod:`agr_plan.contingent.compact`):
+
+* ``.png``, ``.svg``, ``.pdf``: drawn with matplotlib (:mod:`agr_plan.viz.draw`)
+  from a layered layout -- Graphviz's when ``dot`` is on PATH, else our own;
+* ``.dot``: Graphviz source with the same labels (:mod:`agr_plan.viz.dot`);
+* ``.html``: the self-contained interactive explorer (:mod:`agr_plan.viz.html`).
+
+:data:`FORMATS` is the one list of suffixes; the CLI checks ``--tree``
+against it.  Every file is written atomically (:mod:`agr_plan.outfiles`).
 """
 
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
 from pathlib import Path
 
+from agr_plan.contingent.compact import STYLES, policy_graph
 from agr_plan.contingent.plantree import PlanNode
 from agr_plan.errors import ExportError
+from agr_plan.outfiles import write_bytes, write_text
+from agr_plan.viz.labels import PlanMeta
 
-FORMATS = (".txt", ".json", ".dot", ".png")
+FORMATS = (".txt", ".json", ".graphml", ".dot", ".png", ".svg", ".pdf", ".html")
+PICTURES = (".dot", ".png", ".svg", ".pdf", ".html")
 
 
 def _top_goals(node: PlanNode, goal_names: tuple[str, ...], k: int = 2) -> str:
@@ -68,7 +82,7 @@ def tree_dict(root: PlanNode, goal_names: tuple[str, ...]) -> dict:
             "id": n.id, "time": n.time, "action": n.action, "value": n.value,
             "lower": n.lower, "upper": n.upper, "status": n.status, "entropy": n.entropy,
             "hypotheses": n.hypotheses,
-            "goal_marginal": {goal_names[g]: p for g, p in enumerate(n.goal_marginal) if p > 0},
+            "goal_marginal": n.goals(goal_names),
             "children": [{"observation": e.label, "probability": e.probability,
                           "reward": e.reward, "node": e.child.id} for e in n.children],
         })
@@ -79,51 +93,33 @@ def render_json(root: PlanNode, goal_names: tuple[str, ...]) -> str:
     return json.dumps(tree_dict(root, goal_names), indent=1, sort_keys=True) + "\n"
 
 
-def _esc(s: str) -> str:
-    return s.replace("\\", "\\\\").replace('"', '\\"')
-
-
-def render_dot(root: PlanNode, goal_names: tuple[str, ...]) -> str:
-    out = ["digraph contingent_plan {", '  rankdir=TB;', '  node [fontname="Helvetica"];']
-    for n in sorted(root.walk(), key=lambda n: n.id):
-        if n.action is None:
-            label = "horizon" if n.status == "horizon" else f"frontier\\n[{n.lower:.1f}, {n.upper:.1f}]"
-            out.append(f'  n{n.id} [shape=doublecircle, label="{label}"];')
-            continue
-        out.append(f'  n{n.id} [shape=ellipse, label="t={n.time}\\n{_esc(n.action)}\\nV={n.value:.2f}"];')
-        for k, e in enumerate(n.children):
-            if len(n.children) == 1 and e.label == "none":
-                out.append(f"  n{n.id} -> n{e.child.id};")
-                continue
-            o = f"o{n.id}_{k}"
-            out.append(f'  {o} [shape=box, label="{_esc(e.label)}\\np={e.probability:.3f}"];')
-            out.append(f"  n{n.id} -> {o};")
-            out.append(f"  {o} -> n{e.child.id};")
-    out.append("}")
-    return "\n".join(out) + "\n"
-
-
-def write_tree(root: PlanNode, goal_names: tuple[str, ...], path: str | Path) -> None:
-    """Write the tree in the format given by the suffix (.txt/.json/.dot/.png)."""
+def write_tree(root: PlanNode, goal_names: tuple[str, ...], path: str | Path, *, style: str = "compact",
+               meta: PlanMeta | None = None, engine: str = "auto") -> None:
+    """Write the plan in the format of ``path``'s suffix (:data:`FORMATS`);
+    pictures show the ``style`` graph (``compact`` or ``full``), laid out by
+    ``engine`` (``auto``: Graphviz when present, ``python``, ``graphviz``)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in FORMATS:
         raise ExportError(f"unknown plan tree format {suffix!r} for {path}; use one of {', '.join(FORMATS)}")
-    try:
-        if suffix == ".txt":
-            path.write_text(render_text(root, goal_names))
-        elif suffix == ".json":
-            path.write_text(render_json(root, goal_names))
-        elif suffix == ".dot":
-            path.write_text(render_dot(root, goal_names))
+    if style not in STYLES:
+        raise ExportError(f"unknown plan picture style {style!r}; use one of {', '.join(STYLES)}")
+    if suffix == ".txt":
+        write_text(path, render_text(root, goal_names))
+    elif suffix == ".json":
+        write_text(path, render_json(root, goal_names))
+    elif suffix == ".graphml":
+        from agr_plan.contingent.graph import graphml_bytes, plan_to_networkx  # networkx only when needed
+        write_bytes(path, graphml_bytes(plan_to_networkx(root, goal_names)))
+    elif suffix == ".dot":
+        from agr_plan.viz.dot import render_policy_dot
+        write_text(path, render_policy_dot(policy_graph(root, style), goal_names, meta))
+    else:
+        from agr_plan.viz.scene import build_scene
+        scene = build_scene(policy_graph(root, style), goal_names, meta, engine)
+        if suffix == ".html":
+            from agr_plan.viz.html import render_html
+            write_text(path, render_html(scene))
         else:
-            dot = shutil.which("dot")
-            if dot is None:
-                raise ExportError("writing a .png plan tree needs Graphviz's `dot` on PATH "
-                                  "(apt-get install graphviz), or write .dot instead")
-            proc = subprocess.run([dot, "-Tpng", "-o", str(path)], input=render_dot(root, goal_names),
-                                  text=True, capture_output=True, timeout=300)
-            if proc.returncode != 0:
-                raise ExportError(f"dot failed: {proc.stderr.strip().splitlines()[-1:] or proc.returncode}")
-    except OSError as e:
-        raise ExportError(f"cannot write {path}: {e.strerror}") from None
+            from agr_plan.viz.draw import render_figure
+            write_bytes(path, render_figure(scene, suffix[1:]))
