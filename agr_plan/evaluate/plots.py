@@ -1,54 +1,79 @@
 """The goal-entropy figure in the style of the paper's Figure 3: per time
 step the mean normalised entropy (dots) and its min-max range (vertical
 bars); the transitions between adjacent steps as line segments whose
-opacity grows with their frequency.  One panel per variant."""
+opacity grows with their frequency.  One panel per variant, always in the
+order AGR, UB, LB-A, LB-T (:data:`agr_plan.compile.VARIANTS`), whatever
+order the episodes were run in; the domain in the title, a legend below.
+The PNG is byte-identical across runs and written atomically."""
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
+from agr_plan.compile import VARIANTS
 from agr_plan.errors import ExportError
 from agr_plan.evaluate.report import entropy_steps, entropy_transitions
 from agr_plan.evaluate.simulate import Episode
+from agr_plan.outfiles import write_bytes
+
+MEAN, RANGE, TRANSITION = "tab:red", "0.4", "tab:blue"
 
 
-def plot_entropy(per_variant: dict[str, list[Episode]], path: Path, title: str = "") -> None:
+def panel_order(variants) -> list[str]:
+    """The variants in the order of :data:`VARIANTS`, unknown ones last."""
+    rank = {v: k for k, v in enumerate(VARIANTS)}
+    return sorted(variants, key=lambda v: (rank.get(v, len(rank)), v))
+
+
+def plot_entropy(per_variant: dict[str, list[Episode]], path: Path, domain: str = "") -> None:
+    """Write :func:`entropy_figure` as a PNG to ``path``."""
+    fig = entropy_figure(per_variant, domain)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    write_bytes(path, buf.getvalue())
+
+
+def entropy_figure(per_variant: dict[str, list[Episode]], domain: str = ""):
+    """The figure (a matplotlib ``Figure``, no pyplot state)."""
     try:
         import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from matplotlib.figure import Figure
+        from matplotlib.lines import Line2D
     except ImportError:
         raise ExportError("entropy plots need matplotlib: pip install matplotlib") from None
-    names = list(per_variant)
+    names = panel_order(per_variant)
     cols = 2 if len(names) > 1 else 1
     rows = (len(names) + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(5.5 * cols, 3.2 * rows), squeeze=False, sharey=True)
-    for k, v in enumerate(names):
-        ax = axes[k // cols][k % cols]
-        eps = per_variant[v]
-        trans = entropy_transitions(eps)
-        n = len(eps)
-        for t, a, b, c in trans:
-            ax.plot([t, t + 1], [a, b], color="tab:blue", alpha=min(1.0, 0.05 + 0.95 * c / n), lw=1.0)
-        steps = entropy_steps(eps)
-        ts = [s.t for s in steps]
-        ax.vlines(ts, [s.min for s in steps], [s.max for s in steps], color="0.4", lw=2.0, alpha=0.6)
-        ax.plot(ts, [s.mean for s in steps], "o", color="tab:red", ms=3.5, zorder=3)
-        ax.set_title(v.upper())
-        ax.set_xlim(-0.5, ts[-1] + 0.5)
-        ax.set_ylim(-0.03, 1.03)
-        ax.set_xlabel("time step")
-        if k % cols == 0:
-            ax.set_ylabel("normalised goal entropy $H_g$")
-        ax.grid(alpha=0.2)
-    for k in range(len(names), rows * cols):
-        axes[k // cols][k % cols].axis("off")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    try:
-        fig.savefig(path, dpi=110, metadata={"Software": None})
-    except OSError as e:
-        raise ExportError(f"cannot write {path}: {e.strerror}") from None
-    finally:
-        plt.close(fig)
+    with matplotlib.rc_context({"font.family": "DejaVu Sans"}):
+        fig = Figure(figsize=(5.5 * cols, 3.2 * rows + 0.9))
+        axes = fig.subplots(rows, cols, squeeze=False, sharey=True)
+        for k, v in enumerate(names):
+            ax = axes[k // cols][k % cols]
+            eps = per_variant[v]
+            n = len(eps)
+            for t, a, b, c in entropy_transitions(eps):
+                ax.plot([t, t + 1], [a, b], color=TRANSITION, alpha=min(1.0, 0.05 + 0.95 * c / n), lw=1.0)
+            steps = entropy_steps(eps)
+            ts = [s.t for s in steps]
+            ax.vlines(ts, [s.min for s in steps], [s.max for s in steps], color=RANGE, lw=2.0, alpha=0.6)
+            ax.plot(ts, [s.mean for s in steps], "o", color=MEAN, ms=3.5, zorder=3)
+            ax.set_title(v.upper())
+            ax.set_xlim(-0.5, ts[-1] + 0.5)
+            ax.set_ylim(-0.03, 1.03)
+            ax.set_xlabel("time step")
+            if k % cols == 0:
+                ax.set_ylabel("normalised goal entropy $H_g$")
+            ax.grid(alpha=0.2)
+        for k in range(len(names), rows * cols):
+            axes[k // cols][k % cols].axis("off")
+        episodes = len(next(iter(per_variant.values()))) if per_variant else 0
+        fig.suptitle((f"{domain}: " if domain else "") +
+                     f"goal-belief entropy per time step ({episodes} episodes per variant)")
+        handles = [Line2D([], [], color=MEAN, marker="o", ls="none", ms=4, label="mean over episodes"),
+                   Line2D([], [], color=RANGE, lw=2.0, alpha=0.6, label="min\u2013max over episodes"),
+                   Line2D([], [], color=TRANSITION, lw=1.0,
+                          label="step-to-step transitions (opacity: share of episodes)")]
+        fig.legend(handles=handles, loc="lower center", ncol=3, frameon=False, fontsize=9)
+        fig.tight_layout(rect=(0, 0.06 if rows > 1 else 0.1, 1, 1))
+    return fig

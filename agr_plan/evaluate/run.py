@@ -100,13 +100,14 @@ def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
     return EvalResult(tuple(rows), per_variant, exact)
 
 
-def write_outputs(result: EvalResult, out: Path, title: str = "") -> list[Path]:
+def write_outputs(result: EvalResult, out: Path, domain: str = "") -> list[Path]:
+    """The returns table, entropy data and figure (``domain`` in its title) in ``out``."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ExportError(f"cannot create {out}: {e.strerror}") from None
     write_returns(list(result.rows), out)
     write_entropy_csv(result.episodes, out)
-    plot_entropy(result.episodes, out / "entropy.png", title)
+    plot_entropy(result.episodes, out / "entropy.png", domain)
     return [out / n for n in ("returns.md", "returns.csv", "returns.json", "entropy.csv",
                               "entropy_transitions.csv", "entropy.png")]

@@ -120,3 +120,17 @@ def test_output_files(corridor_eval, tmp_path):
     # not a blank canvas: many distinct colours
     flat = img.reshape(-1, img.shape[-1])
     assert len({tuple(px) for px in flat[:: max(1, len(flat) // 20000)]}) > 20
+
+
+def test_entropy_figure_panels_legend_and_title(corridor_eval):
+    """Panels AGR, UB, LB-A, LB-T whatever order the variants ran in; the
+    domain in the title; a legend naming the three marks."""
+    from agr_plan.evaluate.plots import entropy_figure
+    shuffled = {v: corridor_eval.episodes[v] for v in ("lb-t", "ub", "lb-a", "agr")}
+    fig = entropy_figure(shuffled, "corridor")
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles == ["AGR", "UB", "LB-A", "LB-T"]
+    assert fig._suptitle.get_text().startswith("corridor: ")
+    (legend,) = fig.legends
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert len(labels) == 3 and any("mean" in s for s in labels) and any("transitions" in s for s in labels)
