@@ -63,7 +63,7 @@ def _node_text(ax, lines, kind, x, y, h, z=4):
     lh = LINE * NODE_PT / 72.0
     top = y - h / 2 + (h - len(lines) * lh) / 2
     for k, s in enumerate(lines):
-        ax.text(x, top + (k + 0.5) * lh, s, ha="center", va="center", fontsize=NODE_PT, family=FONT,
+        ax.text(x, top + (k + 0.5) * lh, s, ha="center", va="center", fontsize=NODE_PT,
                 fontweight="bold" if k == 0 and kind in ("action", "run") else "normal", zorder=z)
 
 
@@ -92,7 +92,7 @@ def _legend(ax, x0, y0):
         else:
             fill = {"horizon": HORIZON_FILL, "frontier": FRONTIER_FILL}.get(kind, entropy_colour(0.5))
             _node_patch(ax, kind, cx + 0.2, cy, 0.36 if kind != "horizon" else 0.4, 0.22, fill)
-        ax.text(cx + 0.55, cy, text, ha="left", va="center", fontsize=EDGE_PT, family=FONT)
+        ax.text(cx + 0.55, cy, text, ha="left", va="center", fontsize=EDGE_PT)
     # entropy scale
     sx, sy, sw, sh = x0 + 0.05, y0 + 0.9, 2.4, 0.14
     steps = 48
@@ -101,9 +101,9 @@ def _legend(ax, x0, y0):
                                ec="none", zorder=2))
     ax.add_patch(Rectangle((sx, sy), sw, sh, fc="none", ec="#666666", lw=0.6, zorder=3))
     for v, s, ha in ((0.0, "0: goal known", "left"), (0.5, "0.5", "center"), (1.0, "1: uniform", "right")):
-        ax.text(sx + v * sw, sy + sh + 0.11, s, ha=ha, va="center", fontsize=EDGE_PT - 1, family=FONT)
+        ax.text(sx + v * sw, sy + sh + 0.11, s, ha=ha, va="center", fontsize=EDGE_PT - 1)
     ax.text(sx + sw + 0.15, sy + sh / 2, "fill: normalised goal entropy H_g of the belief",
-            ha="left", va="center", fontsize=EDGE_PT, family=FONT)
+            ha="left", va="center", fontsize=EDGE_PT)
 
 
 def figure_size(scene: Scene) -> tuple[float, float]:
@@ -120,7 +120,8 @@ def render_figure(scene: Scene, fmt: str) -> bytes:
     from matplotlib.patches import PathPatch
     w, h = figure_size(scene)
     dpi = min(DPI, MAX_PIXELS / max(w, h))
-    rc = {"svg.fonttype": "none", "svg.hashsalt": "agr-plan", "pdf.fonttype": 42, "font.family": FONT}
+    rc = {"svg.fonttype": "none", "svg.hashsalt": "agr-plan", "pdf.fonttype": 42,
+          "font.family": "sans-serif", "font.sans-serif": [FONT, "Verdana", "Arial"]}  # fallbacks for SVG viewers
     with matplotlib.rc_context(rc):
         fig = Figure(figsize=(w, h), dpi=dpi)
         ax = fig.add_axes((0, 0, 1, 1))

@@ -258,3 +258,12 @@ def test_belief_line_and_colours(solved):
     assert top_goals(certain, names).endswith(" 1.00")
     assert entropy_colour(0.0) != entropy_colour(1.0)
     assert entropy_colour(-1) == entropy_colour(0.0) and entropy_colour(2) == entropy_colour(1.0)
+
+
+def test_readme_documents_every_tree_format_and_the_picture():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    row = next(line for line in readme.splitlines() if line.startswith("| `--tree FILE`"))
+    assert all(f"`{ext}`" in row for ext in FORMATS)
+    assert "| `--steps N`" in readme and "| `--tree-style compact" in readme
+    first_screen = readme.split("---", 1)[0]
+    assert "](docs/corridor-plan.svg)" in first_screen and (ROOT / "docs/corridor-plan.svg").exists()
