@@ -18,7 +18,8 @@ from disk anywhere.  What it does:
 The URL fragment sets the initial state, for links and for tests:
 ``#collapse=all`` or ``#depth=K`` (collapse the nodes at depth >= K),
 ``#t=K`` (the slider), ``#q=TEXT`` (the search), ``#click=ID`` (click state
-ID once loaded); e.g. ``plan.html#collapse=all&click=0``.  When the page has
+ID once loaded), ``#hover=ID`` (hover it); e.g.
+``plan.html#collapse=all&click=0``.  When the page has
 applied them it sets ``data-ready`` on ``<html>``; each node's ``<g>``
 carries ``data-visible`` and ``data-collapsed``.
 """
@@ -186,6 +187,7 @@ _JS = r"""
 
   function fmt(x) { return Number(x).toFixed(3); }
   function details(id) {
+    document.getElementById('details').dataset.node = String(id);
     const n = byId.get(id);
     const rows = n.goals.map(([g, p]) => '<tr><td>' + esc(g) + '</td><td>' + fmt(p) + '</td></tr>').join('');
     let html = '<b>' + esc(n.head) + '</b><br>';
@@ -254,7 +256,8 @@ _JS = r"""
     const g = nodeEl.get(+params.get('click'));
     if (g) g.dispatchEvent(new MouseEvent('click', {bubbles: true}));
   }
-  details(data.root);
+  const hover = nodeEl.get(+params.get('hover'));
+  if (params.has('hover') && hover) hover.dispatchEvent(new MouseEvent('mouseenter')); else details(data.root);
   document.documentElement.dataset.ready = '1';
 })();
 """

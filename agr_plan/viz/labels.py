@@ -76,7 +76,9 @@ def short_goal_names(goal_names: tuple[str, ...]) -> tuple[str, ...]:
 
 
 def _p(p: float) -> str:
-    return "1.00" if p >= 0.995 else f"{p:.2f}"[1:] if p < 1 else f"{p:.2f}"
+    """A probability in two decimals, without the leading zero (.25, 1.00)."""
+    s = f"{p:.2f}"
+    return s[1:] if s.startswith("0") else s
 
 
 def top_goals(node: PlanNode, names: tuple[str, ...], k: int = 2) -> str:

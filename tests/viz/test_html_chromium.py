@@ -41,13 +41,19 @@ def chromium(tmp: Path, *args: str) -> subprocess.CompletedProcess:
     return proc
 
 
+def dom(page, fragment: str) -> str:
+    """The DOM after the page applied ``fragment``."""
+    path, _, tmp = page
+    text = chromium(tmp, "--dump-dom", path.as_uri() + "#" + fragment).stdout
+    assert re.search(r'<html[^>]*data-ready="1"', text), "the page script did not finish"
+    return text
+
+
 def dump(page, fragment: str) -> dict[int, dict[str, str]]:
     """The nodes' data attributes after the page applied ``fragment``."""
-    path, _, tmp = page
-    dom = chromium(tmp, "--dump-dom", path.as_uri() + "#" + fragment).stdout
-    assert re.search(r'<html[^>]*data-ready="1"', dom), "the page script did not finish"
+    dom_text = dom(page, fragment)
     nodes = {}
-    for tag in re.findall(r'<g class="node[^"]*"[^>]*>', dom):
+    for tag in re.findall(r'<g class="node[^"]*"[^>]*>', dom_text):
         attrs = dict(re.findall(r'([\w-]+)="([^"]*)"', tag))
         nodes[int(attrs["data-id"])] = attrs
     return nodes
@@ -102,3 +108,20 @@ def test_time_slider_and_search(page):
     assert shown(nodes) == reachable(graph, set(), 7) == {s.id for s in graph.states if s.t <= 7}
     matches = {i for i, a in nodes.items() if " match" in " " + a["class"]}
     assert matches == {s.id for s in graph.states if s.action == "(open-door m7)"} and len(matches) == 1
+
+
+def test_hover_shows_the_full_belief(page):
+    """The shared work tail merges 21 plan nodes; hovering it lists the
+    first occurrence's belief and the merged ids."""
+    _, graph, _ = page
+    tail = next(s for s in graph.states if s.action == "(work)" and s.t_last == 29)
+    text = dom(page, f"hover={tail.id}")
+    panel = re.search(r'<aside id="details" data-node="(\d+)">(.*?)</aside>', text, re.S)
+    assert panel and int(panel.group(1)) == tail.id
+    rows = re.findall(r"<tr><td>(.*?)</td><td>([\d.]+)</td></tr>", panel.group(2))
+    expected = sorted(tail.first.goals().items(), key=lambda kv: -kv[1])
+    assert [(g, round(p, 3)) for g, p in expected] == [(g, float(p)) for g, p in rows]
+    assert f"{len(tail.nodes)} merged plan nodes" in panel.group(2)
+    root = dom(page, "")
+    rows = re.findall(r"<tr><td>(.*?)</td><td>", re.search(r'<aside id="details".*?</aside>', root, re.S).group(0))
+    assert len(rows) == 21  # the root's belief: every goal
