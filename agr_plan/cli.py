@@ -39,7 +39,7 @@ from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.recognize import command as recognize_command
 from agr_plan.task.ground import ground
-from agr_plan.viz import FORMATS, PlanMeta, render_text, write_tree
+from agr_plan.viz import FORMATS, PICTURES, PlanMeta, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--tree", action="append", default=[], metavar="FILE",
                    help="write the plan; format from the suffix: " + "/".join(FORMATS) + " (repeatable)")
     s.add_argument("--tree-style", default="compact", choices=STYLES,
-                   help="pictures (.dot/.png/.svg/.pdf/.html): the compact policy graph (default) or the full tree")
+                   help="pictures (" + "/".join(PICTURES) + "): the compact policy graph (default) or the full tree")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     pomdp_command.add_arguments(s)

@@ -92,6 +92,33 @@ def test_tree_files(tmp_path, capsys):
     assert text.startswith("#0 t=0 ")
 
 
+def test_tree_pictures_and_style_without_graphviz(tmp_path, capsys, monkeypatch):
+    """--tree-style picks the compact graph (default) or the full tree for
+    pictures; .graphml holds the whole plan either way; no `dot` needed."""
+    import xml.etree.ElementTree as ET
+    import networkx as nx
+    monkeypatch.setenv("PATH", str(tmp_path))  # no Graphviz here
+    argv = CORRIDOR + ["--variant", "lb-a", "--horizon", "8"]
+    for style in ("compact", "full"):
+        out = [tmp_path / f"{style}.{ext}" for ext in ("svg", "html", "graphml")]
+        assert main(argv + ["--tree-style", style] + [a for f in out for a in ("--tree", str(f))]) == 0
+    capsys.readouterr()
+    plan = nx.read_graphml(tmp_path / "full.graphml")
+    assert (tmp_path / "full.graphml").read_bytes() == (tmp_path / "compact.graphml").read_bytes()
+    # LB-A never opens a door: the plan is one chain of 8 steps; compact: one run and the end
+    assert plan.number_of_nodes() == 9 and nx.is_directed_acyclic_graph(plan)
+    boxes = {style: "".join(ET.parse(tmp_path / f"{style}.svg").getroot().itertext()) for style in ("compact", "full")}
+    assert boxes["full"].count("t=") == 9 and "\u00d78" in boxes["compact"]
+    assert (tmp_path / "full.html").read_text().count('<g class="node ') == 9
+    assert (tmp_path / "compact.html").read_text().count('<g class="node ') == 2
+
+
+def test_tree_path_checked_before_solving(tmp_path, capsys):
+    code = main(CORRIDOR + ["--tree", str(tmp_path / "missing" / "plan.svg")])
+    err = capsys.readouterr().err
+    assert code == 2 and "does not exist" in err and "--tree" in err
+
+
 def test_text_output_shows_stages_and_value(capsys):
     assert main(CORRIDOR + ["--variant", "lb-a"]) == 0
     out = capsys.readouterr().out

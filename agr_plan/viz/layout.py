@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from agr_plan.errors import ExportError
 
 Point = tuple[float, float]
+ENGINES = ("auto", "python", "graphviz")
 
 #: spacing in inches
 NODE_GAP = 0.14     # between boxes of one layer
@@ -67,6 +68,8 @@ def layered_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
                    engine: str = "auto") -> Layout:
     """Lay out a DAG rooted at ``root``: ``engine`` is ``python``,
     ``graphviz`` or ``auto`` (Graphviz when ``dot`` is on PATH)."""
+    if engine not in ENGINES:
+        raise ExportError(f"unknown layout engine {engine!r}; use one of {', '.join(ENGINES)}")
     if engine == "auto":
         engine = "graphviz" if shutil.which("dot") else "python"
     if engine == "graphviz":
@@ -77,7 +80,7 @@ def layered_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
 # ----------------------------------------------------------------------------- python
 
 
-def _layers(nodes: list[int], edges: list[LayoutEdge], root: int) -> dict[int, int]:
+def _layers(nodes: list[int], edges: list[LayoutEdge]) -> dict[int, int]:
     succ: dict[int, list[int]] = {n: [] for n in nodes}
     indeg = {n: 0 for n in nodes}
     for e in edges:
@@ -133,7 +136,7 @@ def _isotonic(values: list[float], seps: list[float]) -> list[float]:
 
 def _python_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge], root: int) -> Layout:
     nodes = sorted(sizes)
-    layer = _layers(nodes, edges, root)
+    layer = _layers(nodes, edges)
     n_layers = max(layer.values()) + 1
     # dummy chains for long edges; node ids of dummies are negative
     size = dict(sizes)
