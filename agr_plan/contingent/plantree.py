@@ -5,7 +5,9 @@ goal marginal and entropy), the chosen action and the node's value; its
 :class:`PlanEdge` children are the observation branches of that action
 (probability, immediate expected reward, next node).  Equal (time, belief)
 pairs are one node, so identical subtrees are shared.  ``walk()`` visits each
-node once, in a deterministic breadth-first order (the order of ``id``).
+node once, in a deterministic breadth-first order (the order of ``id``);
+``goals()`` gives the goal marginal by goal text and ``to_networkx()`` the
+plan as a ``networkx.DiGraph`` (:mod:`agr_plan.contingent.graph`).
 
 Leaves: the horizon (``status == "horizon"``), or, after a budgeted search, a
 ``"frontier"`` node (not expanded, or one where the greedy continuation was

@@ -19,7 +19,7 @@ from agr_plan.viz import PlanMeta, write_tree
 from tests.helpers import load_bundled, solve_plan
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium not on PATH")
+pytestmark = [pytest.mark.skipif(CHROMIUM is None, reason="chromium not on PATH"), pytest.mark.slow]
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
