@@ -8,14 +8,13 @@ The PNG is byte-identical across runs and written atomically."""
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 from agr_plan.compile import VARIANTS
 from agr_plan.errors import ExportError
 from agr_plan.evaluate.report import entropy_steps, entropy_transitions
 from agr_plan.evaluate.simulate import Episode
-from agr_plan.outfiles import write_bytes
+from agr_plan.outfiles import atomic_output
 
 MEAN, RANGE, TRANSITION = "tab:red", "0.4", "tab:blue"
 
@@ -29,9 +28,9 @@ def panel_order(variants) -> list[str]:
 def plot_entropy(per_variant: dict[str, list[Episode]], path: Path, domain: str = "") -> None:
     """Write :func:`entropy_figure` as a PNG to ``path``."""
     fig = entropy_figure(per_variant, domain)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-    write_bytes(path, buf.getvalue())
+    with atomic_output(path, "wb", encoding=None) as f:
+        fig.savefig(f, format=Path(path).suffix.lstrip(".").lower() or "png", dpi=110,
+                    metadata={"Software": None})
 
 
 def entropy_figure(per_variant: dict[str, list[Episode]], domain: str = ""):

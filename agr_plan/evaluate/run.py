@@ -14,11 +14,11 @@ from agr_plan.compile import compile_agr
 from agr_plan.compile.model import AgrModel, Belief, Observation
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
-from agr_plan.errors import ExportError
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import ReturnsRow, returns_row, write_entropy_csv, write_returns
 from agr_plan.contingent.plantree import PlanExecutor
 from agr_plan.evaluate.simulate import Episode, simulate
+from agr_plan.outfiles import make_dir
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pomdp.bridge import solve_with_sarsop
 from agr_plan.pomdp.policy import ModelPolicy
@@ -74,14 +74,18 @@ class EvalResult:
     rows: tuple[ReturnsRow, ...]
     episodes: dict[str, list[Episode]]
     exact: dict[str, bool]
+    #: the compiled models' warnings (``AgrModel.warnings``), each once, in order
+    warnings: tuple[str, ...] = ()
 
 
 def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
              progress: Callable[[str], Callable[[int, int], None]] | None = None) -> EvalResult:
     """Solve and simulate every variant of ``config``."""
     rows, per_variant, exact = [], {}, {}
+    warnings: dict[str, None] = {}
     for v in config.variants:
         model = compile_agr(problem, v, config.horizon, config.discount, config.target_model, config.beta, task=task)
+        warnings.update(dict.fromkeys(model.warnings))
         if config.policy == "sarsop":
             sol = solve_with_sarsop(model, True, config.pomdpsol, config.sarsop_timeout)
             make = (lambda m=model, pol=sol.policy: AlphaVectorExecutor(m, pol))
@@ -97,15 +101,12 @@ def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
         eps = simulate(model, make, config.episodes, config.seed, config.workers, progress(v) if progress else None)
         per_variant[v] = eps
         rows.append(returns_row(v, eps, value))
-    return EvalResult(tuple(rows), per_variant, exact)
+    return EvalResult(tuple(rows), per_variant, exact, tuple(warnings))
 
 
 def write_outputs(result: EvalResult, out: Path, domain: str = "") -> list[Path]:
     """The returns table, entropy data and figure (``domain`` in its title) in ``out``."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ExportError(f"cannot create {out}: {e.strerror}") from None
+    make_dir(out, "--out")
     write_returns(list(result.rows), out)
     write_entropy_csv(result.episodes, out)
     plot_entropy(result.episodes, out / "entropy.png", domain)

@@ -19,7 +19,7 @@ from agr_plan.viz import PlanMeta, write_tree
 from tests.helpers import load_bundled, solve_plan
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = [pytest.mark.skipif(CHROMIUM is None, reason="chromium not on PATH"), pytest.mark.slow]
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium not on PATH")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
@@ -102,6 +102,7 @@ def test_click_expands_a_collapsed_branch(page):
     assert shown(again) == reachable(graph, {1}) and len(shown(again)) == 2
 
 
+@pytest.mark.slow
 def test_time_slider_and_search(page):
     _, graph, _ = page
     nodes = dump(page, "t=7&q=open-door m7")
@@ -110,6 +111,7 @@ def test_time_slider_and_search(page):
     assert matches == {s.id for s in graph.states if s.action == "(open-door m7)"} and len(matches) == 1
 
 
+@pytest.mark.slow
 def test_hover_shows_the_full_belief(page):
     """The shared work tail merges 21 plan nodes; hovering it lists the
     first occurrence's belief and the merged ids."""
