@@ -36,6 +36,7 @@ from agr_plan.api import load
 from agr_plan.application import SolveOptions
 from agr_plan.compile import TARGET_MODELS, VARIANTS
 from agr_plan.contingent.search import SearchStats, peak_memory_mb
+from agr_plan.contingent.compact import STYLES
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
@@ -46,7 +47,7 @@ from agr_plan.outfiles import check_output_dir, check_output_path, make_dir, wri
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.recognize import command as recognize_command
-from agr_plan.viz import FORMATS, render_text, write_tree
+from agr_plan.viz import FORMATS, PICTURES, PlanMeta, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
@@ -110,7 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-memory", type=float, metavar="MB",
                    help="stop the search when the process's peak memory reaches MB")
     s.add_argument("--tree", action="append", default=[], metavar="FILE",
-                   help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
+                   help="write the plan; format from the suffix: " + "/".join(FORMATS) + " (repeatable)")
+    s.add_argument("--tree-style", default="compact", choices=STYLES,
+                   help="pictures (" + "/".join(PICTURES) + "): the compact policy graph (default) or the full tree")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     _add_pomdp(s)
@@ -237,8 +240,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(file=sys.stderr)
     timings = {"parse": parse_seconds, **sol.timings}
     model, task, tree = sol.model, sol.task, sol.plan
+    meta = PlanMeta(Path(args.domain).parent.name, options.variant, options.horizon, options.discount)
     for path in args.tree:
-        write_tree(tree, task.goal_names, path)
+        write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
     if pomdp.requested:
         t0 = time.perf_counter()
         pomdp_out = pomdp_command.run(pomdp, model, sol.value if sol.exact else None)

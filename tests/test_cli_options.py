@@ -57,7 +57,7 @@ def fails(capsys, argv: list[str], flag: str, text: str = "") -> str:
     (["--precision", "inf", "--sarsop"], "--precision", "positive"),
     (["--precision", "0.1"], "--precision", "needs --sarsop"),
     (["--time-indexed"], "--time-indexed", "needs --export-pomdp or --sarsop"),
-    (["--tree", "plan.svg"], "--tree plan.svg", "unknown format '.svg'"),
+    (["--tree", "plan.svgz"], "--tree plan.svgz", "unknown format '.svgz'"),
     (["--tree", "/no/such/dir/plan.txt"], "--tree", "does not exist"),
     (["--export-pomdp", "model.txt"], "--export-pomdp", "unknown format '.txt'"),
 ])
@@ -66,7 +66,7 @@ def test_bad_solve_options(capsys, extra, flag, text):
 
 
 @pytest.mark.parametrize("extra, flag", [
-    (["--tree", "plan.svg"], "--tree"),
+    (["--tree", "plan.svgz"], "--tree"),
     (["--export-pomdp", "/no/such/dir/m.pomdp"], "--export-pomdp"),
     (["--horizon", "-3"], "--horizon"),
 ])

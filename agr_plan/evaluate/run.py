@@ -138,9 +138,10 @@ def evaluate(problem: AgrProblem, task: GroundTask | None, config: EvalConfig,
     return EvalResult(tuple(rows), per_variant, exact, tuple(warnings))
 
 
-def write_outputs(result: EvalResult, out: Path, title: str = "") -> list[Path]:
+def write_outputs(result: EvalResult, out: Path, domain: str = "") -> list[Path]:
+    """The returns table, entropy data and figure (``domain`` in its title) in ``out``."""
     make_dir(out, "`out`")
     write_returns(list(result.rows), out)
     write_entropy_csv(result.episodes, out)
-    plot_entropy(result.episodes, out / "entropy.png", title)
+    plot_entropy(result.episodes, out / "entropy.png", domain)
     return [out / n for n in RETURNS_FILES]
