@@ -1,7 +1,7 @@
 """The ``agr-plan`` command.  ``main(argv) -> int`` is the only place that
 maps errors to exit codes (documented in the README):
 
-* 0 -- solved (the value is exact);
+* 0 -- solved (the value is exact, or within the requested ``--gap``);
 * 2 -- bad input or option (one line on stderr: ``file:line:col: message``);
 * 3 -- stopped by a budget (``--max-nodes`` / ``--time-limit`` /
   ``--max-memory``): the bounds
@@ -21,8 +21,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import io
-import json
 import os
+import re
 import select
 import signal
 import sys
@@ -31,21 +31,24 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
-from agr_plan.contingent.budget import Budget, SearchLimits, default_memory_limit_mb, peak_memory_mb
-from agr_plan.contingent.solver import SOLVERS, Progress, solve_model
+from agr_plan import application
+from agr_plan.api import load
+from agr_plan.application import SolveOptions
+from agr_plan.compile import TARGET_MODELS, VARIANTS
+from agr_plan.contingent.budget import default_memory_limit_mb, peak_memory_mb
+from agr_plan.contingent.solver import SOLVERS, Progress
+from agr_plan.contingent.compact import STYLES
 from agr_plan.errors import AgrError, OptionError
-from agr_plan.evaluate.report import returns_markdown
+from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.evaluate.simulate import progress_bar
-from agr_plan.generators.corridor import corridor_files
-from agr_plan.outfiles import make_dir, write_text
-from agr_plan.pddl.loader import load_agr_problem
+from agr_plan.generators.corridor import check_corridor_size, corridor_files
+from agr_plan.jsonout import dumps
+from agr_plan.outfiles import check_output_dir, check_output_path, make_dir, write_text
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.recognize import command as recognize_command
-from agr_plan.task.ground import ground
-from agr_plan.viz import FORMATS, render_text, write_tree
+from agr_plan.viz import FORMATS, PICTURES, PlanMeta, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
@@ -71,12 +74,28 @@ def _add_input(p: argparse.ArgumentParser) -> None:
 
 
 def _add_model(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--variant", default="agr", choices=VARIANTS, help="model variant (default agr)")
+    p.add_argument("--variant", default="agr", choices=tuple(VARIANTS), help="model variant (default agr)")
     p.add_argument("--horizon", type=int, default=30, help="finite horizon H (default 30)")
     p.add_argument("--discount", type=float, default=0.95, help="discount in (0, 1] (default 0.95)")
-    p.add_argument("--target-model", default="optimal", choices=TARGET_MODELS,
-                   help="target policy: optimal (R&G 2009) or boltzmann (R&G 2010)")
-    p.add_argument("--beta", type=float, default=1.0, help="Boltzmann rationality (default 1.0)")
+    p.add_argument("--target-model", default="optimal", choices=tuple(TARGET_MODELS),
+                   help="target policy: " + "; ".join(f"{m.name}: {m.description}" for m in TARGET_MODELS.values()))
+    p.add_argument("--beta", type=float, help="Boltzmann rationality (default 1.0; only with --target-model boltzmann)")
+
+
+def _add_pomdp(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("POMDP export and SARSOP")
+    g.add_argument("--export-pomdp", metavar="FILE",
+                   help="write the flat POMDP of the model; format from the suffix: .pomdp (Cassandra) or .pomdpx")
+    g.add_argument("--time-indexed", action="store_true",
+                   help="export the finite-horizon problem exactly (the state carries t) instead of the "
+                        "stationary infinite-horizon one")
+    g.add_argument("--sarsop", action="store_true",
+                   help="solve the export with SARSOP's pomdpsol and read its policy back")
+    g.add_argument("--pomdpsol", metavar="PATH", help="the pomdpsol binary (default: the one on PATH)")
+    g.add_argument("--sarsop-timeout", type=float, metavar="S", default=pomdp_command.DEFAULT_TIMEOUT,
+                   help=f"SARSOP's time limit in seconds (default {pomdp_command.DEFAULT_TIMEOUT:g})")
+    g.add_argument("--precision", type=float, metavar="P",
+                   help="SARSOP's target gap between its bounds (default: SARSOP's, 1e-3)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -89,27 +108,29 @@ def build_parser() -> argparse.ArgumentParser:
     _add_input(s)
     _add_model(s)
     s.add_argument("--solver", default="auto", choices=SOLVERS,
-                   help="exact (branch and bound), anytime (trials with certified bounds), or auto "
-                        "(default: exact for a deterministic target, else a short exact try, then anytime)")
+                   help="exact (branch and bound), anytime (trials with certified bounds), or auto (default: "
+                        "exact for a deterministic target, else a short exact try, then anytime)")
     s.add_argument("--gap", type=float, metavar="G",
-                   help="stop when the certified relative gap (upper-lower)/max(|lower|,|upper|) is at most G, "
-                        "0 < G < 1 (anytime search)")
+                   help="stop once the certified relative gap (upper-lower)/max(|lower|,|upper|) is at most G "
+                        "(0 < G < 1)")
     s.add_argument("--max-nodes", type=int, help="stop after expanding this many OR nodes")
-    s.add_argument("--time-limit", type=float, help="stop after S seconds (counted from the start of the run)")
+    s.add_argument("--time-limit", type=float, help="stop after S seconds, counted from the start of the run")
     s.add_argument("--max-memory", type=float, metavar="MB",
                    help="stop the search when the process's peak memory reaches MB (default: half of the "
                         f"machine's memory, {_default_memory_text()})")
     s.add_argument("--tree", action="append", default=[], metavar="FILE",
-                   help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
+                   help="write the plan; format from the suffix: " + "/".join(FORMATS) + " (repeatable)")
+    s.add_argument("--tree-style", default="compact", choices=STYLES,
+                   help="pictures (" + "/".join(PICTURES) + "): the compact policy graph (default) or the full tree")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    pomdp_command.add_arguments(s)
+    _add_pomdp(s)
     e = sub.add_parser("evaluate", help="simulate episodes per variant: returns table and entropy plots")
     _add_input(e)
     _add_model(e)
     e.add_argument("--episodes", type=int, default=1000, help="episodes per variant (default 1000)")
     e.add_argument("--seed", type=int, default=0, help="seed of the episodes (default 0)")
-    e.add_argument("--variants", default="agr,ub,lb-a,lb-t", help="comma-separated variants")
+    e.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated variants (default: all)")
     e.add_argument("--policy", default="tree", choices=("tree", "sarsop"),
                    help="the observer's policy: our plan tree, or SARSOP's (needs pomdpsol)")
     e.add_argument("--pomdpsol", metavar="PATH", help="with --policy sarsop: the pomdpsol binary (default: PATH)")
@@ -139,17 +160,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _stage(timings: dict[str, float], name: str, fn, *args, **kwargs):
-    t0 = time.perf_counter()
-    out = fn(*args, **kwargs)
-    timings[name] = time.perf_counter() - t0
-    return out
+#: library parameter -> the flag that sets it (the only place that knows both)
+FLAGS = {"max_memory_mb": "--max-memory"}
+
+
+def _flag(parameter: str) -> str:
+    return FLAGS.get(parameter, "--" + parameter.replace("_", "-"))
+
+
+def _option_names(parser: argparse.ArgumentParser) -> set[str]:
+    """The destinations of every option of ``parser`` and its subcommands."""
+    names = set()
+    for action in parser._actions:  # noqa: SLF001 - argparse offers no public walk
+        if action.option_strings:
+            names.add(action.dest)
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            for sub in action.choices.values():
+                names |= _option_names(sub)
+    return names
+
+
+def error_text(e: AgrError) -> str:
+    """The one-line message of ``e``, with library parameters named by
+    their flags: an :class:`OptionError`'s ``parameter`` (``horizon`` ->
+    ``--horizon``), and any parameter the message quotes in backticks."""
+    text = f"{_flag(e.parameter)} {e.detail}" if isinstance(e, OptionError) and e.parameter else str(e)
+    names = _option_names(build_parser()) | set(FLAGS)
+    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: _flag(m.group(1)) if m.group(1) in names else m.group(0), text)
+
+
+def _default_memory_text() -> str:
+    mb = default_memory_limit_mb()
+    return "unknown on this machine" if mb is None else f"{mb:.0f} MB on this machine"
 
 
 def _progress(p: Progress) -> None:
     bounds = "" if p.lower is None else f", bounds [{p.lower:.3f}, {p.upper:.3f}]"
-    print(f"\r  searching ({p.solver}): {p.nodes} nodes expanded, {p.seconds:.1f} s, "
-          f"{peak_memory_mb():.0f} MB{bounds}   ", end="", file=sys.stderr, flush=True)
+    print(f"\r  searching ({p.solver}): {p.nodes} nodes expanded{bounds}, {p.seconds:.1f} s, "
+          f"{peak_memory_mb():.0f} MB", end="", file=sys.stderr, flush=True)
 
 
 def _print_warnings(warnings: Sequence[str]) -> None:
@@ -158,109 +206,116 @@ def _print_warnings(warnings: Sequence[str]) -> None:
         print(f"agr-plan: warning: {w}", file=sys.stderr)
 
 
-def _allow_depth(horizon: int) -> None:
-    """The search and its bounds recurse once or twice per time step."""
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 8 * horizon + 1000))
+def _inputs(args: argparse.Namespace) -> list[str]:
+    return [f for f in (args.domain, args.observer, args.goals, args.target_problem, args.observer_problem,
+                        args.prior) if f is not None]
 
 
-def _default_memory_text() -> str:
-    mb = default_memory_limit_mb()
-    return "unknown here" if mb is None else f"{mb:.0f} MB here"
+def _solve_options(args: argparse.Namespace) -> SolveOptions:
+    options = SolveOptions(args.variant, args.horizon, args.discount, args.target_model, args.beta,
+                           args.goal_reward, args.time_limit, args.max_nodes, getattr(args, "max_memory", None),
+                           getattr(args, "solver", "auto"), getattr(args, "gap", None))
+    options.check()
+    return options
 
 
-def _limits(args: argparse.Namespace) -> SearchLimits:
-    """The budgets of a solve from the flags; the memory limit defaults to a
-    share of the machine's memory."""
-    for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit),
-                    ("--max-memory", args.max_memory)):
-        if v is not None and not (v > 0 and v != float("inf")):
-            raise OptionError(f"{flag} must be a positive finite number, got {v}")
-    gap = getattr(args, "gap", None)
-    if gap is not None and not 0.0 < gap < 1.0:
-        raise OptionError(f"--gap must lie strictly between 0 and 1, got {gap}")
-    memory = args.max_memory if args.max_memory is not None else default_memory_limit_mb()
-    return SearchLimits(args.max_nodes, args.time_limit, memory, gap)
+def _load(args: argparse.Namespace):
+    return load(args.domain, args.observer, args.goals, target_problem=args.target_problem,
+                observer_problem=args.observer_problem, prior=args.prior)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    budget = Budget(_limits(args))  # budgets count from the first second
-    check_options(args.horizon, args.discount, args.target_model, args.beta)
-    _allow_depth(args.horizon)
-    pomdp_command.check_options(args)
+    started = time.perf_counter()  # the budgets count from here
+    options = _solve_options(args)
+    pomdp = pomdp_command.PomdpOptions(args.export_pomdp, args.time_indexed, args.sarsop, args.pomdpsol,
+                                       args.sarsop_timeout, args.precision)
+    pomdp.check()
+    if pomdp.sarsop:
+        find_pomdpsol(pomdp.pomdpsol)  # fail before solving anything
+    if args.steps < 1:
+        raise OptionError(f"--steps must be at least 1, got {args.steps}")
+    inputs = _inputs(args)
     for path in args.tree:
-        if Path(path).suffix.lower() not in FORMATS:
-            raise OptionError(f"--tree {path}: unknown format {Path(path).suffix!r}; use one of {', '.join(FORMATS)}")
-    timings: dict[str, float] = {}
-    problem = _stage(timings, "parse", load_agr_problem, args.domain, args.observer, args.goals,
-                     target_problem=args.target_problem, observer_problem=args.observer_problem,
-                     prior_path=args.prior, goal_reward=args.goal_reward)
-    task = _stage(timings, "ground", ground, problem)
-    model = _stage(timings, "compile", compile_agr, problem, args.variant, args.horizon, args.discount,
-                   args.target_model, args.beta, task=task)
-    _print_warnings(model.warnings)
+        check_output_path(path, option="--tree", formats=FORMATS, inputs=inputs)
+    if args.export_pomdp is not None:
+        check_output_path(args.export_pomdp, option="--export-pomdp", formats=pomdp_command.WRITERS,
+                          inputs=inputs + args.tree)
+    t0 = time.perf_counter()
+    problem = _load(args)
+    parse_seconds = time.perf_counter() - t0
     shown = [False]
 
     def progress(p: Progress) -> None:
         shown[0] = True
         _progress(p)
 
-    result = _stage(timings, "search", solve_model, model, budget.limits, args.solver,
-                    None if args.json else progress, budget)
+    sol = application.solve(problem, options, progress=None if args.json else progress,
+                            warn=lambda w: _print_warnings([w]), started=started)
     if shown[0]:
         print(file=sys.stderr)
-    tree = result.plan
+    timings = {"parse": parse_seconds, **sol.timings}
+    model, task, tree = sol.model, sol.task, sol.plan
+    meta = PlanMeta(Path(args.domain).parent.name, options.variant, options.horizon, options.discount)
     for path in args.tree:
-        write_tree(tree, task.goal_names, path)
-    pomdp = (_stage(timings, "pomdp", pomdp_command.run, args, model, result.value if result.exact else None)
-             if pomdp_command.requested(args) else {})
+        write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
+    if pomdp.requested:
+        t0 = time.perf_counter()
+        pomdp_out = pomdp_command.run(pomdp, model, sol.value if sol.exact else None)
+        timings["pomdp"] = time.perf_counter() - t0
+    else:
+        pomdp_out = {}
     n_states, n_observations = model.explored()
     sizes = {"states": n_states, "actions": len(model.actions), "observations": n_observations,
              "goals": model.n_goals, "atoms": len(task.atoms), "target_operators": len(task.target_operators),
              "initial_hypotheses": len(model.initial_belief().entries)}
     kinds = model.counts()
+    params = options.target_parameters
     if args.json:
         out = {
-            "value": result.value, "lower": result.lower, "upper": result.upper, "exact": result.exact,
-            "variant": args.variant, "horizon": args.horizon, "discount": args.discount,
-            "target_model": args.target_model, "beta": args.beta if args.target_model == "boltzmann" else None,
-            "nodes": result.nodes, "seconds": sum(timings.values()), "solver": result.solver,
-            "gap": result.gap, "stage_seconds": timings, "stopped_by": result.stopped_by, "sizes": sizes,
+            "value": sol.value, "lower": sol.lower, "upper": sol.upper, "exact": sol.exact,
+            "variant": options.variant, "horizon": options.horizon, "discount": options.discount,
+            "target_model": options.target_model, "beta": params.get("beta"),
+            "nodes": sol.nodes, "seconds": sum(timings.values()), "solver": sol.solver, "gap": sol.gap,
+            "stage_seconds": timings, "stopped_by": sol.stopped_by, "sizes": sizes,
             "action_kinds": kinds, "first_action": tree.action, "warnings": list(model.warnings),
         }
-        out.update(pomdp)
-        print(json.dumps(out, indent=1, sort_keys=True))
+        out.update(pomdp_out)
+        print(dumps(out))
     else:
         print(f"agr-plan: {args.domain} + {args.observer}, goals {args.goals}")
         print(f"  model    {sizes['goals']} goals, {sizes['atoms']} atoms, {len(task.target_operators)} target "
               f"operators, {len(model.actions)} observer actions ({kinds['P']} A_P / {kinds['O']} A_O / "
               f"{kinds['D']} A_D), {len(task.sensors)} sensor groundings")
-        print(f"  variant  {args.variant}, horizon {args.horizon}, discount {args.discount}, "
-              f"target {args.target_model}" + (f" (beta {args.beta})" if args.target_model == "boltzmann" else ""))
+        shown_params = "".join(f" ({k} {v})" for k, v in params.items())
+        print(f"  variant  {options.variant}, horizon {options.horizon}, discount {options.discount}, "
+              f"target {options.target_model}{shown_params}")
         print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
-        print(f"  search   {result.solver}: {result.nodes} nodes expanded, {sizes['states']} hypothesis states, "
+        print(f"  search   {sol.solver}: {sol.nodes} nodes expanded, {sizes['states']} hypothesis states, "
               f"{sizes['observations']} observations seen")
-        if result.exact:
-            print(f"  value    {result.value:.4f} (exact)")
+        if sol.exact:
+            print(f"  value    {sol.value:.4f} (exact)")
         else:
-            why = "reached the requested gap" if result.stopped_by == "gap" else f"stopped by {result.stopped_by}"
-            print(f"  value    in [{result.lower:.4f}, {result.upper:.4f}] (gap {100 * result.gap:.2f} %) -- {why}; "
+            why = "within the requested gap" if sol.stopped_by == "gap" else f"stopped by {sol.stopped_by}"
+            print(f"  value    in [{sol.lower:.4f}, {sol.upper:.4f}] (gap {100 * sol.gap:.2f} %) -- {why}; "
                   "the plan below earns at least the lower bound")
-        for line in pomdp_command.render_text(pomdp):
+        for line in pomdp_command.render_text(pomdp_out):
             print(line)
         print(f"  plan (first {args.steps} steps):")
         text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
         print("\n".join("    " + line for line in text.splitlines()))
-    return EXIT_OK if result.exact or result.stopped_by == "gap" else EXIT_BUDGET
+    return EXIT_OK if sol.exact or sol.stopped_by == "gap" else EXIT_BUDGET
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.domain_kind == "corridor":
-        if args.size < 0:
-            raise OptionError(f"--size must be >= 0, got {args.size}")
+        check_corridor_size(args.size)
+        check_output_dir(out, option="--out")
         files = corridor_files(args.size)
     else:
-        from agr_plan.generators.map import map_files
+        from agr_plan.generators.map import check_map_options, map_files
+        check_map_options(args.width, args.height, args.stations)
+        check_output_dir(out, option="--out")
         files = map_files(args.width, args.height, args.stations, args.seed)
     make_dir(out, "--out")
     for name, text in sorted(files.items()):
@@ -279,25 +334,21 @@ def _variants(text: str) -> tuple[str, ...]:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    check_options(args.horizon, args.discount, args.target_model, args.beta)
-    _allow_depth(args.horizon)
-    if args.episodes < 2:
-        raise OptionError(f"--episodes must be at least 2, got {args.episodes}")
-    if args.workers is not None and args.workers < 1:
-        raise OptionError(f"--workers must be positive, got {args.workers}")
+    options = _solve_options(args)
+    config = EvalConfig(_variants(args.variants), options.horizon, options.discount, options.target_model,
+                        options.beta, args.episodes, args.seed, args.workers, options.max_nodes,
+                        options.time_limit, args.policy, args.pomdpsol, args.sarsop_timeout,
+                        goal_reward=options.goal_reward)
+    config.check()
+    check_output_dir(args.out, option="--out", files=RETURNS_FILES, inputs=_inputs(args))
     if args.policy == "sarsop":
         find_pomdpsol(args.pomdpsol)  # fail before solving anything
-    problem = load_agr_problem(args.domain, args.observer, args.goals, target_problem=args.target_problem,
-                               observer_problem=args.observer_problem, prior_path=args.prior,
-                               goal_reward=args.goal_reward)
-    config = EvalConfig(_variants(args.variants), args.horizon, args.discount, args.target_model, args.beta,
-                        args.episodes, args.seed, args.workers, args.max_nodes, args.time_limit,
-                        args.policy, args.pomdpsol, args.sarsop_timeout)
-    result = evaluate(problem, ground(problem), config, progress=lambda v: progress_bar(f"{v:5s}"))
+    problem = _load(args)
+    result = evaluate(problem, None, config, progress=lambda v: progress_bar(f"{v:5s}"))
     _print_warnings(result.warnings)
     paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:
-        print(json.dumps([dataclasses.asdict(r) for r in result.rows], indent=1))
+        print(dumps([dataclasses.asdict(r) for r in result.rows]))
     else:
         print(returns_markdown(list(result.rows)), end="")
         print("wrote " + ", ".join(str(p) for p in paths))
@@ -305,7 +356,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from agr_plan.evaluate.reproduce import reproduce
+    from agr_plan.evaluate.reproduce import REPRODUCE_FILES, check_reproduce_options, reproduce
+    check_reproduce_options(args.episodes, args.workers)
+    check_output_dir(args.out, option="--out", files=REPRODUCE_FILES)
     path = reproduce(Path(args.out), args.episodes, args.seed, args.workers,
                      progress=lambda v: progress_bar(v))
     print(f"wrote {path}")
@@ -399,7 +452,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "reproduce": cmd_reproduce, "recognize": recognize_command.run}
         return commands[args.command](args)
     except AgrError as e:
-        _say(err, f"agr-plan: error: {e}")
+        _say(err, f"agr-plan: error: {error_text(e)}")
         return e.exit_code
     except Terminated:
         _say(err, "agr-plan: terminated")

@@ -218,7 +218,7 @@ def grid_files(width: int, height: int, walls: frozenset = frozenset(), start=(0
 
 
 class CorridorSpec:
-    """The corridor of the paper written out by hand (DESIGN §2-4), with no
+    """The corridor of the paper written out by hand (docs/design.md §2–§4), with no
     use of the code under test: a hypothesis is ``(g, pos, door_open)`` with
     ``g`` and ``pos`` integers in -n..n (``pos`` None once the target has
     passed) and ``door_open`` whether the goal door is open (other doors
@@ -345,3 +345,17 @@ class CorridorSpec:
             return best
 
         return v(0, self.initial_belief())
+
+
+# --------------------------------------------------------------------------- plans
+
+
+def solve_plan(problem, variant: str = "agr", horizon: int = 30, max_nodes: int | None = None):
+    """(model, search result, plan root) of ``problem`` solved by the AND-OR
+    search (with a node budget when ``max_nodes`` is given)."""
+    from agr_plan.contingent.plantree import build_plan_tree
+    from agr_plan.contingent.search import AndOrSearch, SearchLimits
+    model = compile_agr(problem, variant, horizon)
+    search = AndOrSearch(model, SearchLimits(max_nodes=max_nodes))
+    result = search.solve()
+    return model, result, build_plan_tree(search)

@@ -50,7 +50,7 @@ def run_until_progress_then(sig: int) -> tuple[int, str]:
 def test_a_signal_mid_search_ends_with_one_line_of_its_own(sig, code, word):
     rc, err = run_until_progress_then(sig)
     assert rc == code, err
-    assert "searching:" in err and "Traceback" not in err
+    assert "searching (" in err and "Traceback" not in err
     # the progress line ('\r  searching: ...') is ended before the message
     assert err.endswith(f"MB\nagr-plan: {word}\n"), repr(err[-200:])
 

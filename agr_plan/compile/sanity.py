@@ -12,7 +12,7 @@ does not hold) and costs no more than grounding:
   2001), makes the goal false in every reachable state.  When the observer
   writes no atom of the target's planning state (the usual case: it only
   provides fluents such as a door's ``(open ?p)``), the target's exact
-  h*(s₀, g) is also used: the target model (DESIGN §3) explores the target's
+  h*(s₀, g) is also used: the target model (docs/design.md §3) explores the target's
   whole reachable space from its start anyway, and h* = ∞ there means no
   state the joint system can reach satisfies the goal -- contradictory
   atoms such as ``(at p1), (at p2)`` are caught this way.
@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 
-from agr_plan.compile.model import PENALTY, AgrModel
+from agr_plan.compile.model import AgrModel
 from agr_plan.errors import DegenerateModelError, Location, OptionError
 from agr_plan.pddl import ast
 from agr_plan.pddl.parser import MAX_NUMBER
@@ -101,12 +101,13 @@ def check_model(problem: AgrProblem, task: GroundTask, model: AgrModel) -> tuple
             warnings.append(f"{where}: the observer's :goal earns nothing: add (= (observer-goal-reward) R) "
                             "to the observer's :init")
 
-    if model.variant in ("lb-a", "lb-t"):
+    spec = model.variant_spec
+    if spec.bound == "lower" and any(a.penalty for a in model.actions):
         top = max((sum(abs(r.amount) for r in op.rewards) for op in task.observer_operators), default=0.0)
         top += abs(problem.goal_reward) + abs(problem.observer_goal_reward)
-        if top >= PENALTY:
+        if top >= spec.penalty:
             warnings.append(f"variant {model.variant}: rewards of up to {top:g} per step reach its penalty "
-                            f"{PENALTY:g}, which no longer dominates them (the bound may not hold)")
+                            f"{spec.penalty:g}, which no longer dominates them (the bound may not hold)")
     return tuple(warnings)
 
 

@@ -1,4 +1,4 @@
-"""Bounds on the value of a belief (DESIGN §5).
+"""Bounds on the value of a belief (docs/design.md §5).
 
 * Upper bound: the value under full observability, averaged over the belief,
   ``UB(t, b) = Σ_h b(h) V*_FO(t, h)`` -- the observer who knows the hidden

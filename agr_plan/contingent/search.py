@@ -1,4 +1,4 @@
-"""Exact AND-OR search over beliefs: depth-first branch and bound (DESIGN §5).
+"""Exact AND-OR search over beliefs: depth-first branch and bound (docs/design.md §5).
 
 OR node = (t, belief): choose an observer action.  AND node = (belief,
 action): one branch per observation class.  The value is the expected

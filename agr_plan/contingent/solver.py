@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Callable, Iterator
@@ -66,6 +67,7 @@ class SolveResult:
     plan: PlanNode
     stats: SearchStats | AnytimeStats
     search: AndOrSearch | AnytimeSearch = dataclasses.field(repr=False)
+    plan_seconds: float = 0.0  # of ``seconds``: extracting the plan
 
     @property
     def gap(self) -> float:
@@ -73,9 +75,9 @@ class SolveResult:
 
 
 @contextmanager
-def recursion_depth(horizon: int) -> Iterator[None]:
-    """The searches recurse a few frames per step: raise the interpreter's
-    limit for the solve and restore it afterwards."""
+def recursion_headroom(horizon: int) -> Iterator[None]:
+    """Raise the recursion limit for a search of ``horizon`` steps (the
+    searches and their bounds recurse a few frames per step) and restore it."""
     old = sys.getrecursionlimit()
     sys.setrecursionlimit(max(old, 8 * horizon + 1000))
     try:
@@ -100,7 +102,7 @@ def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: 
     if budget is None:
         budget = Budget(limits)
     limits = budget.limits
-    with recursion_depth(model.horizon):
+    with recursion_headroom(model.horizon):
         if solver == "exact" or (solver == "auto" and _deterministic_target(model)):
             return _exact(model, budget, progress)
         if solver == "anytime":
@@ -148,16 +150,18 @@ def _exact(model: AgrModel, budget: Budget, progress, extract: bool = True) -> S
 def _finish_exact(model: AgrModel, search: AndOrSearch, budget: Budget, r=None) -> SolveResult:
     if r is None:
         r = search.last_result
+    t0 = time.perf_counter()
     plan = build_plan_tree(search)
     return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
-                       r.stats.expanded, budget.elapsed(), plan, r.stats, search)
+                       r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 
 
 def _anytime(model: AgrModel, budget: Budget, progress) -> SolveResult:
     search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget))
     r = search.solve()
+    t0 = time.perf_counter()
     plan = build_plan_tree(search)
     stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None
     return SolveResult(r.value, r.lower, r.upper, r.exact, "anytime", stopped,
-                       r.stats.expanded, budget.elapsed(), plan, r.stats, search)
+                       r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 

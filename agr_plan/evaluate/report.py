@@ -5,14 +5,18 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from agr_plan.evaluate.simulate import Episode
+from agr_plan.jsonout import dumps
 from agr_plan.outfiles import write_text
+
+#: the files an evaluation writes into its output folder
+RETURNS_FILES = ("returns.md", "returns.csv", "returns.json", "entropy.csv", "entropy_transitions.csv",
+                 "entropy.png")
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,10 +72,8 @@ def write_returns(rows: list[ReturnsRow], out: Path) -> None:
     fields = ["variant", "episodes", "mean", "std", "min", "max", "exact"]
     write_text(out / "returns.csv", _csv([fields] + [[r.variant, r.episodes] + [f"{getattr(r, k):.6f}" for k in fields[2:]]
                                                      for r in rows]))
-    # strict JSON: a value that is not a number (no SARSOP value) is null, never NaN
-    write_text(out / "returns.json", json.dumps([{k: (v if not isinstance(v, float) or math.isfinite(v) else None)
-                                                   for k, v in asdict(r).items()} for r in rows],
-                                                 indent=1, allow_nan=False) + "\n")
+    # strict JSON: a value that is not a number (no SARSOP value) is null, with the reason beside it
+    write_text(out / "returns.json", dumps([asdict(r) for r in rows]) + "\n")
     write_text(out / "returns.md", returns_markdown(rows))
 
 

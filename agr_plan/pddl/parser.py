@@ -1,6 +1,6 @@
 """Interpret S-expressions as PDDL domains and problems.
 
-Supported (DESIGN §1): ``:strips :typing :negative-preconditions :equality
+Supported (docs/design.md §1): ``:strips :typing :negative-preconditions :equality
 :conditional-effects :quantified-preconditions :action-costs`` (and what they
 imply: ``:adl`` parts ``:disjunctive-preconditions``, ``:existential-`` and
 ``:universal-preconditions``), ``(either t1 t2 ...)`` types, numeric effects
@@ -28,6 +28,7 @@ from agr_plan.pddl.ast import (
     either_type, is_subtype, type_members,
 )
 from agr_plan.pddl.sexpr import Node, SList, Symbol, read_sexprs
+from agr_plan.pddl.source import read_source
 
 SUPPORTED_REQUIREMENTS = frozenset({
     ":strips", ":typing", ":negative-preconditions", ":equality",
@@ -603,12 +604,8 @@ def parse_pddl_file(path: str | Path, domain: Domain | None = None) -> tuple[lis
     """Read every ``(define ...)`` in a file: domains first, then problems
     (a problem is checked against a domain of the same file if there is one,
     else against ``domain``, the one of a separate domain file)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig", errors="replace")
-    except OSError as e:
-        raise PddlSyntaxError(f"cannot read file: {e.strerror}", Location(str(path))) from None
-    return parse_pddl_text(text, str(path), domain)
+    src = read_source(path)
+    return parse_pddl_text(src.text, src.name, domain)
 
 
 def parse_pddl_text(text: str, filename: str,
