@@ -277,7 +277,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             "target_model": options.target_model, "beta": params.get("beta"),
             "nodes": sol.nodes, "seconds": sum(timings.values()), "solver": sol.solver, "gap": sol.gap,
             "stage_seconds": timings, "stopped_by": sol.stopped_by, "sizes": sizes,
-            "action_kinds": kinds, "first_action": tree.action, "warnings": list(model.warnings),
+            "action_kinds": kinds, "first_action": tree.first_action(model), "warnings": list(model.warnings),
         }
         out.update(pomdp_out)
         print(dumps(out))
@@ -298,6 +298,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
             why = "within the requested gap" if sol.stopped_by == "gap" else f"stopped by {sol.stopped_by}"
             print(f"  value    in [{sol.lower:.4f}, {sol.upper:.4f}] (gap {100 * sol.gap:.2f} %) -- {why}; "
                   "the plan below earns at least the lower bound")
+        if tree.action is None and tree.status == "frontier":
+            print(f"  first    {tree.first_action(model)} (the alpha-vector policy; no node was expanded)")
         for line in pomdp_command.render_text(pomdp_out):
             print(line)
         print(f"  plan (first {args.steps} steps):")

@@ -266,6 +266,21 @@ class AgrModel:
         op = action.operator
         return sum(p * op.reward(s) for _, s, p in belief.entries) + action.penalty
 
+    @property
+    def constant_rewards(self) -> tuple[float | None, ...]:
+        """Per action: its reward (with the variant's penalty) when it does
+        not depend on the state, else None."""
+        return self._constant_reward
+
+    def may_change(self, atoms: int) -> set[int]:
+        """Indices of the actions that can change a state whose true atoms
+        lie within ``atoms``; every other action is inert there."""
+        maybe = set(self._trigger_always)
+        get = self._trigger_by_atom.get
+        for b in bits(atoms):
+            maybe.update(get(b, ()))
+        return maybe
+
     def split_actions(self, belief: "Belief") -> tuple[tuple[ObserverAction, ...], tuple[ObserverAction, ...]]:
         """(active, inert) applicable actions: an action is *inert* in a
         belief when it changes no hypothesis' state."""
@@ -273,9 +288,7 @@ class AgrModel:
         union = 0
         for _, s, _ in belief.entries:
             union |= s
-        maybe = set(self._trigger_always)
-        for b in bits(union):
-            maybe.update(self._trigger_by_atom.get(b, ()))
+        maybe = self.may_change(union)
         active: list[ObserverAction] = []
         inert: list[ObserverAction] = []
         entries = belief.entries

@@ -19,9 +19,10 @@ A target whose goal is unreachable waits.
 from __future__ import annotations
 
 import heapq
-from collections import defaultdict
 from dataclasses import dataclass
 from typing import Mapping
+
+import numpy as np
 
 from agr_plan.compile.target_models import INF, TARGET_MODELS
 from agr_plan.errors import CompileError
@@ -90,7 +91,11 @@ class TargetModel:
         self.observer_writes_state = bool(observer_written & self.mask)
         self._generator = SuccessorGenerator([r.pre for r in self.relaxed])
         self._succ: dict[int, tuple[tuple[int, int], ...]] = {}  # x -> ((op index, x'), ...)
-        self._h: dict[int, tuple[float, ...]] = {}
+        #: h*(x, g) = self._h[self._index[x], g] over the explored states
+        self._index: dict[int, int] = {}
+        self._h = np.zeros((0, len(self.goals)))
+        self._edges = (np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0, np.int64))
+        self._holds = np.zeros((0, len(self.goals)), dtype=bool)
         self._policy: dict[tuple[int, int], tuple[tuple[float, int], ...]] = {}
 
     # -- the explored space ------------------------------------------------
@@ -114,33 +119,61 @@ class TargetModel:
         self._compute_h()
 
     def _compute_h(self) -> None:
-        preds: dict[int, list[tuple[int, float]]] = defaultdict(list)
+        """Backward Dijkstra per goal over the explored space, into a
+        (states x goals) matrix; also the goal-holds matrix and the edge
+        arrays that :meth:`chosen_operators` reads."""
+        states = list(self._succ)
+        index = {x: k for k, x in enumerate(states)}
+        src, ops, dst = [], [], []
         for x, succ in self._succ.items():
+            kx = index[x]
             for i, y in succ:
-                preds[y].append((x, self.relaxed[i].op.cost))
-        columns = []
-        for g in self.goals:
-            dist: dict[int, float] = {}
-            heap = [(0.0, x) for x in self._succ if g.holds(x)]
+                src.append(kx)
+                ops.append(i)
+                dst.append(index[y])
+        preds: list[list[tuple[int, float]]] = [[] for _ in states]
+        cost = [r.op.cost for r in self.relaxed]
+        for kx, i, ky in zip(src, ops, dst):
+            preds[ky].append((kx, cost[i]))
+        n, m = len(states), len(self.goals)
+        h = np.full((n, m), INF)
+        holds = np.zeros((n, m), dtype=bool)
+        for g, goal in enumerate(self.goals):
+            col = holds[:, g]
+            for k, x in enumerate(states):
+                if goal.holds(x):
+                    col[k] = True
+            dist = h[:, g]
+            done = np.zeros(n, dtype=bool)
+            heap = [(0.0, k) for k in np.flatnonzero(col).tolist()]
             heapq.heapify(heap)
             while heap:
-                d, x = heapq.heappop(heap)
-                if x in dist:
+                d, k = heapq.heappop(heap)
+                if done[k]:
                     continue
-                dist[x] = d
-                for p, c in preds.get(x, ()):
-                    if p not in dist:
+                done[k] = True
+                dist[k] = d
+                for p, c in preds[k]:
+                    if not done[p]:
                         heapq.heappush(heap, (d + c, p))
-            columns.append(dist)
-        self._h = {x: tuple(col.get(x, INF) for col in columns) for x in self._succ}
+        self._index = index
+        self._h = h
+        self._holds = holds
+        self._edges = (np.asarray(src, dtype=np.int64), np.asarray(ops, dtype=np.int64),
+                       np.asarray(dst, dtype=np.int64))
         self._policy.clear()
+
+    def _row(self, x: int) -> int:
+        k = self._index.get(x)
+        if k is None:
+            self._explore([x])
+            k = self._index[x]
+        return k
 
     def h(self, state: int, g: int) -> float:
         """h*(state, g): the target's optimal cost-to-go (inf if unreachable)."""
-        x = state & self.mask
-        if x not in self._h:
-            self._explore([x])
-        return self._h[x][g]
+        k = self._row(state & self.mask)  # may explore (and replace the matrix) first
+        return float(self._h[k, g])
 
     @property
     def explored_states(self) -> int:
@@ -155,12 +188,13 @@ class TargetModel:
         cached = self._policy.get(key)
         if cached is not None:
             return cached
-        if x not in self._h:
-            self._explore([x])
-        hx = self._h[x][g]
+        k = self._row(x)  # may explore (and replace the matrix) first
+        hcol = self._h[:, g]
+        hx = float(hcol[k])
         out: tuple[tuple[float, int], ...] = ()
         if not self.goals[g].holds(x) and hx < INF:
-            q = [(i, self.relaxed[i].op.cost + self._h[y][g]) for i, y in self._succ[x]]
+            index = self._index
+            q = [(i, self.relaxed[i].op.cost + float(hcol[index[y]])) for i, y in self._succ[x]]
             out = self.spec.distribution(q, hx, self.parameters)
         self._policy[key] = out
         return out
@@ -181,9 +215,6 @@ class TargetModel:
     def chosen_operators(self, g: int) -> set[int]:
         """Indices of target operators that can lead to goal g from some
         explored state (finite c(a) + h*(s_a, g))."""
-        out = set()
-        for x, succ in self._succ.items():
-            for i, y in succ:
-                if self._h[y][g] < INF and not self.goals[g].holds(x):
-                    out.add(i)
-        return out
+        src, ops, dst = self._edges
+        useful = (self._h[dst, g] < INF) & ~self._holds[src, g]
+        return set(np.unique(ops[useful]).tolist())

@@ -34,7 +34,7 @@ horizon with one family ``Γ_t`` per step.
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -83,7 +83,7 @@ class AlphaVector:
 class PointBasedLowerBound:
     """``Γ_t`` for t = 0 .. H-1 with lazy, vectorised per-hypothesis values."""
 
-    def __init__(self, sparse: SparseModel) -> None:
+    def __init__(self, sparse: SparseModel, expired: Callable[[], bool] | None = None) -> None:
         self.sparse = sparse
         model = sparse.model
         self.model = model
@@ -95,7 +95,7 @@ class PointBasedLowerBound:
         self._ok: list[np.ndarray] = [np.zeros(64, dtype=bool) for _ in range(self.horizon)]
         self.own_task = OwnTaskPolicy(sparse)
         self.base = self._add_policy(self.own_task)
-        self._add_policy(GreedyPolicy(sparse, self.own_task))
+        self._add_policy(GreedyPolicy(sparse, self.own_task, expired))
 
     # -- bookkeeping -------------------------------------------------------
     def count(self, t: int) -> int:
@@ -347,13 +347,16 @@ class GreedyPolicy:
 
     name = "open-loop greedy"
 
-    def __init__(self, sparse: SparseModel, fallback: OwnStatePolicy) -> None:
+    def __init__(self, sparse: SparseModel, fallback: OwnStatePolicy,
+                 expired: Callable[[], bool] | None = None) -> None:
         self.fallback = fallback
         self._table: dict[tuple[int, int], ObserverAction] = {}
         model = sparse.model
         ids, probs = sparse.vector(model.initial_belief())
         frontier = {sparse.own(ids): (ids, probs, 1.0)}
         for t in range(model.horizon):
+            if expired is not None and expired():
+                break  # later steps follow the fallback: still a policy
             nxt: dict[int, dict[int, float]] = {}
             for own in sorted(frontier):
                 ids, probs, mass = frontier[own]

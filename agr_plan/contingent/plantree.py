@@ -76,6 +76,13 @@ class PlanNode:
         from agr_plan.contingent.graph import plan_to_networkx
         return plan_to_networkx(self, goal_names)
 
+    def first_action(self, model: AgrModel) -> str | None:
+        """The action taken here: the node's own, or at a frontier node the
+        one the frontier policy takes (needs the root's ``frontier``)."""
+        if self.action is not None or self.status == "horizon" or self.frontier is None or self.belief is None:
+            return self.action
+        return model.actions[self.frontier.action(self.time, self.belief)].name
+
     def child_for(self, observation: Observation) -> "PlanNode":
         for e in self.children:
             if e.observation == observation:

@@ -91,7 +91,7 @@ class AndOrSearch:
         self.limits = self.budget.limits
         self.progress = progress
         self.ub = FullyObservableBound(model, fallback=CrudeBound(model).value, expired=self.budget.soft_spent)
-        self.frontier = VectorPolicy(PointBasedLowerBound(SparseModel(model)))
+        self.frontier = VectorPolicy(PointBasedLowerBound(SparseModel(model), self.budget.soft_spent))
         self.memo: dict[tuple[int, Belief], _Entry] = {}
         self._candidates: dict[Belief, tuple[ObserverAction, ...]] = {}
         self._outcomes: dict[tuple[Belief, int], tuple[Outcome, ...]] = {}

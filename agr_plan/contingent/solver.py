@@ -121,7 +121,7 @@ def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: 
             budget.nodes = trial.nodes
             return _finish_exact(model, result.search, budget)
         budget.nodes = 0
-        return _anytime(model, budget, progress)
+        return _anytime(model, budget, progress, lower=result.search.frontier.lower)
 
 
 def _report(progress, solver: str, budget: Budget) -> Callable:
@@ -156,8 +156,9 @@ def _finish_exact(model: AgrModel, search: AndOrSearch, budget: Budget, r=None) 
                        r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 
 
-def _anytime(model: AgrModel, budget: Budget, progress) -> SolveResult:
-    search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget))
+def _anytime(model: AgrModel, budget: Budget, progress, lower=None) -> SolveResult:
+    search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget),
+                           lower=lower)
     r = search.solve()
     t0 = time.perf_counter()
     plan = build_plan_tree(search)

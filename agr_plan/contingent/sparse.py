@@ -230,20 +230,33 @@ class SparseModel:
         ub = m.variant == "ub"
         best_inert: dict[int, tuple[float, ObserverAction]] = {}
         active = []
+        hyps = self.hypotheses
+        union = 0
+        for i in ids.tolist():
+            union |= hyps[i][1]
+        maybe = m.may_change(union)
+        constant = m.constant_rewards
         for a in self.applicable(self.own(ids)):
-            ch, imm = self._flags(a, ids)
-            if ch.any():
-                active.append(a)
-                continue
+            if a.index in maybe:
+                ch, imm = self._flags(a, ids)
+                if ch.any():
+                    active.append(a)
+                    continue
             key = 0 if ub else a.operator.observes
-            r = float(imm @ probs)
+            c = constant[a.index]
+            r = c if c is not None else float(self._flags(a, ids)[1] @ probs)
             old = best_inert.get(key)
             if old is None or r > old[0]:
                 best_inert[key] = (r, a)
         return tuple(sorted(active + [a for _, a in best_inert.values()], key=lambda a: a.index))
 
+    def immediate(self, action: ObserverAction, ids: np.ndarray) -> np.ndarray:
+        """The immediate reward ``r(h, a)`` per hypothesis."""
+        return self._flags(action, ids)[1]
+
     def expected_reward(self, action: ObserverAction, ids: np.ndarray, probs: np.ndarray) -> float:
-        return float(self._flags(action, ids)[1] @ probs)
+        c = self.model.constant_rewards[action.index]
+        return c if c is not None else float(self._flags(action, ids)[1] @ probs)
 
     def outcomes(self, ids: np.ndarray, probs: np.ndarray, action: ObserverAction) -> list[Outcome]:
         """The AND branches of (belief, action), in the order of their

@@ -145,15 +145,18 @@ class AnytimeSearch:
     or a budget is spent)."""
 
     def __init__(self, model: AgrModel, budget: Budget, gap: float | None = None,
-                 progress: Callable[[AnytimeStats], None] | None = None) -> None:
+                 progress: Callable[[AnytimeStats], None] | None = None,
+                 lower: PointBasedLowerBound | None = None) -> None:
         self.model = model
         self.budget = budget
         self.gap = gap
         self.progress = progress
         self.horizon = model.horizon
         self.gamma = model.discount
-        self.sparse = SparseModel(model)
-        self.lower = PointBasedLowerBound(self.sparse)
+        if lower is None:
+            lower = PointBasedLowerBound(SparseModel(model), budget.soft_spent)
+        self.sparse = lower.sparse
+        self.lower = lower
         self.upper = SawtoothUpperBound(self.sparse, budget)
         self.memo: dict[tuple[int, bytes], Node] = {}
         self.refine_corners = False
@@ -501,7 +504,7 @@ class AnytimeSearch:
         if n.t >= self.horizon:
             return PlanStep(n.t, belief, None, 0.0, 0.0, "horizon")
         self.refresh(n)
-        if (n.actions is None and not expand) or self.budget.overrun():
+        if n is not self.root and ((n.actions is None and not expand) or self.budget.overrun()):
             return PlanStep(n.t, belief, None, n.lb, n.ub, "frontier")
         action = self.lower.action_of(n.t, n.lb_row, n.own)
         b = self._branch_for(n, action)

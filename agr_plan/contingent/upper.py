@@ -109,18 +109,34 @@ class FullyObservableCorners:
     """``V_FO(t, h)`` over numbered hypotheses, vectorised: the exact
     finite-horizon value of the observer who knows the hypothesis (the
     target's moves included), by backward induction over the layers of
-    hypotheses reachable from the requested ones.  When the budget's soft
+    hypotheses reachable from the requested ones.
+
+    In a known state, the actions that change nothing share one
+    continuation ``C`` (same target move, same bonuses), so only the actions
+    that change the state and one inert representative are expanded:
+    ``Q_FO(h, a) = r(h, a) + C(h)`` for the rest.  When the budget's soft
     deadline has passed, hypotheses not yet valued get the crude bound
     instead (a Bellman backup of valid upper bounds stays valid)."""
 
     def __init__(self, sparse: SparseModel, budget: Budget) -> None:
         self.sparse = sparse
-        self.model = sparse.model
+        self.model = self.sparse.model
         self.budget = budget
         self.crude = CrudeBound(self.model)
         self.gamma = self.model.discount
-        self._v = [np.full(16, np.nan) for _ in range(self.model.horizon + 1)]
-        self._v[self.model.horizon] = np.zeros(16)
+        H = self.model.horizon
+        self._v = [np.full(16, np.nan) for _ in range(H + 1)]
+        self._v[H] = np.zeros(16)
+        self._cont = [np.zeros(16) for _ in range(H)]
+        self._crude_at: list[set[int]] = [set() for _ in range(H)]  # local ids valued by the crude bound
+        self._active: list[dict[int, dict[int, float]]] = [{} for _ in range(H)]
+        self._plans: dict[int, tuple[tuple[ObserverAction, ...], ObserverAction | None]] = {}
+        self._best_reward: dict[tuple[int, int], float] = {}
+        support = 0
+        for a in self.model.actions:
+            for r in a.operator.rewards:
+                support |= r.condition.support
+        self._reward_support = support
 
     def _array(self, t: int) -> np.ndarray:
         v = self._v[t]
@@ -134,6 +150,18 @@ class FullyObservableCorners:
             self._v[t] = v = new
         return v
 
+    def _cont_array(self, t: int) -> np.ndarray:
+        c = self._cont[t]
+        n = self.sparse.local_size(t)
+        if n > len(c):
+            cap = len(c)
+            while cap < n:
+                cap *= 2
+            new = np.zeros(cap)
+            new[:len(c)] = c
+            self._cont[t] = c = new
+        return c
+
     def values(self, t: int, loc: np.ndarray) -> np.ndarray:
         """``V_FO`` at step ``t``'s local ids (computed on demand)."""
         v = self._array(t)
@@ -143,14 +171,49 @@ class FullyObservableCorners:
             out = self._v[t][loc]
         return out
 
-    def _groups(self, gids: np.ndarray) -> list[tuple[tuple, np.ndarray]]:
-        """Hypotheses grouped by own state: (applicable actions, positions)."""
+    def _plan(self, gid: int) -> tuple[tuple[ObserverAction, ...], ObserverAction | None]:
+        """(actions that change hypothesis ``gid``'s state, an applicable
+        action that does not, or None)."""
+        p = self._plans.get(gid)
+        if p is None:
+            sp = self.sparse
+            s = sp.hypotheses[gid][1]
+            maybe = self.model.may_change(s)
+            active, inert = [], None
+            for a in sp.applicable(s & sp.own_mask):
+                if a.index in maybe and a.operator.apply(s) != s:
+                    active.append(a)
+                elif inert is None:
+                    inert = a
+            p = self._plans[gid] = (tuple(active), inert)
+        return p
+
+    def _max_reward(self, gid: int) -> float:
+        """The best immediate reward of any applicable action (an upper
+        bound on the best inert one), cached on the atoms rewards read."""
         sp = self.sparse
-        own_of = sp.own_ids(gids)
-        owns = np.unique(own_of)
-        if len(owns) == 1:
-            return [(sp.applicable(sp.owns[int(owns[0])]), np.arange(len(gids)))]
-        return [(sp.applicable(sp.owns[k]), np.flatnonzero(own_of == k)) for k in owns.tolist()]
+        s = sp.hypotheses[gid][1]
+        key = (s & sp.own_mask, s & self._reward_support)
+        r = self._best_reward.get(key)
+        if r is None:
+            m = self.model
+            r = self._best_reward[key] = max((m.reward_of(s, a) for a in sp.applicable(s & sp.own_mask)),
+                                             default=-math.inf)
+        return r
+
+    def _by_action(self, gids: np.ndarray) -> dict[int, tuple[ObserverAction, list[int]]]:
+        """Positions of ``gids`` per action to expand (active ones and the
+        inert representative)."""
+        groups: dict[int, tuple[ObserverAction, list[int]]] = {}
+        for k, g in enumerate(gids.tolist()):
+            active, inert = self._plan(g)
+            for a in active + ((inert,) if inert is not None else ()):
+                entry = groups.get(a.index)
+                if entry is None:
+                    groups[a.index] = (a, [k])
+                else:
+                    entry[1].append(k)
+        return groups
 
     def _compute(self, t: int, loc: np.ndarray) -> None:
         sp = self.sparse
@@ -158,19 +221,25 @@ class FullyObservableCorners:
         layers = [loc]
         k = t
         cut = None  # first layer valued by the crude bound
-        while k + 1 < H and len(layers[-1]):
+        while len(layers[-1]):
             if self.budget.soft_spent():
                 cut = len(layers) - 1
                 break
+            if k + 1 >= H:
+                break
             gids = sp.global_ids(k, layers[-1])
             succ = []
-            for actions, ks in self._groups(gids):
+            for a, ks in self._by_action(gids).values():
+                if self.budget.soft_spent():
+                    cut = len(layers) - 1
+                    break
                 sel = gids[ks]
-                for a in actions:
-                    start, length, s2, *_ = sp.rows(a, sel)
-                    st, ln = start[sel], length[sel]
-                    gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
-                    succ.append(s2[gather])
+                start, length, s2, *_ = sp.rows(a, sel)
+                st, ln = start[sel], length[sel]
+                gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
+                succ.append(s2[gather])
+            if cut is not None:
+                break
             nxt = sp.local(k + 1, np.unique(np.concatenate(succ))) if succ else np.empty(0, np.int64)
             v1 = self._array(k + 1)
             layers.append(nxt[np.isnan(v1[nxt])])
@@ -179,10 +248,12 @@ class FullyObservableCorners:
             for j in range(cut, len(layers)):
                 kk = t + j
                 v = self._array(kk)
-                for i in layers[j].tolist():
+                gids = sp.global_ids(kk, layers[j])
+                for i, g in zip(layers[j].tolist(), gids.tolist()):
                     if v[i] != v[i]:
-                        g, s = sp.hypotheses[sp.global_id(kk, i)]
-                        v[i] = self.crude.value(kk, g, s)
+                        goal, s = sp.hypotheses[g]
+                        v[i] = self.crude.value(kk, goal, s)
+                        self._crude_at[kk].add(i)
             layers = layers[:cut]
         for j in range(len(layers) - 1, -1, -1):
             kk = t + j
@@ -191,15 +262,28 @@ class FullyObservableCorners:
                 continue
             gids = sp.global_ids(kk, lay)
             best = np.full(len(lay), -math.inf)
-            for actions, ks in self._groups(gids):
-                sel = gids[ks]
-                for a in actions:
-                    q = self._q(kk, a, sel)
-                    best[ks] = np.maximum(best[ks], q)
+            cont = np.zeros(len(lay))
+            active = self._active[kk]
+            m = self.model
+            for a, ks in self._by_action(gids).values():
+                ks = np.asarray(ks, dtype=np.int64)
+                q = self._q(kk, a, gids[ks])
+                best[ks] = np.maximum(best[ks], q)
+                for pos, g, qv in zip(ks.tolist(), gids[ks].tolist(), q.tolist()):
+                    acts, inert = self._plan(g)
+                    if inert is not None and a.index == inert.index:
+                        cont[pos] = qv - m.reward_of(sp.hypotheses[g][1], a)
+                    else:
+                        active.setdefault(int(lay[pos]), {})[a.index] = qv
+            for pos, g in enumerate(gids.tolist()):
+                if self._plan(g)[1] is not None:
+                    best[pos] = max(best[pos], self._max_reward(g) + cont[pos])
+            self._cont_array(kk)[lay] = cont
             self._array(kk)[lay] = best
 
     def _q(self, t: int, action: ObserverAction, gids: np.ndarray) -> np.ndarray:
-        """``Q_FO(t, h, a)`` per hypothesis (global ids); step t+1 valued."""
+        """``Q_FO(t, h, a)`` per hypothesis (global ids) by its transition
+        rows; step t+1 valued."""
         sp = self.sparse
         start, length, s2, prob, rew, _ = sp.rows(action, gids)
         st, ln = start[gids], length[gids]
@@ -214,25 +298,29 @@ class FullyObservableCorners:
 
     def q_values(self, t: int, actions, ids: np.ndarray, probs: np.ndarray) -> np.ndarray:
         """``Σ_h b(h) Q_FO(t, h, a)`` for each action: upper bounds on
-        ``Q(b, a)``, in one gather over all the actions' transition rows."""
+        ``Q(b, a)`` (for the inert pairs ``r(h, a) + C(h)``; for a hypothesis
+        valued by the crude bound, that bound)."""
         sp = self.sparse
-        parts, owners, probs_parts, succs = [], [], [], []
+        loc = sp.local(t, ids)
+        v = self.values(t, loc)
+        cont = self._cont_array(t)[loc]
+        active = self._active[t]
+        crude = self._crude_at[t]
+        m = self.model
+        out = np.empty(len(actions))
+        locs = loc.tolist()
+        rows = [active.get(i) for i in locs]
+        rough = [pos for pos, i in enumerate(locs) if i in crude] if crude else []
         for k, a in enumerate(actions):
-            start, length, s2, prob, rew, _ = sp.rows(a, ids)
-            st, ln = start[ids], length[ids]
-            gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
-            w = np.repeat(probs, ln) * prob[gather]
-            parts.append(w * rew[gather])
-            probs_parts.append(w)
-            succs.append(s2[gather])
-            owners.append(np.full(len(gather), k, dtype=np.int64))
-        if not parts:
-            return np.empty(0)
-        contrib = np.concatenate(parts)
-        if t + 1 < self.model.horizon:
-            nxt = self.values(t + 1, sp.local(t + 1, np.concatenate(succs)))
-            contrib = contrib + self.gamma * np.concatenate(probs_parts) * nxt
-        return np.bincount(np.concatenate(owners), weights=contrib, minlength=len(actions))
+            c = m.constant_rewards[a.index]
+            q = (np.full(len(ids), c) if c is not None else sp.immediate(a, ids)) + cont
+            for pos, row in enumerate(rows):
+                if row is not None and a.index in row:
+                    q[pos] = row[a.index]
+            for pos in rough:  # valued by the crude bound: Q <= V
+                q[pos] = v[pos]
+            out[k] = float(q @ probs)
+        return out
 
 
 class SawtoothUpperBound:

@@ -84,8 +84,19 @@ class Operator:
     observes: int
     #: when every effect is unconditional: their (add, delete) masks, merged
     _plain: tuple[int, int] | None = field(init=False, repr=False, compare=False, default=None)
+    #: the masks of :attr:`written` and :attr:`read`, computed once
+    _masks: tuple[int, int] = field(init=False, repr=False, compare=False, default=(0, 0))
 
     def __post_init__(self) -> None:
+        written = 0
+        for e in self.effects:
+            written |= e.add | e.delete
+        read = self.precondition.support
+        for e in self.effects:
+            read |= e.condition.support
+        for r in self.rewards:
+            read |= r.condition.support
+        object.__setattr__(self, "_masks", (written, read))
         if all(e.condition.is_true for e in self.effects):
             add = delete = 0
             for e in self.effects:
@@ -114,21 +125,13 @@ class Operator:
     @property
     def written(self) -> int:
         """Mask of the atoms this operator may change."""
-        m = 0
-        for e in self.effects:
-            m |= e.add | e.delete
-        return m
+        return self._masks[0]
 
     @property
     def read(self) -> int:
         """Mask of the atoms its precondition, effect conditions or reward
         conditions mention."""
-        m = self.precondition.support
-        for e in self.effects:
-            m |= e.condition.support
-        for r in self.rewards:
-            m |= r.condition.support
-        return m
+        return self._masks[1]
 
 
 @dataclass(frozen=True, slots=True)
