@@ -8,6 +8,8 @@ no expected value is computed by calling the code under test.
 
 from __future__ import annotations
 
+import copy
+
 import re
 from collections import deque
 from pathlib import Path
@@ -359,3 +361,52 @@ def solve_plan(problem, variant: str = "agr", horizon: int = 30, max_nodes: int 
     search = AndOrSearch(model, SearchLimits(max_nodes=max_nodes))
     result = search.solve()
     return model, result, build_plan_tree(search)
+
+
+# --------------------------------------------------------------------------- reference solvers
+
+
+def brute_force(model) -> float:
+    """Plain memoised expectimax over (t, belief): every applicable action
+    (``model.applicable``, not the pruned candidates), every observation
+    branch; no bounds, no pruning."""
+    gamma = model.discount
+    memo: dict = {}
+
+    def v(t: int, b) -> float:
+        if t >= model.horizon:
+            return 0.0
+        key = (t, tuple((g, s, round(p, 12)) for g, s, p in b.entries))
+        if key in memo:
+            return memo[key]
+        best = -float("inf")
+        for a in model.applicable(b):
+            q = 0.0
+            for o in model.outcomes(b, a):
+                q += o.probability * (o.reward + gamma * v(t + 1, o.belief))
+            best = max(best, q)
+        memo[key] = best
+        return best
+
+    return v(0, model.initial_belief())
+
+
+def executor_value(model, root) -> float:
+    """Exact expected discounted return of PlanExecutor over every
+    observation branch (executors are branched by shallow copies)."""
+    gamma = model.discount
+
+    def v(ex, t: int) -> float:
+        if t >= model.horizon:
+            return 0.0
+        a = ex.action()
+        assert model.actions[a] in model.applicable(ex.belief)
+        total = 0.0
+        for o in model.outcomes(ex.belief, model.actions[a]):
+            child = copy.copy(ex)
+            child.update(a, o.observation)
+            total += o.probability * (o.reward + gamma * v(child, t + 1))
+        return total
+
+    from agr_plan.contingent.plantree import PlanExecutor
+    return v(PlanExecutor(model, root), 0)

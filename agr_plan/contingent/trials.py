@@ -91,22 +91,15 @@ class Node:
 
 
 class Branch:
-    """An AND node: an action at a node, its observation ``outcomes`` (exact
-    posteriors), the *trimmed* posterior each child node stands for (its
-    hypotheses of least probability, ``trims[k]`` of the mass at most,
-    dropped), the corner bound of each trimmed posterior, and the child
-    nodes once made."""
+    """An AND node: an action at a node, its observation ``outcomes``, the
+    corner bound of each outcome's belief, and the child nodes once made."""
 
-    __slots__ = ("action", "outcomes", "trimmed", "trims", "corners", "children", "ceiling")
+    __slots__ = ("action", "outcomes", "corners", "children")
 
-    def __init__(self, action: ObserverAction, outcomes: list[Outcome], trimmed: list[Outcome],
-                 trims: list[float], corners: list[float], children: list["Node | None"],
-                 ceiling: float = 0.0) -> None:
-        self.ceiling = ceiling  # an upper bound on the value of any belief of the children's step
+    def __init__(self, action: ObserverAction, outcomes: list[Outcome], corners: list[float],
+                 children: list["Node | None"]) -> None:
         self.action = action
         self.outcomes = outcomes
-        self.trimmed = trimmed
-        self.trims = trims
         self.corners = corners
         self.children = children
 
@@ -159,9 +152,6 @@ class AnytimeSearch:
         self.lower = lower
         self.upper = SawtoothUpperBound(self.sparse, budget)
         self.memo: dict[tuple[int, bytes], Node] = {}
-        self.refine_corners = False
-        #: child posteriors drop their least likely hypotheses up to this mass
-        self.trim_mass = 0.0
         self.lb_top = None  # LB backups over the top-k actions by upper bound (None: all)
         #: a trial stops where the gap is below this share of the root's (scaled by γ^-t)
         self.eps_share = 0.8
@@ -201,10 +191,6 @@ class AnytimeSearch:
                 n.lb, n.lb_row = v, row
             n.lb_seen = count
         n.ub, n.ub_seen = self.upper.refine(t, n.loc, n.probs, n.corner, n.ub, n.ub_seen)
-        if self.refine_corners and len(n.ids) > 1:
-            m = self.upper.mixture(t, n.loc, n.probs, self.upper.corners(t, n.loc))
-            if m < n.ub:
-                n.ub = m
         if n.ub < n.lb:  # floating-point noise only: both are valid bounds
             n.ub = n.lb
 
@@ -233,14 +219,9 @@ class AnytimeSearch:
         t1 = n.t + 1
         last = t1 >= self.horizon
         outs = sp.outcomes(n.ids, n.probs, a)
-        trimmed, trims = [], []
-        for o in outs:
-            o2, d = self._trim(o)
-            trimmed.append(o2)
-            trims.append(d)
         children: list[Node | None] = []
         corners: list[float] = []
-        for o in trimmed:
+        for o in outs:
             c = self.memo.get((t1, o.key))
             children.append(c)
             if c is not None:
@@ -249,31 +230,12 @@ class AnytimeSearch:
                 corners.append(0.0)
             else:
                 corners.append(self.upper.corner_value(t1, sp.local(t1, o.ids), o.probs))
-        ceiling = self.upper.fully_observable.crude.ceiling(t1)
-        return Branch(a, outs, trimmed, trims, corners, children, ceiling)
-
-    def _trim(self, o: Outcome) -> tuple[Outcome, float]:
-        """The posterior without its least likely hypotheses, at most
-        ``trim_mass`` of it, renormalised; and the mass dropped."""
-        limit = self.trim_mass
-        probs = o.probs
-        if limit <= 0.0 or len(probs) < 2 or probs.min() > limit:
-            return o, 0.0
-        order = np.argsort(probs, kind="stable")
-        cum = np.cumsum(probs[order])
-        k = int(np.searchsorted(cum, limit, side="right"))
-        k = min(k, len(probs) - 1)
-        if k == 0:
-            return o, 0.0
-        keep = np.ones(len(probs), dtype=bool)
-        keep[order[:k]] = False
-        dropped = float(cum[k - 1])
-        return Outcome(o.probability, o.reward, o.obs, o.ids[keep], probs[keep] / (1.0 - dropped)), dropped
+        return Branch(a, outs, corners, children)
 
     def child(self, n: Node, b: Branch, k: int) -> Node:
         c = b.children[k]
         if c is None:
-            o = b.trimmed[k]
+            o = b.outcomes[k]
             c = b.children[k] = self.node(n.t + 1, o.ids, o.probs, o.key)
         return c
 
@@ -286,32 +248,20 @@ class AnytimeSearch:
 
     # -- bounds of an action -----------------------------------------------
     def q_upper(self, b) -> float:
-        """Upper bound on Q(b, a).  A trimmed child stands for the exact
-        posterior ``(1 - d) b' + d b''``; by convexity its value is at most
-        ``(1 - d) U(b') + d · ceiling``."""
+        """Upper bound on Q(b, a): the fully observable one until the
+        branch is made, then from the children's (or corners') bounds."""
         if not isinstance(b, Branch):
             return b[1]
         g = self.gamma
         total = 0.0
-        for o, corner, d, c in zip(b.outcomes, b.corners, b.trims, b.children):
-            u = corner if c is None else c.ub
-            if d:
-                u = (1.0 - d) * u + d * b.ceiling
-            total += o.probability * (o.reward + g * u)
+        for o, corner, c in zip(b.outcomes, b.corners, b.children):
+            total += o.probability * (o.reward + g * (corner if c is None else c.ub))
         return total
 
-    def q_lower(self, b: Branch, t: int) -> float:
-        """Lower bound on Q(b, a) (every child made): each child's best
-        vector, valued on the exact posterior."""
+    def q_lower(self, b: Branch) -> float:
+        """Lower bound on Q(b, a) from the children's (every child made)."""
         g = self.gamma
-        total = 0.0
-        for o, d, c in zip(b.outcomes, b.trims, b.children):
-            v = c.lb
-            if d and t + 1 < self.horizon:
-                alpha = self.lower.vector(t + 1, c.lb_row)
-                v = float(self.lower.values(alpha, self.sparse.local(t + 1, o.ids)) @ o.probs)
-            total += o.probability * (o.reward + g * v)
-        return total
+        return sum(o.probability * (o.reward + g * c.lb) for o, c in zip(b.outcomes, b.children))
 
     def _prune(self, n: Node) -> None:
         """Drop actions whose upper bound cannot reach the node's lower
@@ -363,18 +313,16 @@ class AnytimeSearch:
                 continue
             b = self.branch(n, k)
             self.materialize(n, b)
-            lo = self.q_lower(b, n.t)
+            lo = self.q_lower(b)
             if lo > best_lo:
                 lo_branch, best_lo = b, lo
         best_hi = max(self.q_upper(b) for b in actions)
         if best_hi < n.ub - _tol(n.ub):
             n.ub = best_hi
             self.upper.add_point(n.t, n.loc, n.probs, best_hi, n.corner)
-            if len(n.ids) == 1:
-                self.upper.set_single(n.t, int(n.loc[0]), max(best_hi, n.lb))
         if lo_branch is not None and best_lo > n.lb + _tol(n.lb):
             last = n.t + 1 >= self.horizon
-            plan = {} if last else {o.obs: c.lb_row for o, c in zip(lo_branch.trimmed, lo_branch.children)}
+            plan = {} if last else {o.obs: c.lb_row for o, c in zip(lo_branch.outcomes, lo_branch.children)}
             added = self.lower.backup(n.t, n.loc, n.probs, lo_branch.action, plan, n.lb)
             if added is not None:
                 n.lb, n.lb_row = added
@@ -401,7 +349,7 @@ class AnytimeSearch:
             best = n.actions[self._best_upper(n)]
             nxt, excess = None, 0.0
             for o, c in zip(best.outcomes, best.children):
-                e = o.probability * (g * c.gap - threshold)  # trims are negligible here
+                e = o.probability * (g * c.gap - threshold)
                 if e > excess:
                     nxt, excess = c, e
             if nxt is None:
@@ -411,26 +359,6 @@ class AnytimeSearch:
             self.backup(node)
         self.stats.trials += 1
         return path
-
-    def _corner_trial(self, path: list[Node], eps: float) -> None:
-        """Tighten a corner: a trial from the single-hypothesis belief with
-        the largest weighted gap among the path's beliefs."""
-        best, score = None, 0.0
-        sp = self.sparse
-        for n in path:
-            if len(n.ids) < 2:
-                continue
-            single = self.upper._single_array(n.t)[n.loc]
-            gaps = np.minimum(self.upper.corners(n.t, n.loc), single) * n.probs
-            k = int(np.argmax(gaps))
-            if gaps[k] > score:
-                score, best = gaps[k], (n.t, n.ids[k:k + 1])
-        if best is None:
-            return
-        t, ids = best
-        probs = np.ones(1)
-        node = self.node(t, ids, probs, sp.key(ids, probs))
-        self._trial(eps, node)
 
     def solve(self) -> AnytimeResult:
         root = self.root
@@ -450,9 +378,7 @@ class AnytimeSearch:
                 break
             before = (root.lb, root.ub)
             eps = self.eps_share * root.gap
-            path = self._trial(eps)
-            if self.refine_corners:
-                self._corner_trial(path, eps)
+            self._trial(eps)
             if (root.lb, root.ub) != before:
                 self._record(start)
             self._report(start)

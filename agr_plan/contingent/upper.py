@@ -73,16 +73,6 @@ class CrudeBound:
         # h* is a bound on the target's steps only if the observer cannot move it
         self._timing = self._cmax is not None and not observer_written & model.target.mask & ~model.target.provided
 
-    def ceiling(self, t: int) -> float:
-        """An upper bound on V_t at every belief of step ``t``."""
-        m = self.model
-        steps = m.horizon - t
-        if steps <= 0:
-            return 0.0
-        g = m.discount
-        total = self.rmax * (steps if g == 1.0 else (1 - g ** steps) / (1 - g))
-        return total + max(0.0, m.goal_reward) + max(0.0, m.observer_goal_reward)
-
     def value(self, t: int, goal: int, state: int) -> float:
         m = self.model
         steps = m.horizon - t
@@ -340,31 +330,6 @@ class SawtoothUpperBound:
         self._lengths = [_Buffer(np.int64) for _ in range(H)]
         self._sigs = [_Buffer(np.uint64) for _ in range(H)]
         self._delta = [_Buffer(np.float64) for _ in range(H)]
-        #: upper bounds on V_t at single-hypothesis beliefs, tighter than
-        #: the fully observable corners (inf: none known yet)
-        self._single = [np.full(16, np.inf) for _ in range(H)]
-
-    def _single_array(self, t: int) -> np.ndarray:
-        a = self._single[t]
-        n = self.sparse.local_size(t)
-        if n > len(a):
-            cap = len(a)
-            while cap < n:
-                cap *= 2
-            new = np.full(cap, np.inf)
-            new[:len(a)] = a
-            self._single[t] = a = new
-        return a
-
-    def set_single(self, t: int, i: int, value: float) -> None:
-        """Record ``value >= V_t`` at the belief certain of hypothesis ``i``."""
-        a = self._single_array(t)
-        if value < a[i]:
-            a[i] = value
-
-    def mixture(self, t: int, loc: np.ndarray, probs: np.ndarray, corners: np.ndarray) -> float:
-        """``Σ_h b(h) U(t, δ_h)``: by convexity an upper bound at ``b``."""
-        return float(np.minimum(corners, self._single_array(t)[loc]) @ probs)
 
     def points(self, t: int) -> int:
         return self._starts[t].n if t < self.model.horizon else 0

@@ -14,31 +14,9 @@ import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
-from tests.helpers import CorridorSpec, compile_corridor, load_files, map_generator
+from tests.helpers import CorridorSpec, brute_force, compile_corridor, load_files, map_generator
 
 VARIANTS = ("agr", "ub", "lb-a", "lb-t")
-
-
-def brute_force(model) -> float:
-    gamma = model.discount
-    memo: dict = {}
-
-    def v(t: int, b) -> float:
-        if t >= model.horizon:
-            return 0.0
-        key = (t, tuple((g, s, round(p, 12)) for g, s, p in b.entries))
-        if key in memo:
-            return memo[key]
-        best = -float("inf")
-        for a in model.applicable(b):
-            q = 0.0
-            for o in model.outcomes(b, a):
-                q += o.probability * (o.reward + gamma * v(t + 1, o.belief))
-            best = max(best, q)
-        memo[key] = best
-        return best
-
-    return v(0, model.initial_belief())
 
 
 def solve(model):

@@ -5,34 +5,12 @@ value of the plan returned", also after a budgeted search."""
 
 from __future__ import annotations
 
-import copy
-
 import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
 from agr_plan.contingent import plantree
-from tests.helpers import compile_corridor, load_bundled, load_files
-
-
-def executor_value(model, root) -> float:
-    """Exact expected discounted return of PlanExecutor over every
-    observation branch (executors are branched by shallow copies)."""
-    gamma = model.discount
-
-    def v(ex, t: int) -> float:
-        if t >= model.horizon:
-            return 0.0
-        a = ex.action()
-        assert model.actions[a] in model.applicable(ex.belief)
-        total = 0.0
-        for o in model.outcomes(ex.belief, model.actions[a]):
-            child = copy.copy(ex)
-            child.update(a, o.observation)
-            total += o.probability * (o.reward + gamma * v(child, t + 1))
-        return total
-
-    return v(plantree.PlanExecutor(model, root), 0)
+from tests.helpers import compile_corridor, executor_value, load_bundled, load_files
 
 
 def solve(model, **limits):

@@ -1,0 +1,143 @@
+"""The anytime search (docs/design.md §5): certified bounds against
+independent values, plans that earn their lower bound, monotone bounds,
+solver selection.
+
+References: ``CorridorSpec`` solves the corridor from its description
+alone (no project code); ``brute_force`` is plain expectimax over the
+compiled model (no bounds, no pruning, every applicable action);
+``executor_value`` runs a plan's executor over every observation branch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from agr_plan.compile import compile_agr
+from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.solver import solve_model
+from agr_plan.contingent.trials import AnytimeSearch, relative_gap
+from agr_plan.errors import OptionError
+from tests.helpers import (CorridorSpec, brute_force, compile_corridor, executor_value, load_bundled, load_files,
+                           map_generator)
+
+TOL = 1e-6
+
+CORRIDOR_CASES = [(0, 6, 1.0), (1, 7, 0.5), (1, 6, 3.0), (2, 6, 1.0), (3, 5, 0.5), (4, 4, 2.0)]
+
+
+def anytime(model, **limits):
+    search = AnytimeSearch(model, Budget(SearchLimits(**limits)), gap=limits.get("gap"))
+    return search, search.solve()
+
+
+@pytest.mark.parametrize("n,horizon,beta", CORRIDOR_CASES)
+def test_unlimited_anytime_equals_the_hand_written_corridor(tmp_path, n, horizon, beta):
+    """Run to the end, the bounds meet at the value of the corridor solved
+    from its description alone."""
+    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", beta=beta)
+    _, r = anytime(m)
+    want = CorridorSpec(n, "agr", "boltzmann", beta).value(horizon, 0.95)
+    assert r.exact
+    assert r.lower == pytest.approx(want, abs=TOL) and r.upper == pytest.approx(want, abs=TOL)
+
+
+@pytest.mark.parametrize("variant", ["agr", "ub", "lb-a", "lb-t"])
+@pytest.mark.parametrize("n,horizon,beta", [(1, 6, 1.0), (2, 5, 0.5), (3, 4, 2.0)])
+@pytest.mark.parametrize("budget", [1, 6, 30])
+def test_budgeted_bounds_bracket_the_brute_force_value(tmp_path, variant, n, horizon, beta, budget):
+    m = compile_corridor(tmp_path, n, variant=variant, horizon=horizon, target_model="boltzmann", beta=beta)
+    _, r = anytime(m, max_nodes=budget)
+    v = brute_force(m)
+    assert r.lower <= v + TOL and v <= r.upper + TOL
+    assert r.lower <= r.upper + TOL
+
+
+@pytest.mark.parametrize("layout,horizon,beta", [((3, 3, 2, 0), 6, 1.0), ((3, 3, 2, 3), 6, 0.5),
+                                                 ((4, 3, 2, 1), 5, 2.0)])
+def test_tiny_maps_brute_force(tmp_path, layout, horizon, beta):
+    files = map_generator().map_files(*layout)
+    m = compile_agr(load_files(tmp_path, files), horizon=horizon, target_model="boltzmann", beta=beta)
+    v = brute_force(m)
+    for budget in (2, 8, None):
+        _, r = anytime(m, max_nodes=budget)
+        assert r.lower <= v + TOL <= r.upper + 2 * TOL
+    assert r.exact and r.lower == pytest.approx(v, abs=TOL)
+
+
+@pytest.mark.parametrize("n,horizon,beta", [(2, 6, 1.0), (3, 5, 0.5)])
+def test_bounds_tighten_monotonically_with_the_budget(tmp_path, n, horizon, beta):
+    """The search is deterministic: a larger node budget continues the same
+    run, so the lower bound never falls and the upper bound never rises."""
+    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", beta=beta)
+    last_lo, last_hi = -math.inf, math.inf
+    for budget in (0, 1, 2, 4, 8, 16, 32, 64, None):
+        _, r = anytime(compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", beta=beta),
+                       max_nodes=budget)
+        assert r.lower >= last_lo - 1e-9 and r.upper <= last_hi + 1e-9
+        assert r.lower <= r.upper + 1e-9
+        last_lo, last_hi = r.lower, r.upper
+    assert last_lo == pytest.approx(brute_force(m), abs=TOL)
+
+
+@pytest.mark.parametrize("solver", ["anytime", "exact", "auto"])
+@pytest.mark.parametrize("n,horizon,beta,budget", [(2, 6, 1.0, 3), (3, 5, 0.5, 12), (3, 5, 2.0, 30)])
+def test_budgeted_plans_earn_their_lower_bound(tmp_path, solver, n, horizon, beta, budget):
+    """The plan returned, run by its executor over every branch (frontier
+    nodes continue with the alpha-vector policy), earns at least the
+    reported lower bound -- and never more than the optimum."""
+    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", beta=beta)
+    r = solve_model(m, SearchLimits(max_nodes=budget), solver=solver)
+    earned = executor_value(m, r.plan)
+    assert earned >= r.lower - TOL
+    assert earned <= brute_force(m) + TOL
+
+
+@pytest.mark.slow
+def test_the_bundled_corridor_plan_observes_and_helps_under_a_budget():
+    """Boltzmann target, horizon 30: a budgeted anytime run returns a plan
+    that observes and opens doors and earns more than working alone
+    (10 * sum 0.95^t = 157.07), with valid bounds around the optimum."""
+    m = compile_agr(load_bundled("corridor"), target_model="boltzmann", beta=1.0)
+    r = solve_model(m, SearchLimits(max_nodes=3000), solver="anytime")
+    work_only = 10 * sum(0.95 ** t for t in range(30))
+    assert r.lower > work_only + 1.0
+    actions = {n.action for n in r.plan.walk() if n.action}
+    assert "(observe)" in actions and any(a.startswith("(open-door") for a in actions)
+    assert r.upper < 217.9  # below the fully observable bound at the root
+
+
+def test_optimal_corridor_anytime_agrees_with_the_exact_search():
+    m = compile_agr(load_bundled("corridor"))
+    exact = solve_model(m, solver="exact")
+    any_ = solve_model(compile_agr(load_bundled("corridor")), solver="anytime")
+    assert exact.exact and any_.exact
+    assert any_.value == pytest.approx(exact.value, abs=TOL)
+
+
+def test_auto_picks_the_search(tmp_path):
+    det = solve_model(compile_corridor(tmp_path, 2, horizon=6))
+    assert det.solver == "exact" and det.exact
+    small = solve_model(compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann"))
+    assert small.solver == "exact" and small.exact  # finished within its slice
+    big = solve_model(compile_agr(load_bundled("corridor"), target_model="boltzmann"), SearchLimits(max_nodes=50))
+    assert big.solver == "anytime" and not big.exact
+
+
+def test_gap_stops_the_search_when_the_certified_gap_is_reached():
+    m = compile_agr(load_bundled("corridor"), target_model="boltzmann", horizon=12)
+    r = solve_model(m, SearchLimits(gap=0.05), solver="anytime")
+    assert r.stopped_by == "gap" or r.exact
+    assert relative_gap(r.lower, r.upper) <= 0.05 + 1e-12
+    exact = solve_model(compile_agr(load_bundled("corridor"), target_model="boltzmann", horizon=8),
+                        solver="exact").value  # branch and bound, held to brute force elsewhere
+    r8 = solve_model(compile_agr(load_bundled("corridor"), target_model="boltzmann", horizon=8),
+                     SearchLimits(gap=0.01), solver="anytime")
+    assert r8.lower <= exact + TOL <= r8.upper + 2 * TOL
+
+
+@pytest.mark.parametrize("gap", [0.0, 1.0, -0.1, 1.5, float("nan"), float("inf")])
+def test_bad_gaps_are_refused(gap):
+    with pytest.raises(OptionError):
+        SearchLimits(gap=gap)
