@@ -6,7 +6,9 @@ maps errors to exit codes (documented in the README):
 * 3 -- stopped by a budget (``--max-nodes`` / ``--time-limit`` /
   ``--max-memory``): the bounds
   reached so far are printed;
-* 1 -- an internal error (a bug: please report it).
+* 1 -- an internal error (a bug: please report it);
+* 130 -- interrupted (Ctrl-C), 143 -- terminated (SIGTERM): one line, and
+  every child process (Fast Downward, worker pools) is ended first.
 
 Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
 --goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize`` and
@@ -24,9 +26,11 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from agr_plan import procs
 from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats, peak_memory_mb
+from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.evaluate.report import returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
@@ -34,6 +38,7 @@ from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.pomdp import command as pomdp_command
+from agr_plan.progress import end_open_line
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.recognize import command as recognize_command
 from agr_plan.task.ground import ground
@@ -41,6 +46,7 @@ from agr_plan.viz import FORMATS, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
 
 
 class _Parser(argparse.ArgumentParser):
@@ -98,6 +104,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--pomdpsol", metavar="PATH", help="with --policy sarsop: the pomdpsol binary (default: PATH)")
     e.add_argument("--sarsop-timeout", type=float, default=60.0, metavar="S", help="SARSOP's time limit (default 60)")
     e.add_argument("--workers", type=int, help="worker processes (default: the cores, at most 8)")
+    e.add_argument("--scheduler", default="local", metavar="local|processes|tcp://HOST:PORT",
+                   help="where episodes run: local (a Dask LocalCluster, or the process pool without Dask; "
+                        "the default), processes, or a Dask scheduler address")
     e.add_argument("--max-nodes", type=int, help="search budget per variant")
     e.add_argument("--time-limit", type=float, help="search time limit per variant (s)")
     e.add_argument("--out", default="agr-eval", help="output folder (default ./agr-eval)")
@@ -248,6 +257,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise OptionError(f"--episodes must be at least 2, got {args.episodes}")
     if args.workers is not None and args.workers < 1:
         raise OptionError(f"--workers must be positive, got {args.workers}")
+    check_scheduler(args.scheduler)
     if args.policy == "sarsop":
         find_pomdpsol(args.pomdpsol)  # fail before solving anything
     problem = load_agr_problem(args.domain, args.observer, args.goals, target_problem=args.target_problem,
@@ -256,7 +266,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     config = EvalConfig(_variants(args.variants), args.horizon, args.discount, args.target_model, args.beta,
                         args.episodes, args.seed, args.workers, args.max_nodes, args.time_limit,
                         args.policy, args.pomdpsol, args.sarsop_timeout)
-    result = evaluate(problem, ground(problem), config, progress=lambda v: progress_bar(f"{v:5s}"))
+    with make_engine(args.scheduler, args.workers) as engine:
+        result = evaluate(problem, ground(problem), config, progress=lambda v: progress_bar(f"{v:5s}"), engine=engine)
     paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:
         print(json.dumps([dataclasses.asdict(r) for r in result.rows], indent=1))
@@ -278,6 +289,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
         argv = ["solve"] + argv
+    with procs.sigterm_raises():
+        return _run(argv)
+
+
+def _run(argv: list[str]) -> int:
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
@@ -289,9 +305,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except AgrError as e:
         print(f"agr-plan: error: {e}", file=sys.stderr)
         return e.exit_code
-    except KeyboardInterrupt:
-        print("agr-plan: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:  # Ctrl-C, or SIGTERM (procs.Terminated): children are gone by now
+        end_open_line()
+        terminated = isinstance(e, procs.Terminated)
+        print(f"agr-plan: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except RecursionError:
         print("agr-plan: internal error: recursion too deep (horizon too large for this build)", file=sys.stderr)
         return EXIT_INTERNAL

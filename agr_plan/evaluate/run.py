@@ -14,6 +14,7 @@ from agr_plan.compile import compile_agr
 from agr_plan.compile.model import AgrModel, Belief, Observation
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
+from agr_plan.engine import Engine
 from agr_plan.errors import ExportError
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import ReturnsRow, returns_row, write_entropy_csv, write_returns
@@ -77,8 +78,10 @@ class EvalResult:
 
 
 def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
-             progress: Callable[[str], Callable[[int, int], None]] | None = None) -> EvalResult:
-    """Solve and simulate every variant of ``config``."""
+             progress: Callable[[str], Callable[[int, int], None]] | None = None,
+             engine: Engine | None = None) -> EvalResult:
+    """Solve and simulate every variant of ``config``; the episodes run on
+    ``engine`` (default: ``config.workers`` local processes)."""
     rows, per_variant, exact = [], {}, {}
     for v in config.variants:
         model = compile_agr(problem, v, config.horizon, config.discount, config.target_model, config.beta, task=task)
@@ -94,7 +97,8 @@ def evaluate(problem: AgrProblem, task: GroundTask, config: EvalConfig,
             make = (lambda m=model, r=tree: PlanExecutor(m, r))
             value = result.value
             exact[v] = result.exact
-        eps = simulate(model, make, config.episodes, config.seed, config.workers, progress(v) if progress else None)
+        eps = simulate(model, make, config.episodes, config.seed, config.workers, progress(v) if progress else None,
+                       engine)
         per_variant[v] = eps
         rows.append(returns_row(v, eps, value))
     return EvalResult(tuple(rows), per_variant, exact)

@@ -15,14 +15,14 @@ whatever the number of worker processes.
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import random
 import sys
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
 from agr_plan.compile.model import AgrModel, Belief, Observation
+from agr_plan.engine import Engine, make_engine
+from agr_plan.progress import ProgressLine
 
 __all__ = ["Episode", "PlanExecutor", "Policy", "run_episode", "simulate", "progress_bar"]
 from agr_plan.contingent.plantree import PlanExecutor
@@ -78,55 +78,50 @@ def episode_rng(seed: int, index: int) -> random.Random:
     return random.Random(f"agr-plan:{seed}:{index}")
 
 
-_WORKER: tuple[AgrModel, Callable[[], Policy]] | None = None  # set in each worker process only
-
-
-def _init_worker(model: AgrModel, make_policy: Callable[[], Policy]) -> None:
-    global _WORKER
-    _WORKER = (model, make_policy)
-
-
-def _run_chunk(args: tuple[int, range]) -> list[Episode]:
-    seed, indices = args
-    assert _WORKER is not None
-    model, make_policy = _WORKER
+def _run_chunk(shared: tuple[AgrModel, Callable[[], Policy]], chunk: tuple[int, range]) -> list[Episode]:
+    """Episodes ``chunk = (seed, indices)`` with a fresh policy (an engine task)."""
+    model, make_policy = shared
+    seed, indices = chunk
     policy = make_policy()
     return [run_episode(model, policy, episode_rng(seed, i)) for i in indices]
 
 
 def simulate(model: AgrModel, make_policy: Callable[[], Policy], episodes: int, seed: int = 0,
              workers: int | None = None,
-             progress: Callable[[int, int], None] | None = None) -> list[Episode]:
-    """Run ``episodes`` episodes; ``workers`` processes (default: the cores,
-    at most 8); results are in episode order and independent of ``workers``."""
-    workers = workers if workers is not None else min(8, os.cpu_count() or 1)
-    chunk = max(1, min(100, episodes // max(1, workers * 4)))
+             progress: Callable[[int, int], None] | None = None, engine: Engine | None = None) -> list[Episode]:
+    """Run ``episodes`` episodes in chunks on ``engine`` (default: a pool
+    of ``workers`` local processes, default the cores, at most 8, see
+    :mod:`agr_plan.engine`); results are in episode order and independent
+    of the engine and its workers."""
+    own = engine is None
+    if engine is None:
+        engine = make_engine("processes", workers)
+    chunk = max(1, min(100, episodes // max(1, engine.workers * 4)))
     chunks = [(seed, range(i, min(episodes, i + chunk))) for i in range(0, episodes, chunk)]
-    out: list[Episode] = []
-    if workers <= 1 or episodes < 2 * chunk or "fork" not in multiprocessing.get_all_start_methods():
-        policy = make_policy()
-        for i in range(episodes):
-            out.append(run_episode(model, policy, episode_rng(seed, i)))
-            if progress is not None and (i + 1) % 25 == 0 and i + 1 < episodes:
-                progress(i + 1, episodes)
-    else:
-        ctx = multiprocessing.get_context("fork")
-        with ctx.Pool(workers, initializer=_init_worker, initargs=(model, make_policy)) as pool:
-            for part in pool.imap(_run_chunk, chunks):
-                out.extend(part)
-                if progress is not None and len(out) < episodes:
-                    progress(len(out), episodes)
+    parts: dict[int, list[Episode]] = {}
+    done = 0
+    try:
+        for i, part in engine.map(_run_chunk, (model, make_policy), chunks):
+            parts[i] = part
+            done += len(part)
+            if progress is not None and done < episodes:
+                progress(done, episodes)
+    finally:
+        if own:
+            engine.close()
     if progress is not None:
         progress(episodes, episodes)
-    return out
+    return [e for i in range(len(chunks)) for e in parts[i]]
 
 
 def progress_bar(label: str) -> Callable[[int, int], None]:
     """A one-line progress bar on stderr."""
+    line = ProgressLine(sys.stderr)
+
     def show(done: int, total: int) -> None:
         width = 30
         filled = width * done // max(1, total)
-        end = "\n" if done >= total else ""
-        print(f"\r  {label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}", end=end,
-              file=sys.stderr, flush=True)
+        line.show(f"  {label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if done >= total:
+            line.close()
     return show

@@ -16,7 +16,10 @@ goal conditions and returns, per goal, the optimal costs of G+O and G+¬O
   ``up-fast-downward``, run as a subprocess (``astar(lmcut())``, or
   ``astar(hmax())`` when the task has conditional effects) on PDDL written by
   :mod:`agr_plan.recognize.pddl_writer`.  Every plan it returns is replayed in
-  the compact task and its cost checked.
+  the compact task and its cost checked.  With ``search="lama-first"`` it runs
+  LAMA's first iteration instead (satisficing: the costs are upper bounds, so
+  R&G becomes approximate).  Every call runs in its own process group and is
+  killed with it on a timeout, an error or a signal (:mod:`agr_plan.procs`).
 
 Shortcuts (the same for both): a goal that is false in every reachable state
 costs ``inf`` both ways; an empty O is embedded in every plan, so c(G, ¬O) =
@@ -30,7 +33,6 @@ import importlib.util
 import math
 import os
 import re
-import subprocess
 import sys
 import tempfile
 import time
@@ -39,6 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
+from agr_plan import procs
 from agr_plan.errors import OptionError, SearchError
 from agr_plan.recognize.astar import SearchBudgetError, Successors, astar
 from agr_plan.recognize.embed import EmbeddedTask
@@ -101,6 +104,11 @@ class BuiltinPlanner:
     def __post_init__(self) -> None:
         if self.heuristic not in HEURISTICS:
             raise OptionError(f"--heuristic must be one of {', '.join(HEURISTICS)}, got {self.heuristic!r}")
+
+    @property
+    def exact(self) -> bool:
+        """The costs are optimal."""
+        return True
 
     def costs(self, etask: EmbeddedTask, goals: Sequence[Condition], names: Sequence[str]) -> list[GoalCosts]:
         calls, known = _calls(etask, goals)
@@ -186,21 +194,47 @@ def fast_downward_script() -> Path:
                       f"reinstall it (pip install --force-reinstall {FD_PACKAGE})")
 
 
+#: Fast Downward searches by name: ``optimal`` is A* with LM-cut (h^max with
+#: conditional effects), costs exact; ``lama-first`` is the first plan of
+#: LAMA (lazy greedy search with h^FF and the landmark-sum heuristic), costs
+#: upper bounds: an approximate R&G (``--method rg2010-lama``)
+FD_SEARCHES = ("optimal", "lama-first")
+
+
 @dataclass
 class FastDownwardPlanner:
     """Fast Downward as a subprocess (module docstring); ``jobs`` calls run
-    in parallel."""
+    in parallel.  Each call runs in its own process group
+    (:func:`agr_plan.procs.run`), killed with everything the driver started
+    when the call exceeds ``time_limit + kill_grace`` seconds of wall time
+    (Fast Downward's own ``--overall-time-limit`` counts CPU time) or when
+    agr-plan is interrupted or terminated."""
 
     jobs: int = 1
     time_limit: float | None = None
+    search: str = "optimal"
+    kill_grace: float = 30.0
     name: str = "fast-downward"
     calls_made: int = 0
     script: Path = field(default_factory=fast_downward_script)
 
+    def __post_init__(self) -> None:
+        if self.search not in FD_SEARCHES:
+            raise OptionError(f"fast-downward search must be one of {', '.join(FD_SEARCHES)}, got {self.search!r}")
+
+    @property
+    def exact(self) -> bool:
+        """Whether the costs are optimal (else upper bounds)."""
+        return self.search == "optimal"
+
     def costs(self, etask: EmbeddedTask, goals: Sequence[Condition], names: Sequence[str]) -> list[GoalCosts]:
         calls, known = _calls(etask, goals)
         seconds: dict[int, float] = {k: 0.0 for k in range(len(goals))}
-        search = "astar(hmax())" if etask.has_conditional_effects else "astar(lmcut())"
+        if self.search == "lama-first":
+            search = ["--alias", "lama-first"]
+        else:
+            search = ["--search-options", "--search",
+                      "astar(hmax())" if etask.has_conditional_effects else "astar(lmcut())"]
         with tempfile.TemporaryDirectory(prefix="agr-fd-") as tmp:
             def run(i_call: tuple[int, Call]) -> tuple[Call, float, float]:
                 i, c = i_call
@@ -213,15 +247,22 @@ class FastDownwardPlanner:
             if jobs == 1:
                 results = [run(x) for x in enumerate(calls)]
             else:
-                with ThreadPoolExecutor(jobs) as pool:
+                pool = ThreadPoolExecutor(jobs)
+                try:
                     results = list(pool.map(run, enumerate(calls)))
+                except BaseException:
+                    procs.kill_all()  # the other threads' calls: their waits return at once
+                    raise
+                finally:
+                    pool.shutdown(wait=True, cancel_futures=True)
         for c, cost, sec in results:
             known[(c.goal, c.embed)] = cost
             seconds[c.goal] += sec
         self.calls_made += len(calls)
         return [GoalCosts(known[(k, True)], known[(k, False)], 0, seconds[k]) for k in range(len(goals))]
 
-    def _solve(self, etask: EmbeddedTask, g: Condition, embed: bool, workdir: Path, search: str, what: str) -> float:
+    def _solve(self, etask: EmbeddedTask, g: Condition, embed: bool, workdir: Path, search: list[str],
+               what: str) -> float:
         ops_idx = etask.operator_set(embed)
         ops = [etask.operators[i] for i in ops_idx]
         goal = etask.goal_with(g) if embed else g
@@ -232,23 +273,26 @@ class FastDownwardPlanner:
         (workdir / "domain.pddl").write_text(written.domain)
         (workdir / "problem.pddl").write_text(written.problem)
         cmd = [sys.executable, str(self.script)]
+        if search[0] == "--alias":
+            cmd += search
         if self.time_limit is not None:
             cmd += ["--overall-time-limit", f"{max(1, math.ceil(self.time_limit))}s"]
         # the task is written ground, with one 0-ary predicate per atom: the
         # translator's invariant synthesis (mutex groups, which LM-cut does not
         # use) would take seconds on it, so it is switched off
         cmd += ["--plan-file", "plan", "domain.pddl", "problem.pddl",
-                "--translate-options", "--invariant-generation-max-candidates", "0",
-                "--search-options", "--search", search]
+                "--translate-options", "--invariant-generation-max-candidates", "0"]
+        if search[0] != "--alias":
+            cmd += search
         env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
         try:
-            proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=env,
-                                  timeout=None if self.time_limit is None else self.time_limit + 30)
-        except subprocess.TimeoutExpired:
-            raise SearchBudgetError(f"fast-downward ran out of its time limit of {self.time_limit:g} s "
-                                    f"on {what}") from None
+            proc = procs.run(cmd, cwd=workdir, env=env,
+                             timeout=None if self.time_limit is None else self.time_limit + self.kill_grace)
         except OSError as e:
             raise SearchError(f"cannot run fast-downward ({self.script}): {e.strerror}") from None
+        if proc.timed_out:
+            raise SearchBudgetError(f"fast-downward ran out of its time limit of {self.time_limit:g} s "
+                                    f"on {what}")
         if proc.returncode in _UNSOLVABLE:
             return INF
         if proc.returncode in _OUT_OF_BUDGET:
@@ -294,19 +338,20 @@ class FastDownwardPlanner:
 
 
 def make_planner(name: str, *, heuristic: str = "lmcut", max_nodes: int = 200_000,
-                 time_limit: float | None = None, jobs: int = 1):
-    """The planner registered as ``name``."""
+                 time_limit: float | None = None, jobs: int = 1, search: str = "optimal"):
+    """The planner registered as ``name`` (``search``: Fast Downward's
+    search, one of :data:`FD_SEARCHES`)."""
     if name not in PLANNERS:
         raise OptionError(f"--planner must be one of {', '.join(PLANNERS)}, got {name!r}")
     if max_nodes <= 0:
         raise OptionError(f"--max-nodes must be positive, got {max_nodes}")
-    if time_limit is not None and not time_limit > 0:
-        raise OptionError(f"--time-limit must be positive, got {time_limit}")
+    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
+        raise OptionError(f"--time-limit must be a positive number of seconds, got {time_limit}")
     if jobs <= 0:
         raise OptionError(f"--jobs must be positive, got {jobs}")
     if name == "builtin":
         return BuiltinPlanner(heuristic, max_nodes, time_limit)
-    return FastDownwardPlanner(jobs, time_limit)
+    return FastDownwardPlanner(jobs, time_limit, search)
 
 
 PLANNERS = {"builtin": BuiltinPlanner, "fast-downward": FastDownwardPlanner}

@@ -1,0 +1,408 @@
+"""Where batches of independent tasks run: this process, a pool of local
+worker processes, or Dask distributed.
+
+A batch is ``fn(shared, task)`` for every task of a list; :meth:`Engine.map`
+yields ``(index, result)`` pairs as tasks finish (completion order: callers
+that need a fixed order sort by index).  ``fn`` must be a module-level
+function, ``shared`` is handed to every call once per worker, tasks and
+results are pickled.  No backend decides anything a result depends on --
+every task carries its own seed -- so results are identical for any worker
+count and any scheduler.
+
+Schedulers (``--scheduler``):
+
+* ``local`` (the default) -- this machine: a Dask ``LocalCluster`` of
+  ``workers`` single-threaded worker processes when Dask is installed
+  (``pip install 'agr-plan[distributed]'``), else the process pool;
+* ``processes`` -- the process pool, always;
+* ``tcp://HOST:PORT`` -- the Dask scheduler of a cluster started with
+  ``dask scheduler`` and ``dask worker`` (the workers must be able to import
+  the same agr_plan).
+
+With one worker, or one task, the batch runs in this process.
+
+The process pool is our own rather than ``multiprocessing.Pool``: a
+terminal's Ctrl-C goes to the whole foreground process group, which made
+``Pool`` workers print tracebacks, and ``Pool.terminate`` can deadlock on a
+worker killed while holding its task queue's lock.  Here each worker is
+forked with SIGINT ignored (only the parent acts on Ctrl-C), turns SIGTERM
+into an exception (so the ``finally`` blocks that kill its Fast Downward
+process groups run, :mod:`agr_plan.procs`), talks to the parent over a pipe
+of its own and exits when the pipe closes (the parent is gone).  ``shared``
+is inherited through ``fork`` (never pickled).
+
+Shutdown: when the caller leaves :meth:`Engine.map` early or by an
+exception -- KeyboardInterrupt and SIGTERM included -- the workers are
+stopped first: pool workers get SIGTERM, then SIGKILL after a grace period;
+Dask futures are cancelled, and a LocalCluster (whose worker processes are
+started with SIGINT ignored) is closed.  Dask workers kill the program groups their
+tasks started when they shut down (a worker plugin).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import multiprocessing
+import multiprocessing.connection
+import os
+import signal
+import threading
+import time
+import uuid
+from typing import Any, Callable, Iterator, Sequence
+
+from agr_plan import procs
+from agr_plan.errors import AgrError, OptionError
+
+EXTRA = "pip install 'agr-plan[distributed]' (from a checkout: pip install -e '.[distributed]')"
+SCHEDULERS = ("local", "processes")
+STOP_GRACE = 5.0  # seconds a pool worker gets to stop after SIGTERM
+
+
+class EngineError(AgrError):
+    """A worker process died or a cluster failed (not a bug of the task)."""
+
+    exit_code = 1
+
+
+def default_workers() -> int:
+    return min(8, os.cpu_count() or 1)
+
+
+def check_scheduler(scheduler: str) -> None:
+    """Refuse an unknown scheduler, and a Dask address without Dask."""
+    if scheduler in SCHEDULERS:
+        return
+    if not scheduler.startswith("tcp://") or len(scheduler) <= len("tcp://"):
+        raise OptionError(f"--scheduler must be local, processes or tcp://HOST:PORT, got {scheduler!r}")
+    if not have_dask():
+        raise OptionError(f"--scheduler {scheduler} needs Dask distributed, which is not installed: {EXTRA}")
+
+
+def have_dask() -> bool:
+    """Whether Dask distributed is installed (without importing it: see
+    :meth:`DaskEngine._connect`)."""
+    import importlib.util
+    return importlib.util.find_spec("distributed") is not None
+
+
+class Engine:
+    """The base: runs every batch in this process."""
+
+    name = "serial"
+
+    def __init__(self, workers: int = 1) -> None:
+        self.workers = workers
+
+    def map(self, fn: Callable[[Any, Any], Any], shared: Any, tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        for i, t in enumerate(tasks):
+            yield i, fn(shared, t)
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> "Engine":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def make_engine(scheduler: str = "local", workers: int | None = None) -> Engine:
+    """The engine for ``--scheduler`` and ``--workers`` (module docstring);
+    nothing is started until a batch needs it."""
+    check_scheduler(scheduler)
+    if workers is not None and workers < 1:
+        raise OptionError(f"--workers must be positive, got {workers}")
+    n = workers if workers is not None else default_workers()
+    if scheduler.startswith("tcp://"):
+        return DaskEngine(n, scheduler)
+    if n == 1:
+        return Engine(1)
+    if scheduler == "local" and have_dask():
+        return DaskEngine(n, None)
+    return ProcessEngine(n)
+
+
+# --------------------------------------------------------------------------- the process pool
+
+def _worker_main(conn, fn: Callable[[Any, Any], Any], shared: Any) -> None:
+    """A pool worker: run tasks from ``conn`` until told to stop or the
+    parent is gone; quiet on SIGTERM (module docstring)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    try:
+        with procs.sigterm_raises():
+            while True:
+                msg = conn.recv()
+                if msg is None:
+                    return
+                i, task = msg
+                try:
+                    result = fn(shared, task)
+                except Exception as e:  # the task's error, reported by the parent
+                    conn.send((i, False, _portable(e)))
+                else:
+                    conn.send((i, True, result))
+    except (KeyboardInterrupt, EOFError, OSError):
+        pass  # SIGTERM (procs.Terminated), or the parent went away
+    finally:
+        procs.kill_all()
+
+
+def _portable(e: Exception) -> Exception:
+    """``e`` if it survives pickling, else an EngineError with its text."""
+    import pickle
+    try:
+        pickle.loads(pickle.dumps(e))
+        return e
+    except Exception:
+        return EngineError(f"{type(e).__name__}: {e}")
+
+
+class ProcessEngine(Engine):
+    """Forked worker processes of our own (module docstring)."""
+
+    name = "processes"
+
+    def __init__(self, workers: int) -> None:
+        super().__init__(workers)
+        self._live: list[multiprocessing.Process] = []
+
+    def map(self, fn, shared, tasks):
+        tasks = list(tasks)
+        n = min(self.workers, len(tasks))
+        if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+            yield from Engine.map(self, fn, shared, tasks)
+            return
+        ctx = multiprocessing.get_context("fork")
+        conns = []
+        try:
+            for _ in range(n):
+                parent, child = ctx.Pipe()
+                p = ctx.Process(target=_worker_main, args=(child, fn, shared), daemon=True)
+                # forked with SIGINT blocked: the child ignores it before unblocking, the
+                # parent gets a Ctrl-C of this moment as soon as it unblocks
+                signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+                try:
+                    p.start()
+                finally:
+                    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+                child.close()
+                self._live.append(p)
+                conns.append((p, parent))
+            pending = iter(enumerate(tasks))
+            busy: dict[Any, Any] = {}  # connection -> its process
+            for p, c in conns:
+                nxt = next(pending, None)
+                if nxt is None:
+                    c.send(None)
+                else:
+                    c.send(nxt)
+                    busy[c] = p
+            while busy:
+                ready = multiprocessing.connection.wait(list(busy) + [busy[c].sentinel for c in busy])
+                for r in ready:
+                    if r in busy:
+                        try:
+                            i, ok, result = r.recv()
+                        except EOFError:
+                            continue  # its sentinel reports the death
+                        if not ok:
+                            raise result
+                        nxt = next(pending, None)
+                        if nxt is None:
+                            r.send(None)
+                            del busy[r]
+                        else:
+                            r.send(nxt)
+                        yield i, result
+                    else:
+                        dead = next(c for c in busy if busy[c].sentinel == r)
+                        if dead.poll():
+                            continue  # a result is waiting: read it first
+                        code = busy[dead].exitcode
+                        raise EngineError(f"a worker process died (exit code {code}) while running a task")
+        finally:
+            self._stop([p for p, _ in conns])
+            for _, c in conns:
+                c.close()
+
+    def _stop(self, processes: list[multiprocessing.Process]) -> None:
+        for p in processes:
+            if p.is_alive():
+                p.terminate()
+        for p in processes:
+            p.join(STOP_GRACE)
+            if p.is_alive():
+                p.kill()
+                p.join()
+            if p in self._live:
+                self._live.remove(p)
+
+    def close(self) -> None:
+        self._stop(list(self._live))
+
+
+# --------------------------------------------------------------------------- Dask
+
+def _dask_call(fn, shared, task, index):
+    return index, fn(shared, task)
+
+
+def _kill_children_plugin():
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class KillChildren(WorkerPlugin):
+        """Kill the program groups this worker's tasks started, when the
+        worker shuts down."""
+
+        def teardown(self, worker) -> None:
+            procs.kill_all()
+
+    return KillChildren()
+
+
+def _spawn_ignoring_sigint(cluster, n: int, timeout: float = 60.0) -> None:
+    """Start ``n`` workers of a LocalCluster with SIGINT ignored in their
+    processes: a disposition of SIG_IGN survives fork and exec, and Python
+    keeps an ignored SIGINT, so the terminal's Ctrl-C reaches only this
+    process, which closes the cluster.  SIGINT is ignored here only until
+    the worker processes exist (tens of milliseconds)."""
+    import psutil
+
+    me = psutil.Process()
+    before = {c.pid for c in me.children()}
+
+    def spawned() -> int:
+        count = 0
+        for c in me.children():
+            if c.pid in before:
+                continue
+            try:
+                count += "spawn_main" in " ".join(c.cmdline())
+            except psutil.Error:
+                pass
+        return count
+
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        cluster.scale(n)
+        deadline = time.monotonic() + timeout
+        while spawned() < n and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+class DaskEngine(Engine):
+    """Dask distributed: a LocalCluster (``address`` None) or the scheduler
+    at ``address``."""
+
+    name = "dask"
+
+    def __init__(self, workers: int, address: str | None) -> None:
+        super().__init__(workers)
+        self.address = address
+        self._client = None
+        self._cluster = None
+
+    @property
+    def client(self):
+        if self._client is None:
+            self._client = self._connect()
+        return self._client
+
+    def _connect(self):
+        with _signals_deferred():
+            from distributed import Client, LocalCluster
+            quiet = logging.CRITICAL + 1  # not even its CRITICAL "comm closed" reports while shutting down
+            for name in ("distributed", "tornado", "asyncio"):
+                logging.getLogger(name).setLevel(quiet)
+            if self.address is not None:
+                try:
+                    client = Client(self.address, timeout=10, set_as_default=False)
+                except (OSError, TimeoutError) as e:
+                    raise OptionError(f"--scheduler {self.address}: cannot reach the Dask scheduler ({e})") from None
+            else:
+                try:
+                    self._cluster = LocalCluster(n_workers=0, threads_per_worker=1, processes=True,
+                                                 dashboard_address=None, scheduler_kwargs={"dashboard": False},
+                                                 silence_logs=quiet)
+                    _spawn_ignoring_sigint(self._cluster, self.workers)
+                    client = Client(self._cluster, set_as_default=False)
+                    client.wait_for_workers(self.workers, timeout=120)
+                except Exception as e:
+                    self._client = None
+                    self.close()
+                    raise EngineError(f"cannot start a local Dask cluster: {type(e).__name__}: {e}") from None
+            client.register_plugin(_kill_children_plugin(), name="agr-plan-kill-children")
+        return client
+
+    def map(self, fn, shared, tasks):
+        tasks = list(tasks)
+        if not tasks:
+            return
+        if self.address is None and (self.workers <= 1 or len(tasks) == 1):
+            yield from Engine.map(self, fn, shared, tasks)
+            return
+        from distributed import as_completed
+        try:
+            client = self.client
+        except BaseException:
+            self.close()
+            raise
+        token = uuid.uuid4().hex
+        with _signals_deferred():
+            [shared_f] = client.scatter([shared], broadcast=True, hash=False)
+            futures = [client.submit(_dask_call, fn, shared_f, t, i, key=f"agr-plan-{token}-{i}", pure=False)
+                       for i, t in enumerate(tasks)]
+            waiting = as_completed(futures, loop=client.loop)
+        left = len(futures)
+        try:
+            while left:
+                with _signals_deferred():
+                    batch = waiting.next_batch(block=False)
+                    results = [f.result() for f in batch]  # a task's error is raised here, as it was raised
+                if not batch:
+                    time.sleep(0.05)  # waits outside distributed's calls: a Ctrl-C here is ours at once
+                left -= len(batch)
+                yield from sorted(results)
+        finally:
+            with _signals_deferred(), contextlib.suppress(Exception):
+                client.cancel(futures + [shared_f])
+
+    def close(self) -> None:
+        with _signals_deferred():
+            with contextlib.suppress(Exception):
+                if self._client is not None:
+                    self._client.close(timeout=10)
+            with contextlib.suppress(Exception):
+                if self._cluster is not None:
+                    self._cluster.close(timeout=20)
+            self._client = self._cluster = None
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """SIGINT and SIGTERM wait until the block is left, then act as they
+    would have.  Dask's synchronous calls wait on its event loop thread;
+    interrupted in the middle they leave half-made clients whose finalizers
+    hang the interpreter's exit, so they are never interrupted."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+
+    def hold(signum, frame) -> None:
+        got.append(signum)
+
+    old = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        for s in dict.fromkeys(got):
+            signal.raise_signal(s)

@@ -1,0 +1,140 @@
+"""External programs in their own process group, never left running.
+
+Fast Downward's driver starts the translator and the search as children of
+its own, so killing the driver alone orphans the search (it ran on until
+its own time limit).  :func:`run` therefore starts every external program
+with ``start_new_session=True``: the program leads a new session and process
+group, a terminal's Ctrl-C reaches agr-plan only, and ``killpg`` reaches the
+program *and everything it started*.  The group is killed with SIGKILL
+
+* when the call's wall-clock ``timeout`` expires (the result says so);
+* when the wait is left by any exception: KeyboardInterrupt (SIGINT),
+  :class:`Terminated` (SIGTERM, see :func:`sigterm_raises`), SystemExit,
+  an error;
+* after the program exits, in case a grandchild outlived it.
+
+Live groups are recorded in a process-wide registry (the one piece of
+module state here: it describes this process's children, not
+configuration), so that :func:`kill_all` -- called by worker processes
+that are being shut down, from threads that did not start the programs,
+and at interpreter exit -- can end them.  A process killed with SIGKILL
+cannot clean up: its program groups run on until their own limits.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import os
+import signal
+import subprocess
+import threading
+import time
+from dataclasses import dataclass
+from typing import Iterator, Mapping, Sequence
+
+_LIVE: set[int] = set()  # process-group ids of programs started by run() and not yet reaped
+_LOCK = threading.Lock()
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread by the handler of
+    :func:`sigterm_raises` so that cleanups (``finally``, ``with``) run as
+    they do for Ctrl-C."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` in the main
+    thread; the previous handler is restored after it.  Does nothing when
+    called from another thread (signals go to the main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+@dataclass(frozen=True, slots=True)
+class Finished:
+    """How a program ended: its exit code (negative: killed by that
+    signal), its output, its wall time, and whether :func:`run` killed it
+    for exceeding the timeout."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+    seconds: float
+    timed_out: bool
+
+
+def kill_group(pgid: int) -> None:
+    """SIGKILL every process of group ``pgid`` (nothing if it is empty)."""
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def kill_all() -> None:
+    """Kill every program group :func:`run` started and has not reaped."""
+    with _LOCK:
+        groups = sorted(_LIVE)
+    for g in groups:
+        kill_group(g)
+
+
+def _forget_inherited() -> None:
+    """In a forked child: the parent's programs are not ours to kill."""
+    global _LOCK
+    _LIVE.clear()
+    _LOCK = threading.Lock()
+
+
+atexit.register(kill_all)
+os.register_at_fork(after_in_child=_forget_inherited)
+
+
+def live_groups() -> tuple[int, ...]:
+    """The process groups of programs still running (for tests and
+    diagnostics)."""
+    with _LOCK:
+        return tuple(sorted(_LIVE))
+
+
+def run(cmd: Sequence[str], *, cwd: str | os.PathLike | None = None, env: Mapping[str, str] | None = None,
+        timeout: float | None = None) -> Finished:
+    """Run ``cmd`` in a new process group, capture its output, and make
+    sure no process of the group survives the call (module docstring).
+    Raises OSError when the program cannot be started."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(list(cmd), cwd=cwd, env=None if env is None else dict(env), stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, errors="replace",
+                            start_new_session=True)
+    pgid = proc.pid  # the session leader's pid is the group id
+    with _LOCK:
+        _LIVE.add(pgid)
+    timed_out = False
+    try:
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            timed_out = True
+            kill_group(pgid)
+            out, err = proc.communicate()
+    except BaseException:
+        kill_group(pgid)
+        proc.wait()
+        raise
+    finally:
+        kill_group(pgid)
+        with _LOCK:
+            _LIVE.discard(pgid)
+    return Finished(proc.returncode, out or "", err or "", time.perf_counter() - t0, timed_out)
