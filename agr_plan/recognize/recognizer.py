@@ -1,7 +1,8 @@
 """Passive goal recognition as planning: the pipeline as named, timed stages.
 
-ground (compact task) → embed (the observation chain, :mod:`embed`) →
-plan (c(G, O) and c(G, ¬O) per goal, :mod:`planners`) → posterior
+ground (compact task) → match (observations to operators, the noise policy
+of :mod:`noise`) → embed (the observation chain, :mod:`embed`) → plan
+(c(G, O) and c(G, ¬O) per goal, :mod:`planners`) → posterior
 (:mod:`posterior`).
 """
 
@@ -12,6 +13,9 @@ from dataclasses import dataclass, field
 
 from agr_plan.recognize.embed import EmbeddedTask, embed_observations
 from agr_plan.recognize.loader import RecognitionProblem
+from agr_plan.recognize.noise import match_observations
+from agr_plan.recognize.observations import ObservedAction
+from agr_plan.recognize.planners import GoalCosts
 from agr_plan.recognize.posterior import Posterior, posterior
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
@@ -53,6 +57,8 @@ class Recognition:
     task: GroundTask
     embedded: EmbeddedTask
     timings: dict[str, float] = field(default_factory=dict)
+    skipped: tuple[ObservedAction, ...] = ()  # noisy observations dropped (--noise skip)
+    costs: tuple[GoalCosts, ...] = ()  # the planner's answers, for reuse by another posterior
 
     @property
     def ranked(self) -> tuple[GoalResult, ...]:
@@ -64,19 +70,24 @@ class Recognition:
 
 
 def recognize(rp: RecognitionProblem, planner, method: str = "rg2010", beta: float = 1.0,
-              task: GroundTask | None = None) -> Recognition:
-    """Rank the goals of ``rp`` given its observations."""
+              task: GroundTask | None = None, noise: str = "fail",
+              costs: tuple[GoalCosts, ...] | None = None) -> Recognition:
+    """Rank the goals of ``rp`` given its observations.  ``costs``: the
+    planner's answers for the same problem, observations and noise policy
+    (from another posterior's :attr:`Recognition.costs`): no planning."""
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     task = task if task is not None else ground(rp.problem)
     t1 = time.perf_counter()
-    etask = embed_observations(task, rp.observations)
+    matched = match_observations(task, rp.observations, noise)
+    etask = embed_observations(task, matched.kept)
     t2 = time.perf_counter()
     names = [str(g) for g in rp.problem.goals]
-    costs = planner.costs(etask, task.goals, names)
+    if costs is None:
+        costs = tuple(planner.costs(etask, task.goals, names))
     t3 = time.perf_counter()
     post = posterior([c.cost_with for c in costs], [c.cost_without for c in costs], rp.problem.prior, method, beta)
     timings.update(ground=t1 - t0, embed=t2 - t1, plan=t3 - t2, posterior=time.perf_counter() - t3)
     goals = tuple(GoalResult(k, names[k], rp.problem.prior[k], c.cost_with, c.cost_without, post.likelihood[k],
                              post.probability[k], c.expanded, c.seconds) for k, c in enumerate(costs))
-    return Recognition(method, beta, planner.name, goals, post, task, etask, timings)
+    return Recognition(method, beta, planner.name, goals, post, task, etask, timings, matched.skipped, costs)

@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from agr_plan.errors import GoalsError
 from agr_plan.recognize.astar import SearchBudgetError
 from agr_plan.recognize.embed import embed_observations
 from agr_plan.recognize.planners import make_planner
@@ -74,15 +75,37 @@ def test_observations_off_every_plan_and_unreachable_goals(blocks):
         assert (rec.goals[k].cost_with, rec.goals[k].cost_without) == brute_force_costs(blocks, g, obs)
 
 
-def test_an_observation_never_applicable_makes_c_with_infinite(blocks, tmp_path):
+class CountingPlanner:
+    """A planner that records its calls (and must not be called)."""
+
+    name = "counting"
+    calls = 0
+
+    def costs(self, etask, goals, names):
+        self.calls += 1
+        raise AssertionError("the planner was called")
+
+
+def test_an_observation_that_is_no_ground_operator_fails_before_any_planning(blocks):
     # (stack a a) is excluded by (not (= ?x ?y)): no ground operator
-    rec = run(blocks, [("pick-up", "c"), ("stack", "a", "a")], name="never.dat")
-    assert rec.embedded.unmatched == (1,)
-    assert all(g.cost_with == INF for g in rec.goals)
-    assert all(g.cost_without < INF for g in rec.goals)
-    # no goal explains O: the posterior falls back to the prior and says so
-    assert not rec.posterior.explained
-    assert sum(g.probability for g in rec.goals) == pytest.approx(1.0)
+    rp = blocks.load(blocks.write_obs([("pick-up", "c"), ("stack", "a", "a")], "never.dat"))
+    planner = CountingPlanner()
+    with pytest.raises(GoalsError) as info:
+        recognize(rp, planner, noise="fail")
+    assert str(info.value).startswith(f"{blocks.dir / 'never.dat'}:2:1: observation (stack a a) matches no ground")
+    assert "--noise skip" in str(info.value)
+    assert planner.calls == 0
+    # the compiled task itself still knows such an observation can never be embedded
+    assert embed_observations(ground(rp.problem), rp.observations).unmatched == (1,)
+
+
+def test_noise_skip_drops_the_observation_and_says_so(blocks):
+    rp = blocks.load(blocks.write_obs([("pick-up", "c"), ("stack", "a", "a")], "never.dat"))
+    rec = recognize(rp, make_planner("builtin"), noise="skip")
+    assert [str(o) for o in rec.skipped] == ["(stack a a)"] and rec.skipped[0].loc.line == 2
+    assert rec.embedded.n_observations == 1
+    for k, g in enumerate(blocks.goals):  # exactly the recognition of the clean sequence
+        assert (rec.goals[k].cost_with, rec.goals[k].cost_without) == brute_force_costs(blocks, g, [("pick-up", "c")])
 
 
 def test_empty_observation_sequence(blocks):

@@ -18,7 +18,7 @@ import pytest
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.recognize import command
 from agr_plan.recognize.dataset import ProgressBar, discover, run_dataset
-from agr_plan.recognize.planners import make_planner
+from agr_plan.recognize.methods import MethodConfig
 from tests.recognize.builders import blocks_instance, dijkstra_plan, grid_instance
 
 
@@ -83,8 +83,16 @@ def test_json_output_is_a_ranked_list(grid_case, capsys):
 @pytest.mark.parametrize("extra,message", [
     (["--beta", "-2"], "--beta"),
     (["--max-nodes", "0"], "--max-nodes"),
-    (["--method", "bayes"], "invalid choice"),
+    (["--method", "bayes"], "unknown method(s) bayes"),
+    (["--method", "rg2010,rg2009"], "one --method for a single problem"),
     (["--limit", "3"], "only apply with --dataset"),
+    (["--workers", "2"], "only apply with --dataset"),
+    (["--noise", "ignore"], "invalid choice"),
+    (["--method", "landmarks-gc", "--threshold", "1.5"], "--threshold must be a number in [0, 1]"),
+    (["--threshold", "0.1"], "--threshold applies to landmarks-gc and landmarks-uniq only"),
+    (["--method", "landmarks-uniq", "--planner", "fast-downward"], "--planner applies to rg2010 and rg2009 only"),
+    (["--method", "rg2009", "--beta", "3"], "--beta applies to rg2010 and rg2010-lama only"),
+    (["--time-limit", "nan"], "--time-limit must be a positive number"),
 ])
 def test_bad_options_are_one_line_errors(grid_case, capsys, extra, message):
     inst, obs = grid_case
@@ -148,32 +156,34 @@ def dataset(tmp_path):
 def test_dataset_scores(dataset):
     sources = discover(dataset)
     assert [s.name for s in sources] == ["blocks/p3.tar.bz2", "blocks/p4.tar.bz2", "grid/p1", "grid/p2"]
+    assert [(s.domain, s.level) for s in sources] == [("data", "blocks")] * 2 + [("data", "grid")] * 2
     stream = io.StringIO()
-    result = run_dataset(sources, make_planner("builtin"), "rg2010", 1.0, ProgressBar(len(sources), stream))
-    by = {s.name: s for s in result.scores}
-    assert by["grid/p1"].hit == 1.0 and by["grid/p1"].spread == 1
-    assert by["grid/p2"].hit == pytest.approx(1 / 5) and by["grid/p2"].spread == 5 and by["grid/p2"].top_hit
-    assert by["blocks/p3.tar.bz2"].hit == 1.0
+    result = run_dataset(sources, [MethodConfig("rg2010")], progress=ProgressBar(len(sources), stream))
+    by = {r.name: r for r in result.records}
+    p1, p2, p3 = (by[n].result("rg2010") for n in ("grid/p1", "grid/p2", "blocks/p3.tar.bz2"))
+    assert p1.hit == 1.0 and p1.spread == 1
+    assert p2.hit == pytest.approx(1 / 5) and p2.spread == 5 and p2.top_hit
+    assert p3.hit == 1.0
     err = by["blocks/p4.tar.bz2"].error
     assert err is not None and err.startswith(f"{dataset / 'blocks' / 'p4.tar.bz2'}/obs.dat:1:10: unknown object")
-    s = result.summary
+    s = result.summary("rg2010")
     assert (s.problems, s.solved, s.failed) == (4, 3, 1)
     assert s.accuracy == pytest.approx((1 + 1 + 0.2) / 3)
     assert s.top_hit_rate == 1.0
     assert s.mean_spread == pytest.approx(7 / 3)
-    assert set(result.groups()) == {"blocks", "grid"}
-    assert "4/4" in stream.getvalue()
+    assert set(result.groups()) == {"data/blocks", "data/grid"}
+    assert "4/4" in stream.getvalue() and "rg2010 0.733" in stream.getvalue()
 
 
 def test_dataset_command(dataset, capsys):
     assert cli(["recognize", "--dataset", str(dataset), "--json", "--no-progress"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["summary"]["problems"] == 4 and out["summary"]["failed"] == 1
+    assert out["summary"]["all"]["rg2010"]["problems"] == 4 and out["summary"]["all"]["rg2010"]["failed"] == 1
     assert len(out["problems"]) == 4
     assert cli(["recognize", "--dataset", str(dataset), "--limit", "1"]) == 0
     cap = capsys.readouterr()
-    assert "1 problems" in cap.out and "a tie of k goals counting 1/k" in cap.out
-    assert "1/1" in cap.err  # the progress bar
+    assert "2 problems" in cap.out and "a tie of k goals counting 1/k" in cap.out  # one per group
+    assert "2/2" in cap.err  # the progress bar
 
 
 def test_dataset_refuses_single_problem_inputs(dataset, grid_case, capsys):
