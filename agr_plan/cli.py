@@ -11,8 +11,8 @@ maps errors to exit codes (documented in the README):
   every child process (Fast Downward, worker pools) is ended first.
 
 Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
---goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize`` and
-``generate``.
+--goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize``, ``sweep``
+and ``generate``.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.evaluate.report import returns_markdown
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
+from agr_plan.evaluate import sweep_command
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.pddl.loader import load_agr_problem
@@ -44,7 +45,7 @@ from agr_plan.recognize import command as recognize_command
 from agr_plan.task.ground import ground
 from agr_plan.viz import FORMATS, render_text, write_tree
 
-SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
+SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize", "sweep")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
 
@@ -117,6 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=int)
     r.add_argument("--out", default="docs", help="folder for reproduction.md and figures (default docs)")
     recognize_command.add_parser(sub)
+    sweep_command.add_parser(sub)
     g = sub.add_parser("generate", help="write a bundled domain at a chosen size")
     gsub = g.add_subparsers(dest="domain_kind", parser_class=_Parser, required=True)
     c = gsub.add_parser("corridor", help="the corridor domain with positions -N..N")
@@ -300,7 +302,8 @@ def _run(argv: list[str]) -> int:
             build_parser().print_help()
             return EXIT_INPUT
         commands = {"solve": cmd_solve, "generate": cmd_generate, "evaluate": cmd_evaluate,
-                    "reproduce": cmd_reproduce, "recognize": recognize_command.run}
+                    "reproduce": cmd_reproduce, "recognize": recognize_command.run,
+                    "sweep": sweep_command.run}
         return commands[args.command](args)
     except AgrError as e:
         print(f"agr-plan: error: {e}", file=sys.stderr)

@@ -50,6 +50,7 @@ import signal
 import threading
 import time
 import uuid
+import warnings
 from typing import Any, Callable, Iterator, Sequence
 
 from agr_plan import procs
@@ -327,9 +328,12 @@ class DaskEngine(Engine):
                     raise OptionError(f"--scheduler {self.address}: cannot reach the Dask scheduler ({e})") from None
             else:
                 try:
-                    self._cluster = LocalCluster(n_workers=0, threads_per_worker=1, processes=True,
-                                                 dashboard_address=None, scheduler_kwargs={"dashboard": False},
-                                                 silence_logs=quiet)
+                    with warnings.catch_warnings():  # "port in use": its HTTP server takes another
+                        warnings.simplefilter("ignore")
+                        # no dashboard; the scheduler's small HTTP server on a free port
+                        self._cluster = LocalCluster(n_workers=0, threads_per_worker=1, processes=True,
+                                                     dashboard_address=":0", host="127.0.0.1",
+                                                     scheduler_kwargs={"dashboard": False}, silence_logs=quiet)
                     _spawn_ignoring_sigint(self._cluster, self.workers)
                     client = Client(self._cluster, set_as_default=False)
                     client.wait_for_workers(self.workers, timeout=120)

@@ -1,0 +1,412 @@
+"""``agr-plan sweep CONFIG.toml``: experiments over a grid of settings.
+
+The configuration (TOML)::
+
+    episodes = 250            # per cell
+    seed = 0                  # every cell's episodes use this seed (common random numbers)
+    max_nodes = 200000        # optional search budget per cell
+    time_limit = 60           # optional, seconds per cell's search
+
+    [[domains]]               # files, relative to the configuration file ...
+    name = "corridor"
+    domain = "domains/corridor/domain.pddl"
+    observer = "domains/corridor/observer.pddl"
+    goals = "domains/corridor/goals.txt"
+    # target_problem, observer_problem, prior: optional
+
+    [[domains]]               # ... or a generated domain
+    name = "map"
+    generate = "map"          # corridor (size = N) | map (width, height, stations, seed) | paper-map
+
+    [grid]                    # every combination is one cell; each key is optional
+    variants = ["agr", "ub", "lb-a", "lb-t"]
+    horizon = [30]
+    discount = [0.95]
+    target_model = ["optimal", "boltzmann"]
+    beta = [0.5, 1.0, 2.0]    # multiplies the boltzmann cells only
+    goal_reward = [100, 200]  # overrides (= (goal-reward) R); omitted: the file's value
+
+A cell is domain × variant × horizon × discount × target model (× β for
+Boltzmann) × goal reward, in that order.  Each cell runs the library's own
+pipeline -- :func:`agr_plan.evaluate.run.evaluate` with one variant, its
+episodes in the worker -- as one task on an :mod:`agr_plan.engine`; the
+task carries the domain's file contents and the seed, so results are
+identical for any worker count and scheduler.  Output: ``sweep.csv`` (one
+tidy row per cell, numbers printed with fixed precision),
+``sweep.parquet`` when pyarrow is installed, ``sweep.md``, and figures of
+the mean return ± standard error: ``sweep-variants.png`` per variant and
+domain, and ``sweep-<axis>.png`` for each swept numeric axis (a line per
+variant and target model); the other axes at their first value.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import tempfile
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options
+from agr_plan.engine import Engine
+from agr_plan.errors import ExportError, InputError, Location, OptionError
+from agr_plan.evaluate.run import EvalConfig, evaluate
+from agr_plan.outfiles import atomic_output, write_bytes, write_text
+from agr_plan.pddl.loader import load_agr_problem
+from agr_plan.task.ground import ground
+
+TOP_KEYS = {"episodes", "seed", "max_nodes", "time_limit", "domains", "grid"}
+DOMAIN_FILES = ("domain", "observer", "goals", "target_problem", "observer_problem", "prior")
+GENERATORS = {"corridor": {"size"}, "map": {"width", "height", "stations", "seed"}, "paper-map": set()}
+GRID_KEYS = ("variants", "horizon", "discount", "target_model", "beta", "goal_reward")
+AXES = ("horizon", "discount", "beta", "goal_reward")  # the numeric axes plotted
+COLUMNS = ("domain", "variant", "horizon", "discount", "target_model", "beta", "goal_reward", "episodes", "seed",
+           "mean", "std", "stderr", "min", "max", "exact_value", "exact", "final_entropy")
+
+
+@dataclass(frozen=True, slots=True)
+class DomainSpec:
+    """A domain's name and file contents (role -> text), read or generated
+    by the dispatcher so that workers need no shared file system."""
+
+    name: str
+    files: dict[str, str]
+
+
+@dataclass(frozen=True, slots=True)
+class Cell:
+    domain: str
+    variant: str
+    horizon: int
+    discount: float
+    target_model: str
+    beta: float | None
+    goal_reward: float | None
+
+
+@dataclass(frozen=True, slots=True)
+class SweepConfig:
+    domains: tuple[DomainSpec, ...]
+    cells: tuple[Cell, ...]
+    episodes: int = 250
+    seed: int = 0
+    max_nodes: int | None = None
+    time_limit: float | None = None
+
+
+def _err(path: Path, message: str) -> InputError:
+    return InputError(message, Location(str(path)))
+
+
+def _typed_list(path: Path, grid: dict, key: str, kind: type, default: list) -> list:
+    vals = grid.get(key, default)
+    if not isinstance(vals, list) or not vals:
+        raise _err(path, f"[grid] {key}: expected a non-empty list, got {vals!r}")
+    out = []
+    for v in vals:
+        number = isinstance(v, (int, float)) and not isinstance(v, bool)
+        ok = number if kind is float else (isinstance(v, kind) and not isinstance(v, bool))
+        if not ok:
+            raise _err(path, f"[grid] {key}: expected {kind.__name__} values, got {v!r}")
+        if kind is float and not math.isfinite(v):
+            raise _err(path, f"[grid] {key}: values must be finite, got {v!r}")
+        out.append(kind(v))
+    if len(set(out)) != len(out):
+        raise _err(path, f"[grid] {key}: repeated values in {vals!r}")
+    return out
+
+
+def _domain(path: Path, d: Any, i: int) -> DomainSpec:
+    from agr_plan.generators.corridor import corridor_files
+    from agr_plan.generators.map import map_files, paper_map_files
+    where = f"[[domains]] #{i + 1}"
+    if not isinstance(d, dict) or not isinstance(d.get("name"), str) or not d["name"]:
+        raise _err(path, f"{where}: needs a name")
+    name = d["name"]
+    gen = d.get("generate")
+    if gen is not None:
+        if gen not in GENERATORS:
+            raise _err(path, f"{where} ({name}): generate must be one of {', '.join(GENERATORS)}, got {gen!r}")
+        params = {k: v for k, v in d.items() if k not in ("name", "generate")}
+        bad = sorted(set(params) - GENERATORS[gen])
+        if bad:
+            raise _err(path, f"{where} ({name}): unknown key(s) {', '.join(bad)} for generate = {gen!r} "
+                             f"(known: {', '.join(sorted(GENERATORS[gen])) or 'none'})")
+        if any(not isinstance(v, int) or isinstance(v, bool) for v in params.values()):
+            raise _err(path, f"{where} ({name}): generator parameters are integers")
+        if gen == "corridor":
+            files = corridor_files(params.get("size", 10))
+        elif gen == "map":
+            files = map_files(params.get("width", 5), params.get("height", 5), params.get("stations", 4),
+                              params.get("seed", 0))
+        else:
+            files = paper_map_files()
+        return DomainSpec(name, {"domain": files["domain.pddl"], "observer": files["observer.pddl"],
+                                 "goals": files["goals.txt"]})
+    bad = sorted(set(d) - {"name", *DOMAIN_FILES})
+    if bad:
+        raise _err(path, f"{where} ({name}): unknown key(s) {', '.join(bad)} (known: name, generate, "
+                         f"{', '.join(DOMAIN_FILES)})")
+    missing = [k for k in ("domain", "observer", "goals") if k not in d]
+    if missing:
+        raise _err(path, f"{where} ({name}): needs {', '.join(missing)} (or generate = ...)")
+    files = {}
+    for role in DOMAIN_FILES:
+        if role in d:
+            f = path.parent / str(d[role])
+            try:
+                files[role] = f.read_text(encoding="utf-8")
+            except OSError as e:
+                raise _err(path, f"{where} ({name}): cannot read {role} file {f}: {e.strerror}") from None
+    return DomainSpec(name, files)
+
+
+def load_sweep(path: str | Path) -> SweepConfig:
+    """Read and check a sweep configuration (module docstring)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise _err(path, f"cannot read the sweep configuration: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise _err(path, f"not valid TOML: {e}") from None
+    bad = sorted(set(data) - TOP_KEYS)
+    if bad:
+        raise _err(path, f"unknown key(s) {', '.join(bad)} (known: {', '.join(sorted(TOP_KEYS))})")
+    episodes, seed = data.get("episodes", 250), data.get("seed", 0)
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 2:
+        raise _err(path, f"episodes must be an integer >= 2, got {episodes!r}")
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        raise _err(path, f"seed must be an integer, got {seed!r}")
+    max_nodes, time_limit = data.get("max_nodes"), data.get("time_limit")
+    if max_nodes is not None and (not isinstance(max_nodes, int) or isinstance(max_nodes, bool) or max_nodes <= 0):
+        raise _err(path, f"max_nodes must be a positive integer, got {max_nodes!r}")
+    if time_limit is not None and (not isinstance(time_limit, (int, float)) or isinstance(time_limit, bool)
+                                   or not math.isfinite(time_limit) or time_limit <= 0):
+        raise _err(path, f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    raw_domains = data.get("domains")
+    if not isinstance(raw_domains, list) or not raw_domains:
+        raise _err(path, "needs at least one [[domains]] table")
+    domains = tuple(_domain(path, d, i) for i, d in enumerate(raw_domains))
+    names = [d.name for d in domains]
+    if len(set(names)) != len(names):
+        raise _err(path, f"[[domains]]: repeated names in {names}")
+    grid = data.get("grid", {})
+    if not isinstance(grid, dict):
+        raise _err(path, "[grid] must be a table")
+    bad = sorted(set(grid) - set(GRID_KEYS))
+    if bad:
+        raise _err(path, f"[grid]: unknown key(s) {', '.join(bad)} (known: {', '.join(GRID_KEYS)})")
+    variants = _typed_list(path, grid, "variants", str, list(VARIANTS))
+    horizons = _typed_list(path, grid, "horizon", int, [30])
+    discounts = _typed_list(path, grid, "discount", float, [0.95])
+    models = _typed_list(path, grid, "target_model", str, ["optimal"])
+    betas = _typed_list(path, grid, "beta", float, [1.0])
+    rewards: list = _typed_list(path, grid, "goal_reward", float, [0.0]) if "goal_reward" in grid else [None]
+    for v in variants:
+        if v not in VARIANTS:
+            raise _err(path, f"[grid] variants: unknown variant {v!r} (known: {', '.join(VARIANTS)})")
+    for m in models:
+        if m not in TARGET_MODELS:
+            raise _err(path, f"[grid] target_model: unknown model {m!r} (known: {', '.join(TARGET_MODELS)})")
+    if "beta" in grid and "boltzmann" not in models:
+        raise _err(path, "[grid] beta: only Boltzmann cells have a beta; add \"boltzmann\" to target_model")
+    cells = []
+    for d in domains:
+        for v in variants:
+            for h in horizons:
+                for g in discounts:
+                    for m in models:
+                        for b in (betas if m == "boltzmann" else [None]):
+                            for r in rewards:
+                                try:
+                                    check_options(h, g, m, 1.0 if b is None else b)
+                                except OptionError as e:
+                                    raise _err(path, f"[grid]: {e}") from None
+                                cells.append(Cell(d.name, v, h, g, m, b, r))
+    return SweepConfig(domains, tuple(cells), episodes, seed, max_nodes, time_limit)
+
+
+@dataclass(frozen=True, slots=True)
+class CellTask:
+    domain: DomainSpec
+    cell: Cell
+    episodes: int
+    seed: int
+    max_nodes: int | None
+    time_limit: float | None
+
+
+def run_cell(shared: None, t: CellTask) -> dict:
+    """One cell through the library pipeline (an engine task): load,
+    ground, :func:`evaluate` with one variant, episodes in this worker."""
+    c = t.cell
+    with tempfile.TemporaryDirectory(prefix="agr-sweep-") as tmp:
+        paths = {}
+        for role, text in t.domain.files.items():
+            paths[role] = Path(tmp) / f"{role}.{'txt' if role in ('goals', 'prior') else 'pddl'}"
+            paths[role].write_text(text, encoding="utf-8")
+        problem = load_agr_problem(paths["domain"], paths["observer"], paths["goals"],
+                                   target_problem=paths.get("target_problem"),
+                                   observer_problem=paths.get("observer_problem"), prior_path=paths.get("prior"),
+                                   goal_reward=c.goal_reward)
+    config = EvalConfig((c.variant,), c.horizon, c.discount, c.target_model, 1.0 if c.beta is None else c.beta,
+                        t.episodes, t.seed, 1, t.max_nodes, t.time_limit)
+    res = evaluate(problem, ground(problem), config)
+    [row] = res.rows
+    eps = res.episodes[c.variant]
+    final = sum(e.entropy[-1] for e in eps) / len(eps)
+    return {"domain": c.domain, "variant": c.variant, "horizon": c.horizon, "discount": c.discount,
+            "target_model": c.target_model, "beta": c.beta, "goal_reward": c.goal_reward, "episodes": row.episodes,
+            "seed": t.seed, "mean": row.mean, "std": row.std, "stderr": row.stderr, "min": row.min, "max": row.max,
+            "exact_value": row.exact, "exact": res.exact[c.variant], "final_entropy": final}
+
+
+@dataclass
+class SweepResult:
+    rows: list[dict] = field(default_factory=list)  # in cell order
+
+
+def run_sweep(config: SweepConfig, engine: Engine | None = None,
+              progress: Callable[[int, int], None] | None = None) -> SweepResult:
+    """Every cell of ``config`` on ``engine`` (default: this process)."""
+    engine = engine if engine is not None else Engine(1)
+    by_name = {d.name: d for d in config.domains}
+    tasks = [CellTask(by_name[c.domain], c, config.episodes, config.seed, config.max_nodes, config.time_limit)
+             for c in config.cells]
+    rows: dict[int, dict] = {}
+    for i, row in engine.map(run_cell, None, tasks):
+        rows[i] = row
+        if progress is not None:
+            progress(len(rows), len(tasks))
+    return SweepResult([rows[i] for i in range(len(tasks))])
+
+
+# ----------------------------------------------------------------------------- output
+
+def _fmt(key: str, v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float) and key not in ("discount", "beta", "goal_reward"):
+        return f"{v:.6f}"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def sweep_csv(result: SweepResult) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    for r in result.rows:
+        w.writerow([_fmt(k, r[k]) for k in COLUMNS])
+    return buf.getvalue()
+
+
+def sweep_markdown(result: SweepResult) -> str:
+    shown = [k for k in COLUMNS if k not in ("seed", "min", "max")]
+    lines = ["| " + " | ".join(shown) + " |", "|" + "---|" * len(shown)]
+    for r in result.rows:
+        lines.append("| " + " | ".join(_fmt(k, r[k]) if not isinstance(r[k], float) or k in ("discount", "beta",
+                                                                                             "goal_reward")
+                                       else f"{r[k]:.2f}" for k in shown) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _write_parquet(result: SweepResult, path: Path) -> bool:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return False
+    table = pa.Table.from_pylist([{k: r[k] for k in COLUMNS} for r in result.rows])
+    with atomic_output(path, "wb", encoding=None) as f:
+        pq.write_table(table, f)
+    return True
+
+
+def _save(fig, path: Path) -> None:
+    import matplotlib.pyplot as plt
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    write_bytes(path, buf.getvalue())
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _plot_variants(result: SweepResult, path: Path) -> None:
+    """Mean return ± standard error per variant and domain (the other axes
+    at their first value)."""
+    plt = _pyplot()
+    rows = result.rows
+    first = {k: rows[0][k] for k in (*AXES, "target_model")}
+    keep = [r for r in rows if all(r[k] == first[k] for k in first)]
+    domains = list(dict.fromkeys(r["domain"] for r in keep))
+    fig, axes = plt.subplots(1, len(domains), figsize=(4.2 * len(domains), 3.4), squeeze=False)
+    for ax, d in zip(axes[0], domains):
+        rs = [r for r in keep if r["domain"] == d]
+        ax.bar([r["variant"].upper() for r in rs], [r["mean"] for r in rs], yerr=[r["stderr"] for r in rs],
+               capsize=4, color="tab:blue", alpha=0.8)
+        ax.set_title(d)
+        ax.set_ylabel("mean discounted return")
+        ax.grid(alpha=0.2, axis="y")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _plot(result: SweepResult, axis: str, path: Path) -> None:
+    plt = _pyplot()
+    rows = result.rows
+    first = {k: rows[0][k] for k in AXES}
+    others = [k for k in AXES if k != axis]
+    keep = [r for r in rows if r[axis] is not None and all(r[k] == first[k] or first[k] is None for k in others)]
+    domains = list(dict.fromkeys(r["domain"] for r in keep))
+    fig, axes = plt.subplots(1, len(domains), figsize=(5.2 * len(domains), 3.6), squeeze=False)
+    for ax, d in zip(axes[0], domains):
+        for line in dict.fromkeys((r["variant"], r["target_model"]) for r in keep if r["domain"] == d):
+            pts = sorted((r[axis], r["mean"], r["stderr"]) for r in keep if r["domain"] == d
+                         and (r["variant"], r["target_model"]) == line)
+            ax.errorbar([p[0] for p in pts], [p[1] for p in pts], yerr=[p[2] for p in pts], marker="o", ms=3.5,
+                        capsize=3, label=f"{line[0].upper()} ({line[1]})")
+        ax.set_title(d)
+        ax.set_xlabel(axis.replace("_", " "))
+        ax.set_ylabel("mean discounted return")
+        ax.grid(alpha=0.2)
+        ax.legend(fontsize=7)
+    held = ", ".join(f"{k} {first[k]:g}" for k in others if first[k] is not None)
+    if held:
+        fig.suptitle(f"other axes at {held}", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def write_sweep(result: SweepResult, out: Path) -> list[Path]:
+    """sweep.csv, sweep.md, sweep.parquet (with pyarrow) and the figures."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ExportError(f"cannot create {out}: {e.strerror}") from None
+    paths = [out / "sweep.csv", out / "sweep.md"]
+    write_text(paths[0], sweep_csv(result))
+    write_text(paths[1], sweep_markdown(result))
+    if _write_parquet(result, out / "sweep.parquet"):
+        paths.append(out / "sweep.parquet")
+    paths.append(out / "sweep-variants.png")
+    _plot_variants(result, paths[-1])
+    for axis in AXES:
+        values = {r[axis] for r in result.rows if r[axis] is not None}
+        if len(values) > 1:
+            paths.append(out / f"sweep-{axis}.png")
+            _plot(result, axis, paths[-1])
+    return paths
