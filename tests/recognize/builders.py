@@ -277,3 +277,71 @@ def grid_instance(directory: Path, costs: bool = False) -> Instance:
     return write_instance(directory, grid_domain(costs), grid_template(GRID_W, GRID_H, GRID_START, GRID_WALLS, costs),
                           GRID_GOALS, frozenset({("at", GRID_START)}),
                           grid_successors(GRID_W, GRID_H, GRID_WALLS, costs))
+
+
+# ----------------------------------------------------------------------------- small landmark tasks
+
+KEYS_DOMAIN = """(define (domain keys)
+  (:requirements :strips :typing)
+  (:types room key)
+  (:constants r2 r3 - room)
+  (:predicates (at ?r - room) (link ?a ?b - room) (key-at ?k - key ?r - room) (have ?k - key) (open))
+  (:action move
+    :parameters (?from ?to - room)
+    :precondition (and (at ?from) (link ?from ?to))
+    :effect (and (not (at ?from)) (at ?to)))
+  (:action enter
+    :parameters ()
+    :precondition (and (at r2) (open))
+    :effect (and (not (at r2)) (at r3)))
+  (:action take
+    :parameters (?k - key ?r - room)
+    :precondition (and (at ?r) (key-at ?k ?r))
+    :effect (and (not (key-at ?k ?r)) (have ?k)))
+  (:action unlock
+    :parameters (?k - key)
+    :precondition (and (at r2) (have ?k))
+    :effect (open)))
+"""
+
+
+def keys_instance(directory: Path, keys: dict[str, str], goals: list[str]) -> Instance:
+    """Rooms r1 - r2 (linked both ways); r3 is entered from r2 once the door
+    is open, which takes any key; ``keys`` maps each key to its room; the
+    agent starts in r1.  No simulator: the tests search the grounded task."""
+    init = ["(at r1)", "(link r1 r2)", "(link r2 r1)"] + [f"(key-at {k} {r})" for k, r in sorted(keys.items())]
+    template = (f"(define (problem keys-test) (:domain keys)\n  (:objects r1 - room {' '.join(sorted(keys))} - key)\n"
+                f"  (:init {' '.join(init)})\n  (:goal (and <HYPOTHESIS>)))\n")
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "domain.pddl").write_text(KEYS_DOMAIN)
+    (directory / "template.pddl").write_text(template)
+    (directory / "hyps.dat").write_text("".join(g + "\n" for g in goals))
+    return Instance(directory, directory / "domain.pddl", directory / "template.pddl", directory / "hyps.dat",
+                    [], frozenset(), lambda s: ())
+
+
+LINE_DOMAIN = """(define (domain line)
+  (:requirements :strips :typing)
+  (:types cell)
+  (:predicates (at ?c - cell) (adj ?a ?b - cell) (visited ?c - cell))
+  (:action move
+    :parameters (?from ?to - cell)
+    :precondition (and (at ?from) (adj ?from ?to))
+    :effect (and (not (at ?from)) (at ?to) (visited ?to))))
+"""
+
+
+def line_instance(directory: Path, n: int, start: int, goals: list[str]) -> Instance:
+    """Cells c0 .. c(n-1) on a line, the agent at ``start`` (visited)."""
+    cells = [f"c{i}" for i in range(n)]
+    init = [f"(at c{start})", f"(visited c{start})"]
+    for i in range(n - 1):
+        init += [f"(adj c{i} c{i + 1})", f"(adj c{i + 1} c{i})"]
+    template = (f"(define (problem line-test) (:domain line)\n  (:objects {' '.join(cells)} - cell)\n"
+                f"  (:init {' '.join(init)})\n  (:goal (and <HYPOTHESIS>)))\n")
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "domain.pddl").write_text(LINE_DOMAIN)
+    (directory / "template.pddl").write_text(template)
+    (directory / "hyps.dat").write_text("".join(g + "\n" for g in goals))
+    return Instance(directory, directory / "domain.pddl", directory / "template.pddl", directory / "hyps.dat",
+                    [], frozenset(), lambda s: ())
