@@ -191,7 +191,8 @@ class MethodResult:
     top: tuple[int, ...]
     hit: float
     top_hit: bool
-    seconds: float
+    seconds: float  # reading and grounding the problem included
+    own_seconds: float  # the method alone
     error: str | None = None
 
     @property
@@ -200,11 +201,12 @@ class MethodResult:
 
     def as_json(self) -> dict:
         return {"method": self.method, "top": list(self.top), "hit": self.hit, "top_hit": self.top_hit,
-                "spread": self.spread, "seconds": self.seconds, "error": self.error}
+                "spread": self.spread, "seconds": self.seconds, "own_seconds": self.own_seconds, "error": self.error}
 
     @staticmethod
     def from_json(d: dict) -> "MethodResult":
-        return MethodResult(d["method"], tuple(d["top"]), d["hit"], d["top_hit"], d["seconds"], d["error"])
+        return MethodResult(d["method"], tuple(d["top"]), d["hit"], d["top_hit"], d["seconds"], d["own_seconds"],
+                            d["error"])
 
 
 @dataclass(frozen=True, slots=True)
@@ -242,9 +244,9 @@ class ProblemRecord:
                              d["error"])
 
 
-def score(method: str, top: tuple[int, ...], true_goal: int, seconds: float) -> MethodResult:
+def score(method: str, top: tuple[int, ...], true_goal: int, seconds: float, own_seconds: float) -> MethodResult:
     hit = 1.0 / len(top) if true_goal in top else 0.0
-    return MethodResult(method, top, hit, true_goal in top, seconds)
+    return MethodResult(method, top, hit, true_goal in top, seconds, own_seconds)
 
 
 def solve_problem(configs: Sequence[MethodConfig], task: ProblemTask) -> ProblemRecord:
@@ -266,14 +268,16 @@ def solve_problem(configs: Sequence[MethodConfig], task: ProblemTask) -> Problem
     except AgrError as e:
         return ProblemRecord(src.name, src.domain, src.level, len(rp.problem.goals), n_obs, rp.true_goal, (), (),
                              str(e))
+    shared: dict = {}  # rg2010 and rg2009 plan once
     for cfg in configs:
         t2 = time.perf_counter()
         try:
-            [out] = run_methods(rp, [cfg], task_, load_seconds)
+            [out] = run_methods(rp, [cfg], task_, load_seconds, shared)
         except AgrError as e:
-            results.append(MethodResult(cfg.method, (), 0.0, False, load_seconds + time.perf_counter() - t2, str(e)))
+            own = time.perf_counter() - t2
+            results.append(MethodResult(cfg.method, (), 0.0, False, load_seconds + own, own, str(e)))
             continue
-        results.append(score(cfg.method, out.top, rp.true_goal, out.seconds))
+        results.append(score(cfg.method, out.top, rp.true_goal, out.seconds, out.own_seconds))
         skipped = tuple(f"{o.loc}: {o}" for o in out.skipped)
         n_obs = out.n_observations
     return ProblemRecord(src.name, src.domain, src.level, len(rp.problem.goals), n_obs, rp.true_goal,
@@ -292,6 +296,7 @@ class Summary:
     top_hit_rate: float = 0.0  # ties counted as success
     mean_spread: float = 0.0
     mean_seconds: float = 0.0
+    mean_own_seconds: float = 0.0  # the method alone, without reading and grounding
     total_seconds: float = 0.0
 
     @staticmethod
@@ -304,6 +309,7 @@ class Summary:
                        sum(r.top_hit for r in ok) / n if n else 0.0,
                        sum(r.spread for r in ok) / n if n else 0.0,
                        sum(r.seconds for r in ok) / n if n else 0.0,
+                       sum(r.own_seconds for r in ok) / n if n else 0.0,
                        sum(r.seconds for r in rs if r is not None))
 
     def as_json(self) -> dict:

@@ -115,7 +115,8 @@ class Outcome:
     ranking: tuple[int, ...]
     n_observations: int  # the observations used (after --noise skip)
     skipped: tuple[ObservedAction, ...]
-    seconds: float
+    seconds: float  # reading and grounding included
+    own_seconds: float  # the method alone, after reading and grounding
     timings: dict[str, float] = field(default_factory=dict)
     detail: Recognition | LandmarkScores | None = None
 
@@ -130,22 +131,24 @@ def run_landmarks(rp: RecognitionProblem, config: MethodConfig, task: GroundTask
     sc = landmark_scores(task, rp.problem.goals, matched.operators, config.method, config.threshold)
     dt = time.perf_counter() - t0
     return Outcome(config.method, sc.scores, sc.top, _ranking(sc.scores), len(matched.kept), matched.skipped, dt,
-                   {"landmarks": dt}, sc)
+                   dt, {"landmarks": dt}, sc)
 
 
 def run_methods(rp: RecognitionProblem, configs: Sequence[MethodConfig], task: GroundTask | None = None,
-                load_seconds: float = 0.0) -> list[Outcome]:
+                load_seconds: float = 0.0, shared: dict | None = None) -> list[Outcome]:
     """Every method of ``configs`` on ``rp`` (module docstring).  Errors
-    (bad input, a planner budget) are raised as they are."""
+    (bad input, a planner budget) are raised as they are.  ``shared``: the
+    planners' answers of earlier calls on the same problem and task (it is
+    filled in), for running the methods one call at a time."""
     t0 = time.perf_counter()
     task = task if task is not None else ground(rp.problem)
     base = load_seconds + time.perf_counter() - t0
-    shared: dict[tuple, tuple[Recognition, float]] = {}
+    shared = {} if shared is None else shared
     out = []
     for cfg in configs:
         if not cfg.uses_planner:
             o = run_landmarks(rp, cfg, task)
-            out.append(replace(o, seconds=o.seconds + base))
+            out.append(replace(o, seconds=o.own_seconds + base))
             continue
         method = "rg2010" if cfg.method == "rg2010-lama" else cfg.method
         t1 = time.perf_counter()
@@ -159,5 +162,5 @@ def run_methods(rp: RecognitionProblem, configs: Sequence[MethodConfig], task: G
             own += prev[1]  # the planning it would have done alone
         probs = tuple(g.probability for g in rec.goals)
         out.append(Outcome(cfg.method, probs, rec.top, rec.posterior.ranking, rec.embedded.n_observations,
-                           rec.skipped, base + own, dict(rec.timings), rec))
+                           rec.skipped, base + own, own, dict(rec.timings), rec))
     return out

@@ -61,16 +61,22 @@ def _failures(records: Sequence[ProblemRecord]) -> dict[str, tuple[int, str]]:
     return out
 
 
-def _speedup(records: Sequence[ProblemRecord], method: str, base: str = "rg2010") -> str:
-    """Mean seconds of ``base`` over mean seconds of ``method``, on the
-    problems both solved."""
+def speedup(records: Sequence[ProblemRecord], method: str, base: str = "rg2010", own: bool = False) -> float | None:
+    """Mean seconds of ``base`` over mean seconds of ``method`` on the
+    problems both solved (``own``: the methods alone, without reading and
+    grounding); None without such problems."""
     both = [(r.result(base), r.result(method)) for r in records]
     both = [(a, b) for a, b in both if a is not None and b is not None and a.error is None and b.error is None]
-    if not both or method == base:
-        return "--"
-    ta = sum(a.seconds for a, _ in both) / len(both)
-    tb = sum(b.seconds for _, b in both) / len(both)
-    return f"{ta / tb:,.0f}x" if tb > 0 else "--"
+    if not both:
+        return None
+    ta = sum(a.own_seconds if own else a.seconds for a, _ in both)
+    tb = sum(b.own_seconds if own else b.seconds for _, b in both)
+    return ta / tb if tb > 0 else None
+
+
+def _speedup(records: Sequence[ProblemRecord], method: str, own: bool = False) -> str:
+    x = speedup(records, method, own=own) if method != "rg2010" else None
+    return "--" if x is None else (f"{x:,.0f}x" if x >= 10 else f"{x:.1f}x")
 
 
 def report_markdown(result: DatasetResult, configs: Sequence[MethodConfig], command: str,
@@ -90,16 +96,19 @@ def report_markdown(result: DatasetResult, configs: Sequence[MethodConfig], comm
            "Settings: " + "; ".join(f"{labels[m]}" + (f", time limit {c.time_limit:g} s per planner call"
                                                         if c.uses_planner and c.time_limit else "")
                                     for m, c in zip(methods, configs)) + ".",
-           "", FOOTNOTE + ".  *speed-up*: seconds per problem of rg2010 over the method's, on the problems "
-           "both solved.", ""]
+           "", FOOTNOTE + ".  *method s*: the method alone, without reading and grounding the problem (the "
+           "same for every method).  *speed-up*: seconds of rg2010 over the method's, on the problems both "
+           "solved, per problem (and for the methods alone).", ""]
     records = [r for r in result.records if r.error is None]
     md += ["## All problems", "",
-           "| method | problems | failed | accuracy | top-hit | spread | s/problem | speed-up vs rg2010 |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|"]
+           "| method | problems | failed | accuracy | top-hit | spread | s/problem | method s | "
+           "speed-up vs rg2010 (method alone) |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for m in methods:
         s = Summary.of(records, m)
         md.append(f"| {labels[m]} | {s.problems} | {s.failed} | {s.accuracy:.3f} | {s.top_hit_rate:.3f} | "
-                  f"{s.mean_spread:.2f} | {s.mean_seconds:.3f} | {_speedup(records, m)} |")
+                  f"{s.mean_spread:.2f} | {s.mean_seconds:.3f} | {s.mean_own_seconds:.4f} | "
+                  f"{_speedup(records, m)} ({_speedup(records, m, own=True)}) |")
     md.append("")
     domains = sorted({r.domain for r in records}, key=natural_key)
     for d in domains:
@@ -119,8 +128,9 @@ def report_markdown(result: DatasetResult, configs: Sequence[MethodConfig], comm
                              if s.solved else f"-- ({s.failed} failed)")
             name = "**all**" if lv == "all" else f"{lv} %"
             md.append(f"| {name} | {len(recs)} | " + " | ".join(cells) + " |")
-        md += ["", "Speed-up over rg2010: " + ", ".join(f"{labels[m]} {_speedup(drecs, m)}"
-                                                        for m in methods if m != "rg2010") + ".", ""]
+        md += ["", "Speed-up over rg2010 per problem (methods alone): "
+               + ", ".join(f"{labels[m]} {_speedup(drecs, m)} ({_speedup(drecs, m, own=True)})"
+                           for m in methods if m != "rg2010") + ".", ""]
     fails = _failures(result.records)
     if fails:
         md += ["## Not loaded", ""]
