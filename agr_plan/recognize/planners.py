@@ -172,7 +172,8 @@ class BuiltinPlanner:
 FD_PACKAGE = "up-fast-downward"
 _COST = re.compile(r";\s*cost\s*=\s*([0-9.eE+-]+)")
 _UNSOLVABLE = (10, 11, 12)  # translator or search proved the task unsolvable / no plan with a complete search
-_OUT_OF_BUDGET = (21, 22, 23, 24, 20)
+_OUT_OF_BUDGET = (21, 22, 23, 24, 20,
+                  256 - 24)  # the driver's code for a translator killed by SIGXCPU (its share of the time limit)
 
 
 def fast_downward_script() -> Path:
@@ -206,14 +207,14 @@ class FastDownwardPlanner:
     """Fast Downward as a subprocess (module docstring); ``jobs`` calls run
     in parallel.  Each call runs in its own process group
     (:func:`agr_plan.procs.run`), killed with everything the driver started
-    when the call exceeds ``time_limit + kill_grace`` seconds of wall time
-    (Fast Downward's own ``--overall-time-limit`` counts CPU time) or when
-    agr-plan is interrupted or terminated."""
+    when it runs ``kill_after`` seconds of wall time (default: ``time_limit``
+    plus 30; Fast Downward's own ``--overall-time-limit`` counts CPU time)
+    or when agr-plan is interrupted or terminated."""
 
     jobs: int = 1
     time_limit: float | None = None
     search: str = "optimal"
-    kill_grace: float = 30.0
+    kill_after: float | None = None
     name: str = "fast-downward"
     calls_made: int = 0
     script: Path = field(default_factory=fast_downward_script)
@@ -226,6 +227,12 @@ class FastDownwardPlanner:
     def exact(self) -> bool:
         """Whether the costs are optimal (else upper bounds)."""
         return self.search == "optimal"
+
+    @property
+    def _wall_limit(self) -> float | None:
+        if self.kill_after is not None:
+            return self.kill_after
+        return None if self.time_limit is None else self.time_limit + 30
 
     def costs(self, etask: EmbeddedTask, goals: Sequence[Condition], names: Sequence[str]) -> list[GoalCosts]:
         calls, known = _calls(etask, goals)
@@ -286,13 +293,11 @@ class FastDownwardPlanner:
             cmd += search
         env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
         try:
-            proc = procs.run(cmd, cwd=workdir, env=env,
-                             timeout=None if self.time_limit is None else self.time_limit + self.kill_grace)
+            proc = procs.run(cmd, cwd=workdir, env=env, timeout=self._wall_limit)
         except OSError as e:
             raise SearchError(f"cannot run fast-downward ({self.script}): {e.strerror}") from None
         if proc.timed_out:
-            raise SearchBudgetError(f"fast-downward ran out of its time limit of {self.time_limit:g} s "
-                                    f"on {what}")
+            raise SearchBudgetError(f"fast-downward killed after {self._wall_limit:g} s of wall time on {what}")
         if proc.returncode in _UNSOLVABLE:
             return INF
         if proc.returncode in _OUT_OF_BUDGET:
