@@ -223,6 +223,7 @@ class ProcessEngine(Engine):
                         dead = next(c for c in busy if busy[c].sentinel == r)
                         if dead.poll():
                             continue  # a result is waiting: read it first
+                        busy[dead].join(STOP_GRACE)
                         code = busy[dead].exitcode
                         raise EngineError(f"a worker process died (exit code {code}) while running a task")
         finally:
