@@ -149,7 +149,7 @@ def _worker_main(conn, fn: Callable[[Any, Any], Any], shared: Any) -> None:
     except (KeyboardInterrupt, EOFError, OSError):
         pass  # SIGTERM (procs.Terminated), or the parent went away
     finally:
-        procs.kill_all()
+        procs.shutdown()
 
 
 def _portable(e: Exception) -> Exception:
@@ -257,11 +257,27 @@ def _kill_children_plugin():
     from distributed.diagnostics.plugin import WorkerPlugin
 
     class KillChildren(WorkerPlugin):
-        """Kill the program groups this worker's tasks started, when the
-        worker shuts down."""
+        """Kill the program groups this worker's tasks started when the
+        worker shuts down or is sent SIGTERM (its tasks run in threads, which
+        a signal does not interrupt)."""
+
+        def setup(self, worker) -> None:
+            if threading.current_thread() is not threading.main_thread():
+                return
+            old = signal.getsignal(signal.SIGTERM)
+
+            def on_term(signum, frame) -> None:
+                procs.shutdown()
+                if callable(old):
+                    old(signum, frame)
+                else:
+                    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                    os.kill(os.getpid(), signal.SIGTERM)
+
+            signal.signal(signal.SIGTERM, on_term)
 
         def teardown(self, worker) -> None:
-            procs.kill_all()
+            procs.shutdown()
 
     return KillChildren()
 

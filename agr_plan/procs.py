@@ -15,9 +15,10 @@ program *and everything it started*.  The group is killed with SIGKILL
 
 Live groups are recorded in a process-wide registry (the one piece of
 module state here: it describes this process's children, not
-configuration), so that :func:`kill_all` -- called by worker processes
-that are being shut down, from threads that did not start the programs,
-and at interpreter exit -- can end them.  A process killed with SIGKILL
+configuration), so that :func:`kill_all` -- called from threads that did
+not start the programs and at interpreter exit -- and :func:`shutdown` --
+called by worker processes that are being stopped, after which no program
+is started any more -- can end them.  A process killed with SIGKILL
 cannot clean up: its program groups run on until their own limits.
 """
 
@@ -35,6 +36,7 @@ from typing import Iterator, Mapping, Sequence
 
 _LIVE: set[int] = set()  # process-group ids of programs started by run() and not yet reaped
 _LOCK = threading.Lock()
+_CLOSED: list[bool] = [False]  # set by shutdown(): this process starts no more programs
 
 
 class Terminated(KeyboardInterrupt):
@@ -91,11 +93,22 @@ def kill_all() -> None:
         kill_group(g)
 
 
+def shutdown() -> None:
+    """This process is going away: kill its programs, and make every later
+    :func:`run` (from a thread still running a task) raise
+    :class:`Terminated` instead of starting one.  Starting and registering a
+    program happen under one lock, so none slips between the two."""
+    with _LOCK:
+        _CLOSED[0] = True
+    kill_all()
+
+
 def _forget_inherited() -> None:
     """In a forked child: the parent's programs are not ours to kill."""
     global _LOCK
     _LIVE.clear()
     _LOCK = threading.Lock()
+    _CLOSED[0] = False
 
 
 atexit.register(kill_all)
@@ -115,11 +128,13 @@ def run(cmd: Sequence[str], *, cwd: str | os.PathLike | None = None, env: Mappin
     sure no process of the group survives the call (module docstring).
     Raises OSError when the program cannot be started."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(list(cmd), cwd=cwd, env=None if env is None else dict(env), stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, errors="replace",
-                            start_new_session=True)
-    pgid = proc.pid  # the session leader's pid is the group id
     with _LOCK:
+        if _CLOSED[0]:
+            raise Terminated()
+        proc = subprocess.Popen(list(cmd), cwd=cwd, env=None if env is None else dict(env),
+                                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                errors="replace", start_new_session=True)
+        pgid = proc.pid  # the session leader's pid is the group id
         _LIVE.add(pgid)
     timed_out = False
     try:

@@ -157,3 +157,49 @@ def test_no_fast_downward_process_survives_a_timeout(tmp_path, monkeypatch):
     while our_processes(work) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert our_processes(work) == [], "a Fast Downward process survived the timeout"
+
+
+@pytest.mark.skipif(not HAVE_FD, reason="up-fast-downward is not installed")
+@pytest.mark.parametrize("scheduler,sig", [("processes", signal.SIGINT), ("processes", signal.SIGTERM),
+                                           pytest.param("local", signal.SIGTERM, marks=pytest.mark.slow)])
+def test_no_fast_downward_process_survives_a_stopped_dataset_run(tmp_path, scheduler, sig):
+    """`recognize --dataset` with two workers, each in a long Fast Downward
+    search, stopped by Ctrl-C (to the whole group, as a terminal sends it) or
+    SIGTERM (to agr-plan alone): no search is left running."""
+    from agr_plan.engine import have_dask
+    if scheduler == "local" and not have_dask():
+        pytest.skip("dask[distributed] is not installed")
+    data = tmp_path / "data" / "hard"
+    for i in range(4):  # more problems than workers, two planner calls each: a stopping worker must not start more
+        hard_blocks(data / f"p{i}")
+        goal = (data / f"p{i}" / "hyps.dat").read_text()
+        (data / f"p{i}" / "hyps.dat").write_text(goal + goal.split(",", 1)[1])  # and all but its first atom
+        (data / f"p{i}" / "real_hyp.dat").write_text(goal)
+    work = tmp_path / "work"
+    work.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TMPDIR": str(work)}  # the planner's call folders go here
+    p = subprocess.Popen([sys.executable, "-m", "agr_plan.cli", "recognize", "--dataset", str(tmp_path / "data"),
+                          "--planner", "fast-downward", "--workers", "2", "--scheduler", scheduler, "--no-progress"],
+                         cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(our_processes(work)) < 4 and time.monotonic() < deadline:  # two drivers, two searches
+            time.sleep(0.1)
+        assert our_processes(work), "Fast Downward never started"
+        if sig == signal.SIGINT:
+            os.killpg(p.pid, sig)
+        else:
+            os.kill(p.pid, sig)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode == (130 if sig == signal.SIGINT else 143), err
+    assert err.strip().splitlines()[-1] == f"agr-plan: {'interrupted' if sig == signal.SIGINT else 'terminated'}"
+    assert "Traceback" not in err
+    deadline = time.monotonic() + 5
+    while our_processes(work) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert our_processes(work) == [], "Fast Downward outlived agr-plan"
