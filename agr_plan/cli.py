@@ -7,8 +7,10 @@ maps errors to exit codes (documented in the README):
   ``--max-memory``): the bounds
   reached so far are printed;
 * 1 -- an internal error (a bug: please report it);
-* 130 -- interrupted (Ctrl-C), 143 -- terminated (SIGTERM): one line, and
-  every child process (Fast Downward, worker pools) is ended first.
+* 130 -- interrupted (Ctrl-C), 143 -- terminated (SIGTERM): one line on
+  stderr, outputs being written are left as they were, and every child
+  process (Fast Downward, worker pools, a local cluster) is ended first;
+* 141 -- stdout was closed by its reader (``agr-plan ... | head``): quietly.
 
 Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
 --goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize``, ``sweep``
@@ -19,35 +21,42 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
+import io
 import os
+import re
+import select
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Sequence
 
-from agr_plan import procs
-from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options, compile_agr
-from agr_plan.contingent.plantree import build_plan_tree
-from agr_plan.contingent.search import AndOrSearch, SearchLimits, SearchStats, peak_memory_mb
+from agr_plan import application
+from agr_plan.api import load
+from agr_plan.application import SolveOptions
+from agr_plan.compile import TARGET_MODELS, VARIANTS
+from agr_plan.contingent.search import SearchStats, peak_memory_mb
+from agr_plan.contingent.compact import STYLES
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.errors import AgrError, OptionError
-from agr_plan.evaluate.report import returns_markdown
-from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
+from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
 from agr_plan.evaluate import sweep_command
+from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.evaluate.simulate import progress_bar
-from agr_plan.generators.corridor import corridor_files
-from agr_plan.pddl.loader import load_agr_problem
+from agr_plan.generators.corridor import check_corridor_size, corridor_files
+from agr_plan.jsonout import dumps
+from agr_plan.outfiles import check_output_dir, check_output_path, make_dir, write_text
 from agr_plan.pomdp import command as pomdp_command
-from agr_plan.progress import end_open_line
 from agr_plan.pomdp.sarsop import find_pomdpsol
+from agr_plan.procs import Terminated
 from agr_plan.recognize import command as recognize_command
-from agr_plan.task.ground import ground
-from agr_plan.viz import FORMATS, render_text, write_tree
+from agr_plan.viz import FORMATS, PICTURES, PlanMeta, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize", "sweep")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
-EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
+#: 128 + the signal's number, as a shell reports a process killed by it
+EXIT_INTERRUPTED, EXIT_BROKEN_PIPE, EXIT_TERMINATED = 130, 141, 143
 
 
 class _Parser(argparse.ArgumentParser):
@@ -68,12 +77,28 @@ def _add_input(p: argparse.ArgumentParser) -> None:
 
 
 def _add_model(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--variant", default="agr", choices=VARIANTS, help="model variant (default agr)")
+    p.add_argument("--variant", default="agr", choices=tuple(VARIANTS), help="model variant (default agr)")
     p.add_argument("--horizon", type=int, default=30, help="finite horizon H (default 30)")
     p.add_argument("--discount", type=float, default=0.95, help="discount in (0, 1] (default 0.95)")
-    p.add_argument("--target-model", default="optimal", choices=TARGET_MODELS,
-                   help="target policy: optimal (R&G 2009) or boltzmann (R&G 2010)")
-    p.add_argument("--beta", type=float, default=1.0, help="Boltzmann rationality (default 1.0)")
+    p.add_argument("--target-model", default="optimal", choices=tuple(TARGET_MODELS),
+                   help="target policy: " + "; ".join(f"{m.name}: {m.description}" for m in TARGET_MODELS.values()))
+    p.add_argument("--beta", type=float, help="Boltzmann rationality (default 1.0; only with --target-model boltzmann)")
+
+
+def _add_pomdp(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("POMDP export and SARSOP")
+    g.add_argument("--export-pomdp", metavar="FILE",
+                   help="write the flat POMDP of the model; format from the suffix: .pomdp (Cassandra) or .pomdpx")
+    g.add_argument("--time-indexed", action="store_true",
+                   help="export the finite-horizon problem exactly (the state carries t) instead of the "
+                        "stationary infinite-horizon one")
+    g.add_argument("--sarsop", action="store_true",
+                   help="solve the export with SARSOP's pomdpsol and read its policy back")
+    g.add_argument("--pomdpsol", metavar="PATH", help="the pomdpsol binary (default: the one on PATH)")
+    g.add_argument("--sarsop-timeout", type=float, metavar="S", default=pomdp_command.DEFAULT_TIMEOUT,
+                   help=f"SARSOP's time limit in seconds (default {pomdp_command.DEFAULT_TIMEOUT:g})")
+    g.add_argument("--precision", type=float, metavar="P",
+                   help="SARSOP's target gap between its bounds (default: SARSOP's, 1e-3)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -90,16 +115,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-memory", type=float, metavar="MB",
                    help="stop the search when the process's peak memory reaches MB")
     s.add_argument("--tree", action="append", default=[], metavar="FILE",
-                   help="write the plan tree; format from the suffix .txt/.json/.dot/.png (repeatable)")
+                   help="write the plan; format from the suffix: " + "/".join(FORMATS) + " (repeatable)")
+    s.add_argument("--tree-style", default="compact", choices=STYLES,
+                   help="pictures (" + "/".join(PICTURES) + "): the compact policy graph (default) or the full tree")
     s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    pomdp_command.add_arguments(s)
+    _add_pomdp(s)
     e = sub.add_parser("evaluate", help="simulate episodes per variant: returns table and entropy plots")
     _add_input(e)
     _add_model(e)
     e.add_argument("--episodes", type=int, default=1000, help="episodes per variant (default 1000)")
     e.add_argument("--seed", type=int, default=0, help="seed of the episodes (default 0)")
-    e.add_argument("--variants", default="agr,ub,lb-a,lb-t", help="comma-separated variants")
+    e.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated variants (default: all)")
     e.add_argument("--policy", default="tree", choices=("tree", "sarsop"),
                    help="the observer's policy: our plan tree, or SARSOP's (needs pomdpsol)")
     e.add_argument("--pomdpsol", metavar="PATH", help="with --policy sarsop: the pomdpsol binary (default: PATH)")
@@ -133,11 +160,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _stage(timings: dict[str, float], name: str, fn, *args, **kwargs):
-    t0 = time.perf_counter()
-    out = fn(*args, **kwargs)
-    timings[name] = time.perf_counter() - t0
-    return out
+#: library parameter -> the flag that sets it (the only place that knows both)
+FLAGS = {"max_memory_mb": "--max-memory"}
+
+
+def _flag(parameter: str) -> str:
+    return FLAGS.get(parameter, "--" + parameter.replace("_", "-"))
+
+
+def _option_names(parser: argparse.ArgumentParser) -> set[str]:
+    """The destinations of every option of ``parser`` and its subcommands."""
+    names = set()
+    for action in parser._actions:  # noqa: SLF001 - argparse offers no public walk
+        if action.option_strings:
+            names.add(action.dest)
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            for sub in action.choices.values():
+                names |= _option_names(sub)
+    return names
+
+
+def error_text(e: AgrError) -> str:
+    """The one-line message of ``e``, with library parameters named by
+    their flags: an :class:`OptionError`'s ``parameter`` (``horizon`` ->
+    ``--horizon``), and any parameter the message quotes in backticks."""
+    text = f"{_flag(e.parameter)} {e.detail}" if isinstance(e, OptionError) and e.parameter else str(e)
+    names = _option_names(build_parser()) | set(FLAGS)
+    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: _flag(m.group(1)) if m.group(1) in names else m.group(0), text)
 
 
 def _progress(stats: SearchStats) -> None:
@@ -146,99 +195,123 @@ def _progress(stats: SearchStats) -> None:
           file=sys.stderr, flush=True)
 
 
-def _allow_depth(horizon: int) -> None:
-    """The search and its bounds recurse once or twice per time step."""
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 8 * horizon + 1000))
+def _print_warnings(warnings: Sequence[str]) -> None:
+    """The model checks' warnings (data on the compiled model), one line each."""
+    for w in warnings:
+        print(f"agr-plan: warning: {w}", file=sys.stderr)
+
+
+def _inputs(args: argparse.Namespace) -> list[str]:
+    return [f for f in (args.domain, args.observer, args.goals, args.target_problem, args.observer_problem,
+                        args.prior) if f is not None]
+
+
+def _solve_options(args: argparse.Namespace) -> SolveOptions:
+    options = SolveOptions(args.variant, args.horizon, args.discount, args.target_model, args.beta,
+                           args.goal_reward, args.time_limit, args.max_nodes, getattr(args, "max_memory", None))
+    options.check()
+    return options
+
+
+def _load(args: argparse.Namespace):
+    return load(args.domain, args.observer, args.goals, target_problem=args.target_problem,
+                observer_problem=args.observer_problem, prior=args.prior)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    check_options(args.horizon, args.discount, args.target_model, args.beta)
-    _allow_depth(args.horizon)
-    for flag, v in (("--max-nodes", args.max_nodes), ("--time-limit", args.time_limit),
-                    ("--max-memory", args.max_memory)):
-        if v is not None and v <= 0:
-            raise OptionError(f"{flag} must be positive, got {v}")
-    pomdp_command.check_options(args)
+    options = _solve_options(args)
+    pomdp = pomdp_command.PomdpOptions(args.export_pomdp, args.time_indexed, args.sarsop, args.pomdpsol,
+                                       args.sarsop_timeout, args.precision)
+    pomdp.check()
+    if pomdp.sarsop:
+        find_pomdpsol(pomdp.pomdpsol)  # fail before solving anything
+    if args.steps < 1:
+        raise OptionError(f"--steps must be at least 1, got {args.steps}")
+    inputs = _inputs(args)
     for path in args.tree:
-        if Path(path).suffix.lower() not in FORMATS:
-            raise OptionError(f"--tree {path}: unknown format {Path(path).suffix!r}; use one of {', '.join(FORMATS)}")
-    timings: dict[str, float] = {}
-    problem = _stage(timings, "parse", load_agr_problem, args.domain, args.observer, args.goals,
-                     target_problem=args.target_problem, observer_problem=args.observer_problem,
-                     prior_path=args.prior, goal_reward=args.goal_reward)
-    task = _stage(timings, "ground", ground, problem)
-    model = _stage(timings, "compile", compile_agr, problem, args.variant, args.horizon, args.discount,
-                   args.target_model, args.beta, task=task)
+        check_output_path(path, option="--tree", formats=FORMATS, inputs=inputs)
+    if args.export_pomdp is not None:
+        check_output_path(args.export_pomdp, option="--export-pomdp", formats=pomdp_command.WRITERS,
+                          inputs=inputs + args.tree)
+    t0 = time.perf_counter()
+    problem = _load(args)
+    parse_seconds = time.perf_counter() - t0
     shown = [False]
 
     def progress(stats: SearchStats) -> None:
         shown[0] = True
         _progress(stats)
 
-    search = AndOrSearch(model, SearchLimits(args.max_nodes, args.time_limit, args.max_memory),
-                         progress=None if args.json else progress)
-    result = _stage(timings, "search", search.solve)
+    sol = application.solve(problem, options, progress=None if args.json else progress,
+                            warn=lambda w: _print_warnings([w]))
     if shown[0]:
         print(file=sys.stderr)
-    tree = build_plan_tree(search)
+    timings = {"parse": parse_seconds, **sol.timings}
+    model, task, tree = sol.model, sol.task, sol.plan
+    meta = PlanMeta(Path(args.domain).parent.name, options.variant, options.horizon, options.discount)
     for path in args.tree:
-        write_tree(tree, task.goal_names, path)
-    pomdp = (_stage(timings, "pomdp", pomdp_command.run, args, model, result.value if result.exact else None)
-             if pomdp_command.requested(args) else {})
+        write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
+    if pomdp.requested:
+        t0 = time.perf_counter()
+        pomdp_out = pomdp_command.run(pomdp, model, sol.value if sol.exact else None)
+        timings["pomdp"] = time.perf_counter() - t0
+    else:
+        pomdp_out = {}
     n_states, n_observations = model.explored()
     sizes = {"states": n_states, "actions": len(model.actions), "observations": n_observations,
              "goals": model.n_goals, "atoms": len(task.atoms), "target_operators": len(task.target_operators),
              "initial_hypotheses": len(model.initial_belief().entries)}
     kinds = model.counts()
+    params = options.target_parameters
     if args.json:
         out = {
-            "value": result.value, "lower": result.lower, "upper": result.upper, "exact": result.exact,
-            "variant": args.variant, "horizon": args.horizon, "discount": args.discount,
-            "target_model": args.target_model, "beta": args.beta if args.target_model == "boltzmann" else None,
-            "nodes": result.stats.expanded, "seconds": sum(timings.values()),
-            "stage_seconds": timings, "stopped_by": result.stats.stopped_by, "sizes": sizes,
-            "action_kinds": kinds, "first_action": tree.action,
+            "value": sol.value, "lower": sol.lower, "upper": sol.upper, "exact": sol.exact,
+            "variant": options.variant, "horizon": options.horizon, "discount": options.discount,
+            "target_model": options.target_model, "beta": params.get("beta"),
+            "nodes": sol.stats.expanded, "seconds": sum(timings.values()),
+            "stage_seconds": timings, "stopped_by": sol.stats.stopped_by, "sizes": sizes,
+            "action_kinds": kinds, "first_action": tree.action, "warnings": list(model.warnings),
         }
-        out.update(pomdp)
-        print(json.dumps(out, indent=1, sort_keys=True))
+        out.update(pomdp_out)
+        print(dumps(out))
     else:
         print(f"agr-plan: {args.domain} + {args.observer}, goals {args.goals}")
         print(f"  model    {sizes['goals']} goals, {sizes['atoms']} atoms, {len(task.target_operators)} target "
               f"operators, {len(model.actions)} observer actions ({kinds['P']} A_P / {kinds['O']} A_O / "
               f"{kinds['D']} A_D), {len(task.sensors)} sensor groundings")
-        print(f"  variant  {args.variant}, horizon {args.horizon}, discount {args.discount}, "
-              f"target {args.target_model}" + (f" (beta {args.beta})" if args.target_model == "boltzmann" else ""))
+        shown_params = "".join(f" ({k} {v})" for k, v in params.items())
+        print(f"  variant  {options.variant}, horizon {options.horizon}, discount {options.discount}, "
+              f"target {options.target_model}{shown_params}")
         print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
-        print(f"  search   {result.stats.expanded} nodes expanded, {sizes['states']} hypothesis states, "
+        print(f"  search   {sol.stats.expanded} nodes expanded, {sizes['states']} hypothesis states, "
               f"{sizes['observations']} observations seen")
-        if result.exact:
-            print(f"  value    {result.value:.4f} (exact)")
+        if sol.exact:
+            print(f"  value    {sol.value:.4f} (exact)")
         else:
-            print(f"  value    in [{result.lower:.4f}, {result.upper:.4f}] -- stopped by {result.stats.stopped_by}; "
+            print(f"  value    in [{sol.lower:.4f}, {sol.upper:.4f}] -- stopped by {sol.stats.stopped_by}; "
                   "the plan below earns at least the lower bound")
-        for line in pomdp_command.render_text(pomdp):
+        for line in pomdp_command.render_text(pomdp_out):
             print(line)
         print(f"  plan (first {args.steps} steps):")
         text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
         print("\n".join("    " + line for line in text.splitlines()))
-    return EXIT_OK if result.exact else EXIT_BUDGET
+    return EXIT_OK if sol.exact else EXIT_BUDGET
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.domain_kind == "corridor":
-        if args.size < 0:
-            raise OptionError(f"--size must be >= 0, got {args.size}")
+        check_corridor_size(args.size)
+        check_output_dir(out, option="--out")
         files = corridor_files(args.size)
     else:
-        from agr_plan.generators.map import map_files
+        from agr_plan.generators.map import check_map_options, map_files
+        check_map_options(args.width, args.height, args.stations)
+        check_output_dir(out, option="--out")
         files = map_files(args.width, args.height, args.stations, args.seed)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        for name, text in sorted(files.items()):
-            (out / name).write_text(text)
-    except OSError as e:
-        raise OptionError(f"cannot write to {out}: {e.strerror}") from None
+    make_dir(out, "--out")
+    for name, text in sorted(files.items()):
+        write_text(out / name, text)
     print(f"wrote {', '.join(sorted(files))} to {out}")
     return EXIT_OK
 
@@ -253,26 +326,23 @@ def _variants(text: str) -> tuple[str, ...]:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    check_options(args.horizon, args.discount, args.target_model, args.beta)
-    _allow_depth(args.horizon)
-    if args.episodes < 2:
-        raise OptionError(f"--episodes must be at least 2, got {args.episodes}")
-    if args.workers is not None and args.workers < 1:
-        raise OptionError(f"--workers must be positive, got {args.workers}")
+    options = _solve_options(args)
+    config = EvalConfig(_variants(args.variants), options.horizon, options.discount, options.target_model,
+                        options.beta, args.episodes, args.seed, args.workers, options.max_nodes,
+                        options.time_limit, args.policy, args.pomdpsol, args.sarsop_timeout,
+                        goal_reward=options.goal_reward)
+    config.check()
     check_scheduler(args.scheduler)
+    check_output_dir(args.out, option="--out", files=RETURNS_FILES, inputs=_inputs(args))
     if args.policy == "sarsop":
         find_pomdpsol(args.pomdpsol)  # fail before solving anything
-    problem = load_agr_problem(args.domain, args.observer, args.goals, target_problem=args.target_problem,
-                               observer_problem=args.observer_problem, prior_path=args.prior,
-                               goal_reward=args.goal_reward)
-    config = EvalConfig(_variants(args.variants), args.horizon, args.discount, args.target_model, args.beta,
-                        args.episodes, args.seed, args.workers, args.max_nodes, args.time_limit,
-                        args.policy, args.pomdpsol, args.sarsop_timeout)
+    problem = _load(args)
     with make_engine(args.scheduler, args.workers) as engine:
-        result = evaluate(problem, ground(problem), config, progress=lambda v: progress_bar(f"{v:5s}"), engine=engine)
+        result = evaluate(problem, None, config, progress=lambda v: progress_bar(f"{v:5s}"), engine=engine)
+    _print_warnings(result.warnings)
     paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:
-        print(json.dumps([dataclasses.asdict(r) for r in result.rows], indent=1))
+        print(dumps([dataclasses.asdict(r) for r in result.rows]))
     else:
         print(returns_markdown(list(result.rows)), end="")
         print("wrote " + ", ".join(str(p) for p in paths))
@@ -280,22 +350,88 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from agr_plan.evaluate.reproduce import reproduce
+    from agr_plan.evaluate.reproduce import REPRODUCE_FILES, check_reproduce_options, reproduce
+    check_reproduce_options(args.episodes, args.workers)
+    check_output_dir(args.out, option="--out", files=REPRODUCE_FILES)
     path = reproduce(Path(args.out), args.episodes, args.seed, args.workers,
                      progress=lambda v: progress_bar(v))
     print(f"wrote {path}")
     return EXIT_OK
 
 
+class _TrackedStream:
+    """``sys.stderr`` while :func:`main` runs: remembers whether the text
+    written last left a line open (a progress bar's ``\\r...`` without a
+    newline), so that a closing message starts on a line of its own."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.open_line = False
+
+    def write(self, text: str) -> int:
+        n = self.stream.write(text)
+        if text:
+            self.open_line = not text.endswith("\n")
+        return n
+
+    def __getattr__(self, name: str):
+        return getattr(self.stream, name)
+
+
+def _say(err: _TrackedStream, message: str) -> None:
+    """One closing line on stderr, never glued to a progress line."""
+    try:
+        err.write(("\n" if err.open_line else "") + message + "\n")
+        err.flush()
+    except (OSError, ValueError):  # stderr itself is gone
+        pass
+
+
+def _on_sigterm(owner: int):
+    def handler(signum, frame) -> None:
+        if os.getpid() != owner:  # a forked worker: die by the signal, as its pool expects
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise Terminated()
+    return handler
+
+
+def _stdout_is_gone() -> bool:
+    """Whether stdout is a pipe whose reader has gone away (``agr-plan ... |
+    head``): poll reports POLLERR on such a pipe, so a BrokenPipeError from
+    any other pipe is not mistaken for it.  If gone, stdout is pointed at
+    /dev/null so that the interpreter's last flush at exit stays quiet too."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, ValueError, io.UnsupportedOperation):
+        return False
+    if hasattr(select, "poll"):
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        if not any(events & select.POLLERR for _, events in poller.poll(0)):
+            return False
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    except OSError:
+        pass
+    return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command; returns the exit code (see the module docstring).
+    Ctrl-C exits 130 ("agr-plan: interrupted"), SIGTERM 143 ("agr-plan:
+    terminated"), a closed stdout (``| head``) 141 without a word."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
         argv = ["solve"] + argv
-    with procs.sigterm_raises():
-        return _run(argv)
-
-
-def _run(argv: list[str]) -> int:
+    err = _TrackedStream(sys.stderr)
+    previous_stderr, sys.stderr = sys.stderr, err
+    previous_sigterm = None
+    if threading.current_thread() is threading.main_thread():
+        previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm(os.getpid()))
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
@@ -306,22 +442,33 @@ def _run(argv: list[str]) -> int:
                     "sweep": sweep_command.run}
         return commands[args.command](args)
     except AgrError as e:
-        print(f"agr-plan: error: {e}", file=sys.stderr)
+        _say(err, f"agr-plan: error: {error_text(e)}")
         return e.exit_code
-    except KeyboardInterrupt as e:  # Ctrl-C, or SIGTERM (procs.Terminated): children are gone by now
-        end_open_line()
-        terminated = isinstance(e, procs.Terminated)
-        print(f"agr-plan: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
-        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+    except Terminated:
+        _say(err, "agr-plan: terminated")
+        return EXIT_TERMINATED
+    except KeyboardInterrupt:
+        _say(err, "agr-plan: interrupted")
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        if _stdout_is_gone():
+            return EXIT_BROKEN_PIPE
+        _say(err, "agr-plan: internal error: BrokenPipeError (a bug; rerun with AGR_PLAN_DEBUG=1 for the "
+                  "traceback and please report it)")
+        return EXIT_INTERNAL
     except RecursionError:
-        print("agr-plan: internal error: recursion too deep (horizon too large for this build)", file=sys.stderr)
+        _say(err, "agr-plan: internal error: recursion too deep (horizon too large for this build)")
         return EXIT_INTERNAL
     except Exception as e:  # a bug: one line, the traceback on request
         if os.environ.get("AGR_PLAN_DEBUG"):
             raise
-        print(f"agr-plan: internal error: {type(e).__name__}: {e} "
-              "(a bug; rerun with AGR_PLAN_DEBUG=1 for the traceback and please report it)", file=sys.stderr)
+        _say(err, f"agr-plan: internal error: {type(e).__name__}: {e} "
+                  "(a bug; rerun with AGR_PLAN_DEBUG=1 for the traceback and please report it)")
         return EXIT_INTERNAL
+    finally:
+        sys.stderr = previous_stderr
+        if previous_sigterm is not None:
+            signal.signal(signal.SIGTERM, previous_sigterm)
 
 
 if __name__ == "__main__":

@@ -76,9 +76,10 @@ def check_scheduler(scheduler: str) -> None:
     if scheduler in SCHEDULERS:
         return
     if not scheduler.startswith("tcp://") or len(scheduler) <= len("tcp://"):
-        raise OptionError(f"--scheduler must be local, processes or tcp://HOST:PORT, got {scheduler!r}")
+        raise OptionError(f"must be local, processes or tcp://HOST:PORT, got {scheduler!r}", parameter="scheduler")
     if not have_dask():
-        raise OptionError(f"--scheduler {scheduler} needs Dask distributed, which is not installed: {EXTRA}")
+        raise OptionError(f"{scheduler} needs Dask distributed, which is not installed: {EXTRA}",
+                          parameter="scheduler")
 
 
 def have_dask() -> bool:
@@ -115,7 +116,7 @@ def make_engine(scheduler: str = "local", workers: int | None = None) -> Engine:
     nothing is started until a batch needs it."""
     check_scheduler(scheduler)
     if workers is not None and workers < 1:
-        raise OptionError(f"--workers must be positive, got {workers}")
+        raise OptionError(f"must be positive, got {workers}", parameter="workers")
     n = workers if workers is not None else default_workers()
     if scheduler.startswith("tcp://"):
         return DaskEngine(n, scheduler)
@@ -342,7 +343,8 @@ class DaskEngine(Engine):
                 try:
                     client = Client(self.address, timeout=10, set_as_default=False)
                 except (OSError, TimeoutError) as e:
-                    raise OptionError(f"--scheduler {self.address}: cannot reach the Dask scheduler ({e})") from None
+                    raise OptionError(f"{self.address}: cannot reach the Dask scheduler ({e})",
+                                  parameter="scheduler") from None
             else:
                 try:
                     with warnings.catch_warnings():  # "port in use": its HTTP server takes another

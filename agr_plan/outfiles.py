@@ -61,6 +61,18 @@ def write_bytes(path: str | Path, data: bytes) -> None:
         f.write(data)
 
 
+def make_dir(path: str | Path, option: str) -> Path:
+    """Create the output folder ``path`` (and its parents) if needed;
+    :class:`OptionError` naming ``option`` when that is impossible (a file
+    in the way, no permission, ``/dev/null/x``)."""
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OptionError(f"{option} {path}: cannot create the folder: {e.strerror or e}") from None
+    return p
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -91,4 +103,29 @@ def check_output_path(path: str | Path, *, option: str, formats: Iterable[str] |
     for inp in inputs:
         if inp is not None and Path(inp).resolve() == resolved:
             raise OptionError(f"{option} {path}: would overwrite the input file {inp}")
+    return p
+
+
+def check_output_dir(path: str | Path, *, option: str, files: Iterable[str] = (),
+                     inputs: Iterable[str | Path] = ()) -> Path:
+    """Check before any work that the folder ``path`` can receive ``files``:
+    it is a writable directory, or it can be created (its nearest existing
+    ancestor is a writable directory); and each of ``files`` in it passes
+    :func:`check_output_path` (so none is an input).  Raises
+    :class:`OptionError` naming ``option``."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OptionError(f"{option} {path}: is a file, not a directory")
+    ancestor = p
+    while not ancestor.exists():
+        if ancestor.parent == ancestor:
+            break
+        ancestor = ancestor.parent
+    if ancestor.exists() and not ancestor.is_dir():
+        raise OptionError(f"{option} {path}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OptionError(f"{option} {path}: directory {ancestor} is not writable")
+    if p.is_dir():
+        for name in files:
+            check_output_path(p / name, option=option, inputs=inputs)
     return p

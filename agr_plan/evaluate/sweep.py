@@ -50,7 +50,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from agr_plan.compile import TARGET_MODELS, VARIANTS, check_options
+from agr_plan.application import SolveOptions
+from agr_plan.compile import TARGET_MODELS, VARIANTS
 from agr_plan.engine import Engine
 from agr_plan.errors import ExportError, InputError, Location, OptionError
 from agr_plan.evaluate.run import EvalConfig, evaluate
@@ -223,9 +224,9 @@ def load_sweep(path: str | Path) -> SweepConfig:
                         for b in (betas if m == "boltzmann" else [None]):
                             for r in rewards:
                                 try:
-                                    check_options(h, g, m, 1.0 if b is None else b)
+                                    SolveOptions(v, h, g, m, b, r).check()
                                 except OptionError as e:
-                                    raise _err(path, f"[grid]: {e}") from None
+                                    raise _err(path, f"[grid] {e}") from None
                                 cells.append(Cell(d.name, v, h, g, m, b, r))
     return SweepConfig(domains, tuple(cells), episodes, seed, max_nodes, time_limit)
 
@@ -253,8 +254,8 @@ def run_cell(shared: None, t: CellTask) -> dict:
                                    target_problem=paths.get("target_problem"),
                                    observer_problem=paths.get("observer_problem"), prior_path=paths.get("prior"),
                                    goal_reward=c.goal_reward)
-    config = EvalConfig((c.variant,), c.horizon, c.discount, c.target_model, 1.0 if c.beta is None else c.beta,
-                        t.episodes, t.seed, 1, t.max_nodes, t.time_limit)
+    config = EvalConfig((c.variant,), c.horizon, c.discount, c.target_model, c.beta, t.episodes, t.seed, 1,
+                        t.max_nodes, t.time_limit)
     res = evaluate(problem, ground(problem), config)
     [row] = res.rows
     eps = res.episodes[c.variant]

@@ -16,16 +16,43 @@ from agr_plan.errors import Location
 Term = str
 
 
+def either_type(members) -> str:
+    """The canonical name of the union type ``(either t1 t2 ...)``: its
+    members sorted and deduplicated; a single member is just that type."""
+    ms = sorted(set(members))
+    return ms[0] if len(ms) == 1 else "(either " + " ".join(ms) + ")"
+
+
+def type_members(typ: str) -> tuple[str, ...]:
+    """The member types of ``typ``: those of an ``(either ...)``, else ``typ``."""
+    return tuple(typ[len("(either "):-1].split()) if typ.startswith("(either ") else (typ,)
+
+
 def is_subtype(types: dict[str, str], child: str, parent: str) -> bool:
     """Whether type ``child`` is ``parent`` or below it in ``types``
-    (type -> parent, ``object`` at the root; cycles end the walk)."""
+    (type -> parent, ``object`` at the root; cycles end the walk).
+
+    ``(either ...)`` types follow PDDL 1.2 as Fast Downward and VAL read
+    them: a *parameter* of type ``(either a b)`` ranges over the objects of
+    ``a`` and of ``b`` (``parent`` is a union: any member will do); an
+    object or type *declared* ``- (either a b)`` is an ``a`` and a ``b``
+    (``child``'s ancestry includes every member)."""
+    wanted = set(type_members(parent))
+    if "object" in wanted:
+        return True
+    stack = list(type_members(child))
     seen: set[str] = set()
-    while child not in seen:
-        if child == parent:
+    while stack:
+        t = stack.pop()
+        if t in wanted:
             return True
-        seen.add(child)
-        child = types.get(child, "object")
-    return parent == "object"
+        if t in seen or t == "object":
+            continue
+        seen.add(t)
+        stack.extend(type_members(types.get(t, "object")))
+    return False
+
+
 Params = tuple[tuple[str, str], ...]  # ((?var, type), ...)
 
 
@@ -168,3 +195,34 @@ class Problem:
     loc: Location = field(compare=False, hash=False, repr=False)
     object_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
     numeric_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
+    #: where each section (":domain", ":init", ":goal", ...) starts
+    section_locs: dict[str, Location] = field(default_factory=dict, compare=False, repr=False)
+
+
+def formula_atoms(f: Formula):
+    """Every atom of a formula, in reading order (under any polarity)."""
+    if isinstance(f, Atom):
+        yield f
+    elif isinstance(f, Not):
+        yield from formula_atoms(f.arg)
+    elif isinstance(f, (And, Or)):
+        for x in f.args:
+            yield from formula_atoms(x)
+    elif isinstance(f, Quantified):
+        yield from formula_atoms(f.body)
+
+
+def written_predicates(actions) -> frozenset[str]:
+    """The predicates some effect of ``actions`` adds or deletes (the
+    fluents; every other predicate is static)."""
+    out: set[str] = set()
+
+    def walk(effects) -> None:
+        for e in effects:
+            if isinstance(e, Literal):
+                out.add(e.atom.predicate)
+            elif isinstance(e, (When, ForallEffect)):
+                walk(e.effects)
+    for a in actions:
+        walk(a.effects)
+    return frozenset(out)

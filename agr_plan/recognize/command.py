@@ -13,12 +13,13 @@ raised as :class:`~agr_plan.errors.AgrError` for ``cli.py`` to report.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
+from pathlib import Path
 
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.errors import OptionError
+from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_path, write_text
 from agr_plan.recognize.batch import ResultsLog, run_settings
 from agr_plan.recognize.dataset import DatasetResult, ProgressBar, discover, run_dataset, select
@@ -138,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr if args.json else sys.stdout)
     names = [str(g) for g in rp.problem.goals]
     if args.json:
-        print(json.dumps(_json_goals(out, names, rp.true_goal), indent=1))
+        print(dumps(_json_goals(out, names, rp.true_goal)))
     else:
         _print_text(out, names, args, rp.true_goal, config)
     return EXIT_OK
@@ -223,7 +224,6 @@ def _names(text: str | None, option: str) -> tuple[str, ...] | None:
 
 def _command_line(args: argparse.Namespace, methods: tuple[str, ...]) -> str:
     """The command as the report shows it (the dataset folder by name only)."""
-    from pathlib import Path
     parts = ["agr-plan recognize", f"--dataset {Path(args.dataset).resolve().name}",
              f"--method {','.join(methods) if len(methods) < len(METHODS) else 'all'}"]
     for flag, v in (("--planner", args.planner), ("--time-limit", args.time_limit), ("--limit", args.limit),
@@ -259,18 +259,16 @@ def _run_dataset(args: argparse.Namespace) -> int:
         if log is not None:
             log.close()
     if args.out:
-        from pathlib import Path
         out = Path(args.out)
-        write_text(out / "summary.json", json.dumps(summary_json(result), indent=1, sort_keys=True) + "\n")
+        write_text(out / "summary.json", dumps(summary_json(result)) + "\n")
         write_text(out / "summary.md", "\n".join(["```"] + summary_text(result) + ["```", "", FOOTNOTE, ""]))
     if args.report:
         write_text(args.report, report_markdown(result, configs, _command_line(args, methods),
                                                 "Measured on a shared 2-core machine: seconds are wall time and "
                                                 "noisy.") + "\n")
     if args.json:
-        print(json.dumps({"dataset": args.dataset, "methods": [c.label for c in configs],
-                          "summary": summary_json(result), "problems": [r.as_json() for r in result.records]},
-                         indent=1))
+        print(dumps({"dataset": args.dataset, "methods": [c.label for c in configs],
+                     "summary": summary_json(result), "problems": [r.as_json() for r in result.records]}))
         return EXIT_OK
     _print_summary(args, result, configs, len(done))
     return EXIT_OK

@@ -150,7 +150,7 @@ class LandmarkScores:
 
 def check_threshold(threshold: float) -> None:
     if not (isinstance(threshold, (int, float)) and 0 <= threshold <= 1):
-        raise OptionError(f"--threshold must be a number in [0, 1], got {threshold}")
+        raise OptionError(f"must be a number in [0, 1], got {threshold}", parameter="threshold")
 
 
 def landmark_scores(task: GroundTask, goals: Sequence[GoalHypothesis], observed_ops: Sequence[int], method: str,
@@ -158,7 +158,7 @@ def landmark_scores(task: GroundTask, goals: Sequence[GoalHypothesis], observed_
     """Score every goal given the observed target operators (indices into
     ``task.target_operators``, in the order observed)."""
     if method not in LANDMARK_METHODS:
-        raise OptionError(f"landmark method must be one of {', '.join(LANDMARK_METHODS)}, got {method!r}")
+        raise OptionError(f"must be one of {', '.join(LANDMARK_METHODS)}, got {method!r}", parameter="method")
     check_threshold(threshold)
     labels = landmark_labels(len(task.atoms), task.target_operators, task.init)
     gls = goal_landmarks(task, goals, labels)

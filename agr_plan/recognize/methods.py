@@ -55,9 +55,9 @@ class MethodConfig:
 
     def check(self) -> None:
         if self.method not in METHODS:
-            raise OptionError(f"--method must be one of {', '.join(METHODS)}, got {self.method!r}")
+            raise OptionError(f"must be one of {', '.join(METHODS)}, got {self.method!r}", parameter="method")
         if self.planner not in PLANNERS:
-            raise OptionError(f"--planner must be one of {', '.join(PLANNERS)}, got {self.planner!r}")
+            raise OptionError(f"must be one of {', '.join(PLANNERS)}, got {self.planner!r}", parameter="planner")
         check_beta(self.beta)
         check_threshold(self.threshold)
         check_noise(self.noise)
@@ -97,8 +97,8 @@ def parse_methods(text: str) -> tuple[str, ...]:
     names = tuple(dict.fromkeys(m.strip() for m in text.split(",") if m.strip()))
     bad = [m for m in names if m not in METHODS]
     if bad or not names:
-        raise OptionError(f"--method: unknown method(s) {', '.join(bad) or '(none given)'}; "
-                          f"choose from {', '.join(METHODS)} (comma-separated) or all")
+        raise OptionError(f"unknown method(s) {', '.join(bad) or '(none given)'}; "
+                          f"choose from {', '.join(METHODS)} (comma-separated) or all", parameter="method")
     return names
 
 

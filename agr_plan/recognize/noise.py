@@ -40,7 +40,7 @@ class MatchedObservations:
 
 def check_noise(policy: str) -> None:
     if policy not in NOISE_POLICIES:
-        raise OptionError(f"--noise must be one of {', '.join(NOISE_POLICIES)}, got {policy!r}")
+        raise OptionError(f"must be one of {', '.join(NOISE_POLICIES)}, got {policy!r}", parameter="noise")
 
 
 def match_observations(task: GroundTask, observations: Sequence[ObservedAction], policy: str) -> MatchedObservations:
@@ -56,7 +56,7 @@ def match_observations(task: GroundTask, observations: Sequence[ObservedAction],
             ops.append(j)
         elif policy == "fail":
             raise GoalsError(f"observation {o} matches no ground operator of the task (it is applicable in no "
-                             "reachable state): a noisy observation? --noise skip drops such observations", o.loc)
+                             "reachable state): a noisy observation? `noise` skip drops such observations", o.loc)
         else:
             skipped.append(o)
     return MatchedObservations(tuple(kept), tuple(ops), tuple(skipped))

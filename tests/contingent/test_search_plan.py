@@ -1,4 +1,4 @@
-"""The plan behind a search result (DESIGN §5): the plan tree built from a
+"""The plan behind a search result (docs/design.md §5): the plan tree built from a
 search, run by PlanExecutor, must earn (in expectation, computed exactly)
 the value the search reports -- SearchResult.value is documented as "the
 value of the plan returned", also after a budgeted search."""
@@ -11,9 +11,8 @@ import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
+from agr_plan.contingent import plantree
 from tests.helpers import compile_corridor, load_bundled, load_files
-
-plantree = pytest.importorskip("agr_plan.contingent.plantree")
 
 
 def executor_value(model, root) -> float:

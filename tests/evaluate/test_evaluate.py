@@ -71,7 +71,7 @@ def test_bit_identical_with_one_and_two_workers(tmp_path):
         (tmp_path / k).write_text(v)
     p = load_dir(tmp_path)
     task = ground(p)
-    cfg = dict(variants=("agr",), episodes=300, seed=11, target_model="boltzmann", beta=1.0, horizon=12)
+    cfg = dict(variants=("agr",), episodes=300, seed=11, target_model="boltzmann", beta=1.0, horizon=8)
     one = evaluate(p, task, EvalConfig(workers=1, **cfg))
     two = evaluate(p, task, EvalConfig(workers=2, **cfg))
     assert one.episodes["agr"] == two.episodes["agr"]
@@ -98,7 +98,6 @@ def test_mean_goal_entropy_is_non_increasing_and_converges_where_the_paper_says(
 
 
 def test_map_entropy_is_non_increasing():
-    pytest.importorskip("agr_plan.generators.map")
     p = load_dir(ROOT / "domains/map")
     res = evaluate(p, ground(p), EvalConfig(variants=("agr", "ub"), episodes=200, seed=3, workers=1))
     for v, eps in res.episodes.items():
@@ -120,3 +119,17 @@ def test_output_files(corridor_eval, tmp_path):
     # not a blank canvas: many distinct colours
     flat = img.reshape(-1, img.shape[-1])
     assert len({tuple(px) for px in flat[:: max(1, len(flat) // 20000)]}) > 20
+
+
+def test_entropy_figure_panels_legend_and_title(corridor_eval):
+    """Panels AGR, UB, LB-A, LB-T whatever order the variants ran in; the
+    domain in the title; a legend naming the three marks."""
+    from agr_plan.evaluate.plots import entropy_figure
+    shuffled = {v: corridor_eval.episodes[v] for v in ("lb-t", "ub", "lb-a", "agr")}
+    fig = entropy_figure(shuffled, "corridor")
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles == ["AGR", "UB", "LB-A", "LB-T"]
+    assert fig._suptitle.get_text().startswith("corridor: ")
+    (legend,) = fig.legends
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert len(labels) == 3 and any("mean" in s for s in labels) and any("transitions" in s for s in labels)

@@ -53,7 +53,7 @@ def test_a_cell_is_the_evaluate_pipeline(config):
     rows = run_sweep(cfg).rows
     d, o, g = bundled_paths("corridor")
     problem = load_agr_problem(d, o, g, goal_reward=200)
-    res = evaluate(problem, ground(problem), EvalConfig(("lb-a",), 14, 0.95, "optimal", 1.0, 30, 5, 1))
+    res = evaluate(problem, ground(problem), EvalConfig(("lb-a",), 14, 0.95, "optimal", None, 30, 5, 1))
     row = next(r for r in rows if (r["variant"], r["horizon"], r["goal_reward"]) == ("lb-a", 14, 200))
     [want] = res.rows
     assert (row["mean"], row["std"], row["exact_value"], row["episodes"]) == (want.mean, want.std, want.exact, 30)

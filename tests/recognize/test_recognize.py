@@ -93,7 +93,7 @@ def test_an_observation_that_is_no_ground_operator_fails_before_any_planning(blo
     with pytest.raises(GoalsError) as info:
         recognize(rp, planner, noise="fail")
     assert str(info.value).startswith(f"{blocks.dir / 'never.dat'}:2:1: observation (stack a a) matches no ground")
-    assert "--noise skip" in str(info.value)
+    assert "`noise` skip drops such observations" in str(info.value)  # the CLI names the flag
     assert planner.calls == 0
     # the compiled task itself still knows such an observation can never be embedded
     assert embed_observations(ground(rp.problem), rp.observations).unmatched == (1,)

@@ -191,3 +191,18 @@ def test_dataset_refuses_single_problem_inputs(dataset, grid_case, capsys):
     assert cli(["recognize", "--dataset", str(dataset), "--obs", str(obs)]) == 2
     assert "--obs" in capsys.readouterr().err
     assert cli(["recognize", "--dataset", str(dataset / "nothing")]) == 2
+
+
+def test_noisy_observation_fails_or_is_skipped(grid_case, capsys):
+    inst, obs = grid_case
+    obs.write_text("(MOVE C0-0 C1-0)\n(MOVE C0-0 C4-3)\n")  # the second is no ground operator (not adjacent)
+    assert cli(base_argv(inst, obs)) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"agr-plan: error: {obs}:2:1: observation (move c0-0 c4-3) matches no ground operator of the "
+                   "task (it is applicable in no reachable state): a noisy observation? --noise skip drops such "
+                   "observations")
+    for method in ("rg2010", "landmarks-gc"):
+        assert cli(base_argv(inst, obs) + ["--noise", "skip", "--method", method]) == 0
+        out = capsys.readouterr().out
+        assert f"note: {obs}:2:1: (move c0-0 c4-3) matches no ground operator: skipped (--noise skip)" in out
+        assert "5 goals, 1 observation;" in out
