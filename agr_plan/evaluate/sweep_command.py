@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from agr_plan.engine import check_scheduler, make_engine
-from agr_plan.errors import OptionError
+from agr_plan.outfiles import check_output_dir
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.evaluate.sweep import load_sweep, run_sweep, sweep_markdown, write_sweep
 
@@ -35,8 +35,8 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     check_scheduler(args.scheduler)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise OptionError(f"--out {out}: exists and is not a directory")
+    check_output_dir(out, option="--out", files=("sweep.csv", "sweep.md", "sweep.parquet", "sweep-variants.png"),
+                     inputs=(args.config,))
     config = load_sweep(args.config)
     t0 = time.perf_counter()
     with make_engine(args.scheduler, args.workers) as engine:
