@@ -66,12 +66,23 @@ def test_scheduler_option():
     check_scheduler("local")
     check_scheduler("processes")
     for bad in ("tcp://", "udp://x:1", "threads"):
-        with pytest.raises(OptionError, match="--scheduler"):
+        with pytest.raises(OptionError, match="must be local, processes or tcp://HOST:PORT") as info:
             check_scheduler(bad)
+        assert info.value.parameter == "scheduler"
     assert make_engine("local", 1).name == "serial"
     assert make_engine("processes", 3).name == "processes"
-    with pytest.raises(OptionError, match="--workers must be positive"):
+    with pytest.raises(OptionError, match="must be positive") as info:
         make_engine("local", 0)
+    assert info.value.parameter == "workers"
+
+
+def test_the_command_names_the_flag(capsys):
+    from agr_plan.cli import main
+    c = ROOT / "domains" / "corridor"
+    argv = ["evaluate", str(c / "domain.pddl"), str(c / "observer.pddl"), "--goals", str(c / "goals.txt")]
+    assert main(argv + ["--scheduler", "udp://x:1"]) == 2
+    assert capsys.readouterr().err.strip() == ("agr-plan: error: --scheduler must be local, processes or "
+                                               "tcp://HOST:PORT, got 'udp://x:1'")
 
 
 def test_tcp_scheduler_without_dask_names_the_extra(monkeypatch):
