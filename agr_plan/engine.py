@@ -254,6 +254,18 @@ def _dask_call(fn, shared, task, index):
     return index, fn(shared, task)
 
 
+#: imported by every worker of a new cluster, as part of its start-up rather
+#: than of the first task (forked pool workers inherit them already imported)
+WARM_MODULES = ("agr_plan.evaluate.run", "agr_plan.recognize.methods")
+
+
+def _warm() -> None:
+    import importlib
+    for name in WARM_MODULES:
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
+
+
 def _kill_children_plugin():
     from distributed.diagnostics.plugin import WorkerPlugin
 
@@ -361,6 +373,8 @@ class DaskEngine(Engine):
                     self.close()
                     raise EngineError(f"cannot start a local Dask cluster: {type(e).__name__}: {e}") from None
             client.register_plugin(_kill_children_plugin(), name="agr-plan-kill-children")
+            with contextlib.suppress(Exception):
+                client.run(_warm)
         return client
 
     def map(self, fn, shared, tasks):
@@ -389,7 +403,7 @@ class DaskEngine(Engine):
                     batch = waiting.next_batch(block=False)
                     results = [f.result() for f in batch]  # a task's error is raised here, as it was raised
                 if not batch:
-                    time.sleep(0.05)  # waits outside distributed's calls: a Ctrl-C here is ours at once
+                    time.sleep(0.01)  # waits outside distributed's calls: a Ctrl-C here is ours at once
                 left -= len(batch)
                 yield from sorted(results)
         finally:
