@@ -198,35 +198,33 @@ class ProcessEngine(Engine):
             busy: dict[Any, Any] = {}  # connection -> its process
             for p, c in conns:
                 nxt = next(pending, None)
-                if nxt is None:
-                    c.send(None)
-                else:
-                    c.send(nxt)
+                c.send(nxt)  # None: stop
+                if nxt is not None:
                     busy[c] = p
             while busy:
                 ready = multiprocessing.connection.wait(list(busy) + [busy[c].sentinel for c in busy])
+                sentinels = {busy[c].sentinel: c for c in busy}
                 for r in ready:
-                    if r in busy:
-                        try:
-                            i, ok, result = r.recv()
-                        except EOFError:
-                            continue  # its sentinel reports the death
-                        if not ok:
-                            raise result
-                        nxt = next(pending, None)
-                        if nxt is None:
-                            r.send(None)
-                            del busy[r]
-                        else:
-                            r.send(nxt)
-                        yield i, result
-                    else:
-                        dead = next(c for c in busy if busy[c].sentinel == r)
-                        if dead.poll():
-                            continue  # a result is waiting: read it first
-                        busy[dead].join(STOP_GRACE)
-                        code = busy[dead].exitcode
-                        raise EngineError(f"a worker process died (exit code {code}) while running a task")
+                    c = sentinels.get(r, r)  # a dead worker's sentinel stands for its connection
+                    if c not in busy:
+                        continue
+                    try:
+                        i, ok, result = c.recv()  # a result sent before dying is still read
+                    except EOFError:
+                        busy[c].join(STOP_GRACE)
+                        raise EngineError(f"a worker process died (exit code {busy[c].exitcode}) while running "
+                                          "a task") from None
+                    if not ok:
+                        raise result
+                    nxt = next(pending, None)
+                    try:
+                        c.send(nxt)  # None: stop
+                    except OSError:
+                        busy[c].join(STOP_GRACE)
+                        raise EngineError(f"a worker process died (exit code {busy[c].exitcode})") from None
+                    if nxt is None:
+                        del busy[c]
+                    yield i, result
         finally:
             self._stop([p for p, _ in conns])
             for _, c in conns:
