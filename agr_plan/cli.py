@@ -8,12 +8,13 @@ maps errors to exit codes (documented in the README):
   reached so far are printed;
 * 1 -- an internal error (a bug: please report it);
 * 130 -- interrupted (Ctrl-C), 143 -- terminated (SIGTERM): one line on
-  stderr, outputs being written are left as they were;
+  stderr, outputs being written are left as they were, and every child
+  process (Fast Downward, worker pools, a local cluster) is ended first;
 * 141 -- stdout was closed by its reader (``agr-plan ... | head``): quietly.
 
 Subcommands: ``solve`` (the default: ``agr-plan domain.pddl observer.pddl
---goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize`` and
-``generate``.
+--goals goals.txt``), ``evaluate``, ``reproduce``, ``recognize``, ``sweep``
+and ``generate``.
 """
 
 from __future__ import annotations
@@ -38,8 +39,10 @@ from agr_plan.compile import TARGET_MODELS, VARIANTS
 from agr_plan.contingent.budget import default_memory_limit_mb, peak_memory_mb
 from agr_plan.contingent.solver import SOLVERS, Progress
 from agr_plan.contingent.compact import STYLES
+from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
+from agr_plan.evaluate import sweep_command
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.generators.corridor import check_corridor_size, corridor_files
@@ -47,10 +50,11 @@ from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_dir, check_output_path, make_dir, write_text
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
+from agr_plan.procs import Terminated
 from agr_plan.recognize import command as recognize_command
 from agr_plan.viz import FORMATS, PICTURES, PlanMeta, render_text, write_tree
 
-SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize")
+SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize", "sweep")
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_BUDGET = 0, 1, 2, 3
 #: 128 + the signal's number, as a shell reports a process killed by it
 EXIT_INTERRUPTED, EXIT_BROKEN_PIPE, EXIT_TERMINATED = 130, 141, 143
@@ -136,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--pomdpsol", metavar="PATH", help="with --policy sarsop: the pomdpsol binary (default: PATH)")
     e.add_argument("--sarsop-timeout", type=float, default=60.0, metavar="S", help="SARSOP's time limit (default 60)")
     e.add_argument("--workers", type=int, help="worker processes (default: the cores, at most 8)")
+    e.add_argument("--scheduler", default="local", metavar="local|processes|tcp://HOST:PORT",
+                   help="where episodes run: local (a Dask LocalCluster, or the process pool without Dask; "
+                        "the default), processes, or a Dask scheduler address")
     e.add_argument("--max-nodes", type=int, help="search budget per variant")
     e.add_argument("--time-limit", type=float, help="search time limit per variant (s)")
     e.add_argument("--out", default="agr-eval", help="output folder (default ./agr-eval)")
@@ -146,6 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=int)
     r.add_argument("--out", default="docs", help="folder for reproduction.md and figures (default docs)")
     recognize_command.add_parser(sub)
+    sweep_command.add_parser(sub)
     g = sub.add_parser("generate", help="write a bundled domain at a chosen size")
     gsub = g.add_subparsers(dest="domain_kind", parser_class=_Parser, required=True)
     c = gsub.add_parser("corridor", help="the corridor domain with positions -N..N")
@@ -342,11 +350,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                         options.time_limit, args.policy, args.pomdpsol, args.sarsop_timeout,
                         goal_reward=options.goal_reward)
     config.check()
+    check_scheduler(args.scheduler)
     check_output_dir(args.out, option="--out", files=RETURNS_FILES, inputs=_inputs(args))
     if args.policy == "sarsop":
         find_pomdpsol(args.pomdpsol)  # fail before solving anything
     problem = _load(args)
-    result = evaluate(problem, None, config, progress=lambda v: progress_bar(f"{v:5s}"))
+    with make_engine(args.scheduler, args.workers) as engine:
+        result = evaluate(problem, None, config, progress=lambda v: progress_bar(f"{v:5s}"), engine=engine)
     _print_warnings(result.warnings)
     paths = write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:
@@ -365,11 +375,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                      progress=lambda v: progress_bar(v))
     print(f"wrote {path}")
     return EXIT_OK
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread like Ctrl-C's KeyboardInterrupt, so
-    the same cleanup runs (``finally`` blocks, atomic outputs, worker pools)."""
 
 
 class _TrackedStream:
@@ -451,7 +456,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             build_parser().print_help()
             return EXIT_INPUT
         commands = {"solve": cmd_solve, "generate": cmd_generate, "evaluate": cmd_evaluate,
-                    "reproduce": cmd_reproduce, "recognize": recognize_command.run}
+                    "reproduce": cmd_reproduce, "recognize": recognize_command.run,
+                    "sweep": sweep_command.run}
         return commands[args.command](args)
     except AgrError as e:
         _say(err, f"agr-plan: error: {error_text(e)}")

@@ -14,6 +14,7 @@ from agr_plan import application
 from agr_plan.application import SolveOptions, check_finite
 from agr_plan.compile.model import AgrModel, Belief, Observation
 from agr_plan.compile.variants import VARIANTS
+from agr_plan.engine import Engine
 from agr_plan.contingent.plantree import PlanExecutor
 from agr_plan.errors import ExportError, OptionError
 from agr_plan.evaluate.plots import plot_entropy
@@ -110,9 +111,11 @@ class EvalResult:
 
 
 def evaluate(problem: AgrProblem, task: GroundTask | None, config: EvalConfig,
-             progress: Callable[[str], Callable[[int, int], None]] | None = None) -> EvalResult:
+             progress: Callable[[str], Callable[[int, int], None]] | None = None,
+             engine: Engine | None = None) -> EvalResult:
     """Solve and simulate every variant of ``config`` (``task``: a grounding
-    of ``problem`` to reuse, or None)."""
+    of ``problem`` to reuse, or None); the episodes run on ``engine``
+    (default: ``config.workers`` local processes, :mod:`agr_plan.engine`)."""
     config.check()
     task = task if task is not None else ground(problem)
     rows, per_variant, exact = [], {}, {}
@@ -132,7 +135,8 @@ def evaluate(problem: AgrProblem, task: GroundTask | None, config: EvalConfig,
             value = solution.value
             exact[v] = solution.exact
         warnings.update(dict.fromkeys(model.warnings))
-        eps = simulate(model, make, config.episodes, config.seed, config.workers, progress(v) if progress else None)
+        eps = simulate(model, make, config.episodes, config.seed, config.workers, progress(v) if progress else None,
+                       engine)
         per_variant[v] = eps
         rows.append(returns_row(v, eps, value))
     return EvalResult(tuple(rows), per_variant, exact, tuple(warnings))
