@@ -86,6 +86,11 @@ class Operator:
     _plain: tuple[int, int] | None = field(init=False, repr=False, compare=False, default=None)
     #: the masks of :attr:`written` and :attr:`read`, computed once
     _masks: tuple[int, int] = field(init=False, repr=False, compare=False, default=(0, 0))
+    #: conditional effects and reward terms indexed by an atom their single
+    #: clause needs true (``forall``/``when`` groundings: only those whose
+    #: anchor holds are tested), and the rest (always tested)
+    _effect_index: "_Anchored" = field(init=False, repr=False, compare=False, default=None)
+    _reward_index: "_Anchored" = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
         written = 0
@@ -103,6 +108,9 @@ class Operator:
                 add |= e.add
                 delete |= e.delete
             object.__setattr__(self, "_plain", (add, delete))
+        else:
+            object.__setattr__(self, "_effect_index", _Anchored.of(self.effects))
+        object.__setattr__(self, "_reward_index", _Anchored.of(self.rewards))
 
     def applicable(self, state: int) -> bool:
         return self.precondition.holds(state)
@@ -113,14 +121,14 @@ class Operator:
         if plain is not None:
             return (state & ~plain[1]) | plain[0]
         add = delete = 0
-        for e in self.effects:
+        for e in self._effect_index.candidates(state):
             if e.condition.holds(state):
                 add |= e.add
                 delete |= e.delete
         return (state & ~delete) | add
 
     def reward(self, state: int) -> float:
-        return sum(r.amount for r in self.rewards if r.condition.holds(state))
+        return sum(r.amount for r in self._reward_index.candidates(state) if r.condition.holds(state))
 
     @property
     def written(self) -> int:
@@ -132,6 +140,46 @@ class Operator:
         """Mask of the atoms its precondition, effect conditions or reward
         conditions mention."""
         return self._masks[1]
+
+
+class _Anchored:
+    """Items with a ``condition`` (effects, reward terms), indexed by one
+    positive atom of their condition when it is a single clause, so that
+    only the items whose anchor is true in a state need testing."""
+
+    __slots__ = ("by_atom", "mask", "free")
+
+    def __init__(self, by_atom: dict[int, tuple], mask: int, free: tuple) -> None:
+        self.by_atom = by_atom
+        self.mask = mask
+        self.free = free
+
+    @staticmethod
+    def of(items) -> "_Anchored":
+        by_atom: dict[int, list] = {}
+        free = []
+        for it in items:
+            cl = it.condition.clauses
+            if len(cl) == 1 and cl[0][0]:
+                pos = cl[0][0]
+                by_atom.setdefault((pos & -pos).bit_length() - 1, []).append(it)
+            else:
+                free.append(it)
+        mask = 0
+        for b in by_atom:
+            mask |= 1 << b
+        return _Anchored({b: tuple(v) for b, v in by_atom.items()}, mask, tuple(free))
+
+    def candidates(self, state: int):
+        """The items whose condition may hold in ``state``, in their order
+        within each anchor (effects commute: adds and deletes are unions)."""
+        yield from self.free
+        rest = state & self.mask
+        get = self.by_atom.get
+        while rest:
+            low = rest & -rest
+            rest ^= low
+            yield from get(low.bit_length() - 1, ())
 
 
 @dataclass(frozen=True, slots=True)
