@@ -165,6 +165,10 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--stations", type=int, default=4)
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--out", required=True)
+    for p in (c, m):
+        p.add_argument("--scaled", action="store_true",
+                       help="scale the goal reward to the instance and write a README.md with the horizon "
+                            "and discount that keep it non-trivial (observing and helping still pay)")
     return parser
 
 
@@ -318,19 +322,24 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     out = Path(args.out)
+    from agr_plan.generators import scale
     if args.domain_kind == "corridor":
         check_corridor_size(args.size)
         check_output_dir(out, option="--out")
-        files = corridor_files(args.size)
+        inst = scale.scaled_corridor(args.size) if args.scaled else None
+        files = inst.files if inst else corridor_files(args.size)
     else:
         from agr_plan.generators.map import check_map_options, map_files
         check_map_options(args.width, args.height, args.stations)
         check_output_dir(out, option="--out")
-        files = map_files(args.width, args.height, args.stations, args.seed)
+        inst = scale.scaled_map(args.width, args.height, args.stations, args.seed) if args.scaled else None
+        files = inst.files if inst else map_files(args.width, args.height, args.stations, args.seed)
     make_dir(out, "--out")
     for name, text in sorted(files.items()):
         write_text(out / name, text)
     print(f"wrote {', '.join(sorted(files))} to {out}")
+    if inst is not None:
+        print(f"solve with --horizon {inst.horizon} --discount {inst.discount} (see README.md)")
     return EXIT_OK
 
 

@@ -76,7 +76,7 @@ class Budget:
     """The running account of one solve's :class:`SearchLimits`."""
 
     #: share of the time limit after which precomputations use fallbacks
-    SOFT_SHARE = 0.25
+    SOFT_SHARE = 0.6
 
     def __init__(self, limits: SearchLimits = SearchLimits(), start: float | None = None) -> None:
         self.limits = limits

@@ -155,6 +155,12 @@ class AndOrSearch:
         if entry is not None and (entry.exact or entry.hi <= alpha):
             self.stats.memo_hits += 1
             return entry.lo, entry.hi
+        if entry is not None and entry.expanded and self._exhausted:
+            # out of budget: a node met again keeps the bounds it has (its
+            # subtree is not walked again while the search unwinds)
+            if entry.lo == NEG_INF:
+                entry.lo = self.lower_bound(t, b)
+            return entry.lo, max(entry.lo, entry.hi)
         if entry is None:
             entry = _Entry(NEG_INF, self.ub.belief_value(t, b), None)
             self.memo[key] = entry
@@ -246,8 +252,22 @@ class AndOrSearch:
         key = (t, b)
         v = self._lower.get(key)
         if v is None:
-            v = self._lower[key] = self.frontier.value(t, b)
+            # past the time limit's tolerance, deep frontier nodes take the
+            # worst-case return (any plan earns it) so the search stops on
+            # time; the root keeps its frontier policy's value
+            late = t > 0 and self.budget.overrun()
+            v = self._lower[key] = self._worst_case(t) if late else self.frontier.value(t, b)
         return v
+
+    def _worst_case(self, t: int) -> float:
+        """Σ_k γ^k · (worst action reward) + any negative goal rewards."""
+        m = self.model
+        worst = min((sum(min(0.0, r.amount) for r in a.operator.rewards) + a.penalty for a in m.actions),
+                    default=0.0)
+        steps = m.horizon - t
+        g = m.discount
+        total = worst * (steps if g == 1.0 else (1 - g ** steps) / (1 - g))
+        return total + min(0.0, m.goal_reward) + min(0.0, m.observer_goal_reward)
 
     # -- the plan (agr_plan.contingent.plantree.PlanSource) ----------------
     def plan_root(self) -> tuple[int, Belief]:

@@ -36,7 +36,7 @@ SOLVERS = ("auto", "exact", "anytime")
 #: without a time limit, ``auto`` gives the exact search this many expansions
 AUTO_EXACT_NODES = 20_000
 #: with a time limit, ``auto`` gives the exact search this share of it
-AUTO_EXACT_SHARE = 0.2
+AUTO_EXACT_SHARE = 0.1
 
 
 @dataclass(frozen=True, slots=True)

@@ -430,6 +430,9 @@ class AnytimeSearch:
         if n.t >= self.horizon:
             return PlanStep(n.t, belief, None, 0.0, 0.0, "horizon")
         self.refresh(n)
+        # beyond the nodes the search expanded, the policy is unrolled only
+        # when the search ended on its own (not by a budget)
+        expand = expand and self.budget.stopped_by is None
         if n is not self.root and ((n.actions is None and not expand) or self.budget.overrun()):
             return PlanStep(n.t, belief, None, n.lb, n.ub, "frontier")
         action = self.lower.action_of(n.t, n.lb_row, n.own)

@@ -1,0 +1,152 @@
+"""Benchmark the solvers on stochastic targets and large models, side by
+side with SARSOP on our own time-indexed export.
+
+One table: instance, hypotheses (distinct (goal, state) pairs the solver
+met), method (the search ``auto`` chose), certified lower and upper bounds,
+relative gap, seconds, peak MB, the seconds until the gap first fell to 1 %,
+and -- where ``pomdpsol`` is on PATH and the export is small enough -- SARSOP
+on the time-indexed export of the same model: its bounds, its search seconds
+(``--timeout``) plus the seconds it spent loading the file, the seconds
+until its gap fell to 1 % of |value| (``--precision``, or "-" when it did
+not within its time), and its peak MB.  Each row runs in a fresh
+subprocess, so peak memory is its own.
+
+Rows: the bundled corridor with a Boltzmann target (beta 1 and 5) and the
+bundled kitchen (beta 1) at the paper's horizon 30, the optimal corridor of
+size 80, and the scaled family (``agr_plan.generators.scale``: horizon,
+discount and goal reward grow with the instance so observing and helping
+still pay) with the optimal and the Boltzmann target.
+
+Machines are shared and noisy: compare ratios within one run.
+
+    python bench/bench_anytime.py [--quick] [--sarsop-timeout 300] [--no-sarsop]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from tables import markdown_table
+
+ROOT = Path(__file__).resolve().parent.parent
+
+WORKER = r"""
+import json, resource, sys, tempfile, time
+from pathlib import Path
+from agr_plan import load_text
+from agr_plan.application import SolveOptions, solve
+from agr_plan.contingent.trials import relative_gap
+spec = json.loads(sys.stdin.read())
+f = spec["files"]
+p = load_text(f["domain.pddl"], f["observer.pddl"], f["goals.txt"])
+opts = SolveOptions(horizon=spec["horizon"], discount=spec["discount"], target_model=spec["target"],
+                    beta=spec.get("beta"), time_limit=spec["time_limit"], gap=spec.get("gap"))
+t0 = time.perf_counter()
+sol = solve(p, opts)
+seconds = time.perf_counter() - t0
+hist = getattr(sol.stats, "history", None) or []
+to1 = next((s for s, lo, hi in hist if relative_gap(lo, hi) <= 0.01), None)
+if sol.exact and to1 is None:
+    to1 = seconds
+out = {"lower": sol.lower, "upper": sol.upper, "gap": sol.gap, "seconds": seconds, "solver": sol.solver,
+       "exact": sol.exact, "hypotheses": sol.model.explored()[0], "to1": to1,
+       "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+if spec.get("sarsop"):
+    from agr_plan.pomdp.cassandra import write_cassandra
+    from agr_plan.pomdp.flat import flatten
+    from agr_plan.pomdp.sarsop import run_sarsop
+    flat = flatten(sol.model, True)
+    out["flat_states"] = len(flat.states)
+    if len(flat.states) <= spec["sarsop_max_states"]:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "model.pomdp"
+            write_cassandra(flat, path)
+            timeout = spec["sarsop_timeout"]
+            res = run_sarsop(path, Path(tmp) / "model.policy", timeout=timeout,
+                             precision=0.01 * max(abs(sol.lower), 1e-9), hard_limit=3 * timeout + 120)
+            reached = res.upper - res.lower <= 0.01 * max(abs(res.lower), abs(res.upper)) + 1e-9
+            out["sarsop"] = {"lower": res.lower, "upper": res.upper, "seconds": res.seconds,
+                             "loading": res.loading_seconds, "to1": res.seconds if reached else None,
+                             "peak_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024}
+print(json.dumps(out))
+"""
+
+
+def instances(quick: bool):
+    """(name, files, horizon, discount, target, beta, time limit, with SARSOP)."""
+    sys.path.insert(0, str(ROOT))
+    from agr_plan.generators.corridor import corridor_files
+    from agr_plan.generators.scale import scaled_corridor, scaled_map
+
+    def bundled(name):
+        d = ROOT / "domains" / name
+        return {k: (d / k).read_text() for k in ("domain.pddl", "observer.pddl", "goals.txt")}
+
+    rows = [("corridor, beta 1", bundled("corridor"), 30, 0.95, "boltzmann", 1.0, 30.0, True),
+            ("corridor, beta 5", bundled("corridor"), 30, 0.95, "boltzmann", 5.0, 30.0, True),
+            ("kitchen, beta 1", bundled("kitchen"), 30, 0.95, "boltzmann", 1.0, 10.0, True),
+            ("corridor-80, optimal", corridor_files(80), 30, 0.95, "optimal", None, 60.0, False)]
+    scaled = [("optimal", None, scaled_map(12, 12, 4, 0), 60.0), ("optimal", None, scaled_map(20, 20, 4, 0), 60.0),
+              ("boltzmann", 1.0, scaled_corridor(10), 30.0), ("boltzmann", 1.0, scaled_map(8, 8, 4, 0), 60.0)]
+    if not quick:
+        scaled += [("optimal", None, scaled_map(30, 30, 4, 0), 600.0),
+                   ("boltzmann", 1.0, scaled_map(12, 12, 4, 0), 120.0)]
+    for target, beta, inst, limit in scaled:
+        rows.append((f"{inst.name} (scaled), {target}" + (f" beta {beta:g}" if beta else ""), inst.files,
+                     inst.horizon, inst.discount, target, beta, limit, False))
+    if quick:
+        rows = [(n, f, h, d, t, b, min(lim, 10.0), s) for n, f, h, d, t, b, lim, s in rows]
+    return rows
+
+
+def run(spec: dict) -> dict:
+    proc = subprocess.run([sys.executable, "-c", WORKER], input=json.dumps(spec), capture_output=True, text=True,
+                          cwd=ROOT, timeout=3 * spec["time_limit"] + 3 * spec.get("sarsop_timeout", 0) + 600)
+    if proc.returncode != 0:
+        return {"error": (proc.stderr.strip().splitlines() or [str(proc.returncode)])[-1]}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def fmt(x, spec: str = ".2f") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small instances and 10 s limits")
+    ap.add_argument("--sarsop-timeout", type=float, default=120.0, help="SARSOP's search seconds per row")
+    ap.add_argument("--sarsop-max-states", type=int, default=60_000, help="skip SARSOP on larger exports")
+    ap.add_argument("--no-sarsop", action="store_true")
+    args = ap.parse_args()
+    sarsop = not args.no_sarsop and shutil.which("pomdpsol") is not None
+    header = ["instance", "hypotheses", "method", "lower", "upper", "gap", "seconds", "to 1 %", "peak MB",
+              "SARSOP lower", "SARSOP upper", "SARSOP s (+load)", "SARSOP to 1 %", "SARSOP MB"]
+    rows = []
+    for name, files, horizon, discount, target, beta, limit, with_sarsop in instances(args.quick):
+        spec = {"files": files, "horizon": horizon, "discount": discount, "target": target, "beta": beta,
+                "time_limit": limit, "sarsop": sarsop and with_sarsop, "sarsop_timeout": args.sarsop_timeout,
+                "sarsop_max_states": args.sarsop_max_states}
+        r = run(spec)
+        if "error" in r:
+            rows.append([name, "-", "error: " + r["error"]] + ["-"] * (len(header) - 3))
+            print(f"{name}: {r['error']}", file=sys.stderr)
+            continue
+        s = r.get("sarsop")
+        rows.append([name, str(r["hypotheses"]), r["solver"], fmt(r["lower"], ".3f"), fmt(r["upper"], ".3f"),
+                     f"{100 * r['gap']:.2f} %", fmt(r["seconds"], ".1f"), fmt(r["to1"], ".1f"),
+                     fmt(r["peak_mb"], ".0f"),
+                     fmt(s and s["lower"], ".3f"), fmt(s and s["upper"], ".3f"),
+                     "-" if not s else f"{s['seconds']:.1f} (+{fmt(s['loading'], '.1f')})",
+                     fmt(s and s["to1"], ".1f"), fmt(s and s["peak_mb"], ".0f")])
+        print(f"done: {name}", file=sys.stderr, flush=True)
+    print(markdown_table(header, rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
