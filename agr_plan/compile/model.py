@@ -192,6 +192,7 @@ class AgrModel:
         self._sensed_cache: dict[int, int] = {}
         self._keep = self._relevance()
         self._trans: dict[tuple[int, int, int], tuple[Transition, ...]] = {}
+        self._applicable: dict[int, tuple[ObserverAction, ...]] = {}
         self._index_triggers()
 
     # -- abstraction ---------------------------------------------------------
@@ -341,7 +342,10 @@ class AgrModel:
     def applicable(self, belief: Belief) -> tuple[ObserverAction, ...]:
         """Observer actions whose precondition (over its own atoms) holds."""
         own = belief.some_state & self.own_mask
-        return tuple(a for a in self.actions if a.operator.precondition.holds(own))
+        acts = self._applicable.get(own)
+        if acts is None:
+            acts = self._applicable[own] = tuple(a for a in self.actions if a.operator.precondition.holds(own))
+        return acts
 
     def sensed_by_sensors(self, state: int) -> int:
         """Mask of the atoms the implicit sensors sense in ``state``; cached

@@ -31,11 +31,10 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Outcome
-from agr_plan.contingent.bounds import FullyObservableBound
 from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb
 from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
 from agr_plan.contingent.sparse import SparseModel
-from agr_plan.contingent.upper import CrudeBound
+from agr_plan.contingent.upper import FullyObservableCorners
 
 NEG_INF = -float("inf")
 TOL = 1e-9
@@ -90,8 +89,11 @@ class AndOrSearch:
         self.budget = budget if budget is not None else Budget(limits)
         self.limits = self.budget.limits
         self.progress = progress
-        self.ub = FullyObservableBound(model, fallback=CrudeBound(model).value, expired=self.budget.soft_spent)
-        self.frontier = VectorPolicy(PointBasedLowerBound(SparseModel(model), self.budget.soft_spent))
+        self.sparse = SparseModel(model)
+        #: the fully observable bound, vectorised (agr_plan.contingent.upper)
+        self.corners = FullyObservableCorners(self.sparse, self.budget)
+        self.frontier = VectorPolicy(PointBasedLowerBound(self.sparse, self.budget.soft_spent))
+        self._vectors: dict[Belief, tuple] = {}
         self.memo: dict[tuple[int, Belief], _Entry] = {}
         self._candidates: dict[Belief, tuple[ObserverAction, ...]] = {}
         self._outcomes: dict[tuple[Belief, int], tuple[Outcome, ...]] = {}
@@ -126,11 +128,24 @@ class AndOrSearch:
             o = self._outcomes[key] = self.model.outcomes(belief, action)
         return o
 
+    def _vector(self, belief: Belief) -> tuple:
+        v = self._vectors.get(belief)
+        if v is None:
+            v = self._vectors[belief] = self.sparse.vector(belief)
+        return v
+
+    def fully_observable(self, t: int, belief: Belief) -> float:
+        """``Σ_h b(h) V_FO(t, h)``: an upper bound on the value of (t, b)."""
+        if t >= self.model.horizon:
+            return 0.0
+        ids, probs = self._vector(belief)
+        return float(self.corners.values(t, self.sparse.local(t, ids)) @ probs)
+
     def upper(self, t: int, belief: Belief) -> float:
         e = self.memo.get((t, belief))
         if e is not None:
             return e.hi
-        return self.ub.belief_value(t, belief)
+        return self.fully_observable(t, belief)
 
     def _q_upper(self, t: int, outcomes: tuple[Outcome, ...]) -> float:
         g = self.model.discount
@@ -162,7 +177,7 @@ class AndOrSearch:
                 entry.lo = self.lower_bound(t, b)
             return entry.lo, max(entry.lo, entry.hi)
         if entry is None:
-            entry = _Entry(NEG_INF, self.ub.belief_value(t, b), None)
+            entry = _Entry(NEG_INF, self.fully_observable(t, b), None)
             self.memo[key] = entry
         if not entry.expanded:
             if not self._budget_left():
@@ -177,9 +192,10 @@ class AndOrSearch:
                     self._next_progress = now + 1.0
                     self.stats.seconds = now
                     self.progress(self.stats)
-        q_fo = self.ub.q_value
-        scored = sorted(((q_fo(t, b, a), a.index, a) for a in self.candidates(b)),
-                        key=lambda x: (-x[0], x[1]))
+        cands = self.candidates(b)
+        ids, probs = self._vector(b)
+        q_fo = self.corners.q_values(t, cands, ids, probs).tolist()
+        scored = sorted(zip(q_fo, (a.index for a in cands), cands), key=lambda x: (-x[0], x[1]))
         best_lo, best_action = NEG_INF, None
         hi_other = NEG_INF  # max upper bound of the actions not resolved exactly
         for i, (q_ub, index, a) in enumerate(scored):

@@ -9,14 +9,18 @@ import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
-from tests.helpers import compile_corridor, load_files, map_generator, load_bundled
+from agr_plan.contingent.plantree import build_plan_tree
+from tests.helpers import compile_corridor, executor_value, load_bundled, load_files, map_generator
 
 GAMMA = 0.95
 H = 30
 
 
 def value(model, **limits):
-    return AndOrSearch(model, SearchLimits(**limits)).solve()
+    search = AndOrSearch(model, SearchLimits(**limits))
+    result = search.solve()
+    result.search = search  # for plan_value
+    return result
 
 
 @pytest.fixture(scope="module")
@@ -156,31 +160,11 @@ def test_unlimited_search_is_exact_and_repeatable(corridor, corridor_values):
 
 
 def plan_value(model, result) -> float:
-    """The exact value of the plan a search returns: at each memoised,
-    expanded node take its recorded action; elsewhere (budget leaves)
-    follow the open-loop greedy policy, as the search's docstring says."""
-    from agr_plan.contingent.bounds import open_loop_greedy
-    gamma = model.discount
-    by_index = {a.index: a for a in model.actions}
-    memo: dict = {}
-
-    def v(t, b):
-        if t >= model.horizon:
-            return 0.0
-        k = (t, b)
-        if k in memo:
-            return memo[k]
-        e = result.memo.get((t, b))
-        if e is None or not e.expanded or e.action is None:
-            out = open_loop_greedy(model, t, b)
-        else:
-            a = by_index[e.action]
-            assert a in model.applicable(b)
-            out = sum(o.probability * (o.reward + gamma * v(t + 1, o.belief)) for o in model.outcomes(b, a))
-        memo[k] = out
-        return out
-
-    return v(0, model.initial_belief())
+    """The exact value of the plan a search returns: its plan tree run by
+    the executor over every branch (memoised, expanded nodes take their
+    recorded action; frontier nodes continue with the alpha-vector policy,
+    as the search's docstring says)."""
+    return executor_value(model, build_plan_tree(result.search))
 
 
 def test_the_exact_plan_achieves_the_value(agr_model, corridor_values):
