@@ -235,3 +235,51 @@ def test_plan_outputs_do_not_depend_on_the_hash_seed(tmp_path):
         assert proc.returncode == 0, proc.stderr
         outs.append([f.read_bytes() for f in files])
     assert outs[0] == outs[1]
+
+
+@pytest.mark.parametrize("gap", ["0", "1", "-0.1", "1.5", "nan", "inf"])
+def test_bad_gaps_exit_2_naming_the_flag(capsys, gap):
+    code = main(CORRIDOR + ["--gap", gap])
+    err = capsys.readouterr().err
+    assert code == 2 and "--gap" in err and len(err.strip().splitlines()) == 1
+
+
+def test_solver_choice_and_gap_in_the_json(capsys):
+    code, out = run_json(capsys, CORRIDOR + ["--solver", "anytime"])
+    assert code == 0 and out["solver"] == "anytime" and out["exact"]
+    code, exact = run_json(capsys, CORRIDOR + ["--solver", "exact"])
+    assert exact["solver"] == "exact" and out["value"] == pytest.approx(exact["value"], abs=1e-6)
+    # a Boltzmann target and a loose gap: stops on the gap, exit 0, gap within it
+    code, out = run_json(capsys, CORRIDOR + ["--target-model", "boltzmann", "--gap", "0.2", "--horizon", "12"])
+    assert code == 0 and (out["stopped_by"] == "gap" or out["exact"]) and out["gap"] <= 0.2
+
+
+def test_max_memory_defaults_to_half_the_machine_in_help(capsys):
+    from agr_plan.contingent.budget import default_memory_limit_mb
+    with pytest.raises(SystemExit):
+        main(["solve", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    mb = default_memory_limit_mb()
+    assert "half of the machine's memory" in text
+    if mb is not None:
+        assert f"{mb:.0f} MB" in text
+
+
+@pytest.mark.slow
+def test_a_large_boltzmann_model_stops_on_time_with_a_first_action(tmp_path):
+    """Corridor of size 320 (641 goals), Boltzmann target, --time-limit 2:
+    the whole run -- parsing, compiling, bounds, search, plan -- ends within
+    10 % + 1 s of the limit (plus the interpreter's start), prints a first
+    action, and a lower bound at least that of working every step."""
+    import time
+    argv = write(tmp_path, corridor_files(320))
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "agr_plan.cli", *argv, "--target-model", "boltzmann",
+                           "--time-limit", "2", "--json"], capture_output=True, text=True, timeout=120)
+    wall = time.perf_counter() - t0
+    out = json.loads(proc.stdout)
+    assert proc.returncode == 3 and out["stopped_by"] == "time-limit"
+    assert wall <= 1.1 * 2 + 1 + 2.0  # the interpreter and imports take up to ~2 s on a loaded machine
+    assert out["first_action"] == "(work)"
+    assert out["lower"] >= 10 * (1 - 0.95 ** 30) / 0.05 - 1e-6
+    assert out["lower"] <= out["upper"]
