@@ -26,7 +26,7 @@ from typing import Any, Callable
 from agr_plan.application import SolveOptions, Solution
 from agr_plan.application import solve as _solve
 from agr_plan.contingent.online import Policy
-from agr_plan.contingent.search import SearchStats
+from agr_plan.contingent.solver import Progress
 from agr_plan.pddl.loader import load_agr_problem, load_agr_sources
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pddl.source import Source
@@ -69,22 +69,28 @@ def load_text(domain_text: str, observer_text: str, goals_text: str, *, target_p
 def solve(problem: Problem, *, variant: str = "agr", horizon: int = 30, discount: float = 0.95,
           target_model: str = "optimal", beta: float | None = None, goal_reward: float | None = None,
           time_limit: float | None = None, max_nodes: int | None = None, max_memory_mb: float | None = None,
-          progress: Callable[[SearchStats], None] | None = None) -> Solution:
+          solver: str = "auto", gap: float | None = None,
+          progress: Callable[[Progress], None] | None = None) -> Solution:
     """Solve ``problem``: the expected discounted return over ``horizon``
-    steps, maximised by an exact AND-OR search (docs/design.md §5).
+    steps, maximised over beliefs (docs/design.md §5) by the exact branch
+    and bound or the anytime search with certified bounds (``solver``:
+    ``auto``, ``exact``, ``anytime``; ``gap`` stops the anytime search at
+    that relative gap).
 
     ``variant``: ``agr`` (the model), ``ub``, ``lb-a``, ``lb-t`` (the
     paper's bounds); ``target_model``: ``optimal`` or ``boltzmann`` (with
     ``beta``, default 1.0; ``beta`` with another model is refused);
     ``goal_reward`` overrides the observer's ``(= (goal-reward) R)``.
-    Budgets ``time_limit`` (s), ``max_nodes`` (OR nodes expanded) and
-    ``max_memory_mb``: when one is hit, ``Solution.exact`` is False and
+    Budgets ``time_limit`` (s, from this call on), ``max_nodes`` (OR nodes
+    expanded) and ``max_memory_mb`` (default: half of the machine's
+    memory): when one is hit, ``Solution.exact`` is False and
     ``[lower, upper]`` brackets the optimum; the plan returned earns
-    ``value == lower``.  ``progress(stats)`` is called about once a second.
+    at least ``value == lower``.  ``progress(p)`` is called about once a
+    second with a :class:`~agr_plan.contingent.solver.Progress`.
     Bad options raise :class:`~agr_plan.errors.OptionError` naming the
     parameter, before any work."""
     options = SolveOptions(variant, horizon, discount, target_model, beta, goal_reward, time_limit, max_nodes,
-                           max_memory_mb)
+                           max_memory_mb, solver, gap)
     return _solve(problem, options, progress=progress)
 
 
