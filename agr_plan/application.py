@@ -25,13 +25,11 @@ the plan tree and the compiled model, with per-stage timings; its
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
-import sys
 import time
 from dataclasses import dataclass
-from typing import Callable, Iterator
+from typing import Callable
 
 from agr_plan.compile import compile_agr
 from agr_plan.compile.model import AgrModel

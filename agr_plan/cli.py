@@ -113,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model(s)
     s.add_argument("--solver", default="auto", choices=SOLVERS,
                    help="exact (branch and bound), anytime (trials with certified bounds), or auto (default: "
-                        "exact for a deterministic target, else a short exact try, then anytime)")
+                        "exact for a deterministic target, else anytime)")
     s.add_argument("--gap", type=float, metavar="G",
                    help="stop once the certified relative gap (upper-lower)/max(|lower|,|upper|) is at most G "
                         "(0 < G < 1)")

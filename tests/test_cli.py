@@ -245,9 +245,9 @@ def test_bad_gaps_exit_2_naming_the_flag(capsys, gap):
 
 
 def test_solver_choice_and_gap_in_the_json(capsys):
-    code, out = run_json(capsys, CORRIDOR + ["--solver", "anytime"])
+    code, out = run_json(capsys, CORRIDOR + ["--solver", "anytime", "--horizon", "16"])
     assert code == 0 and out["solver"] == "anytime" and out["exact"]
-    code, exact = run_json(capsys, CORRIDOR + ["--solver", "exact"])
+    code, exact = run_json(capsys, CORRIDOR + ["--solver", "exact", "--horizon", "16"])
     assert exact["solver"] == "exact" and out["value"] == pytest.approx(exact["value"], abs=1e-6)
     # a Boltzmann target and a loose gap: stops on the gap, exit 0, gap within it
     code, out = run_json(capsys, CORRIDOR + ["--target-model", "boltzmann", "--gap", "0.2", "--horizon", "12"])

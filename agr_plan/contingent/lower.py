@@ -38,8 +38,8 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from agr_plan.compile.model import AgrModel, ObserverAction, Observation
-from agr_plan.contingent.sparse import SparseModel
+from agr_plan.compile.model import ObserverAction
+from agr_plan.contingent.sparse import Grow, SparseModel
 
 NEG_INF = -math.inf
 
@@ -92,7 +92,7 @@ class PointBasedLowerBound:
         self._own_mask = model.task.observer_mask
         self._vectors: list[list[AlphaVector]] = [[] for _ in range(self.horizon)]
         self._values: list[np.ndarray] = [np.full((4, 64), np.nan) for _ in range(self.horizon)]
-        self._ok: list[np.ndarray] = [np.zeros(64, dtype=bool) for _ in range(self.horizon)]
+        self._ok = [Grow(bool, False) for _ in range(self.horizon)]
         self.own_task = OwnTaskPolicy(sparse)
         self.base = self._add_policy(self.own_task)
         self._add_policy(GreedyPolicy(sparse, self.own_task, expired))
@@ -144,16 +144,7 @@ class PointBasedLowerBound:
     # -- values ----------------------------------------------------------------
     def _valid(self, t: int) -> np.ndarray:
         """Columns of step ``t`` where every vector of ``Γ_t`` is computed."""
-        v = self._ok[t]
-        n = self.sparse.local_size(t)
-        if n > len(v):
-            cap = len(v)
-            while cap < n:
-                cap *= 2
-            new = np.zeros(cap, dtype=bool)
-            new[:len(v)] = v
-            self._ok[t] = v = new
-        return v
+        return self._ok[t].ensure(self.sparse.local_size(t))
 
     def ensure(self, t: int, loc: np.ndarray) -> None:
         """Compute every vector of ``Γ_t`` at the local ids ``loc``."""

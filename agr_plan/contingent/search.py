@@ -158,8 +158,7 @@ class AndOrSearch:
         lo, hi = self._or(0, root, NEG_INF)
         self.stats.seconds = time.perf_counter() - self._start
         exact = hi - lo <= TOL * max(1.0, abs(hi))
-        self.last_result = SearchResult(lo, lo, hi, exact, self.stats, self.memo)
-        return self.last_result
+        return SearchResult(lo, lo, hi, exact, self.stats, self.memo)
 
     def _or(self, t: int, b: Belief, alpha: float) -> tuple[float, float]:
         m = self.model

@@ -10,9 +10,11 @@ Two searches share one budget (:class:`~agr_plan.contingent.budget.Budget`):
   stopping at a relative ``gap``; the tool for stochastic targets and large
   models.
 
-``auto`` (the default) runs the exact search on a slice of the budget --
-the whole budget when the target is deterministic -- and hands over to the
-anytime search when that slice runs out.  A run with no limit at all gets
+``auto`` (the default) runs the exact search for a deterministic target and
+the anytime search for a stochastic one.  (An earlier ``auto`` first tried
+the exact search on a tenth of the budget: on the bundled corridor with a
+Boltzmann target, beta 5, the anytime search alone closes the gap in 1 s
+where the exact search does not finish in 60 s, so the try only cost time.)  A run with no limit at all gets
 the default memory limit (:func:`~agr_plan.contingent.budget.default_memory_limit_mb`).
 """
 
@@ -33,10 +35,6 @@ from agr_plan.contingent.trials import AnytimeSearch, AnytimeStats, relative_gap
 from agr_plan.errors import OptionError
 
 SOLVERS = ("auto", "exact", "anytime")
-#: without a time limit, ``auto`` gives the exact search this many expansions
-AUTO_EXACT_NODES = 20_000
-#: with a time limit, ``auto`` gives the exact search this share of it
-AUTO_EXACT_SHARE = 0.1
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,23 +103,7 @@ def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: 
     with recursion_headroom(model.horizon):
         if solver == "exact" or (solver == "auto" and _deterministic_target(model)):
             return _exact(model, budget, progress)
-        if solver == "anytime":
-            return _anytime(model, budget, progress)
-        # auto with a stochastic target: a slice for the exact search first
-        slice_limits = dataclasses.replace(
-            limits,
-            max_nodes=min(limits.max_nodes or AUTO_EXACT_NODES, AUTO_EXACT_NODES),
-            time_limit=None if limits.time_limit is None else
-            max(0.0, AUTO_EXACT_SHARE * limits.time_limit - budget.elapsed()))
-        if limits.time_limit is not None:
-            slice_limits = dataclasses.replace(slice_limits, max_nodes=None)
-        trial = Budget(slice_limits)
-        result = _exact(model, trial, progress, extract=False)
-        if result.exact:
-            budget.nodes = trial.nodes
-            return _finish_exact(model, result.search, budget)
-        budget.nodes = 0
-        return _anytime(model, budget, progress, lower=result.search.frontier.lower)
+        return _anytime(model, budget, progress)
 
 
 def _report(progress, solver: str, budget: Budget) -> Callable:
@@ -138,27 +120,17 @@ def _report(progress, solver: str, budget: Budget) -> Callable:
     return exact_cb if solver == "exact" else anytime_cb
 
 
-def _exact(model: AgrModel, budget: Budget, progress, extract: bool = True) -> SolveResult:
+def _exact(model: AgrModel, budget: Budget, progress) -> SolveResult:
     search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget)
     r = search.solve()
-    if not extract:
-        return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
-                           r.stats.expanded, budget.elapsed(), None, r.stats, search)
-    return _finish_exact(model, search, budget, r)
-
-
-def _finish_exact(model: AgrModel, search: AndOrSearch, budget: Budget, r=None) -> SolveResult:
-    if r is None:
-        r = search.last_result
     t0 = time.perf_counter()
     plan = build_plan_tree(search)
     return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
                        r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 
 
-def _anytime(model: AgrModel, budget: Budget, progress, lower=None) -> SolveResult:
-    search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget),
-                           lower=lower)
+def _anytime(model: AgrModel, budget: Budget, progress) -> SolveResult:
+    search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget))
     r = search.solve()
     t0 = time.perf_counter()
     plan = build_plan_tree(search)

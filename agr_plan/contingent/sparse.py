@@ -22,7 +22,7 @@ from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Observation
 ROUND = 12  # digits of the canonical belief key, as Belief uses
 
 
-class _Grow:
+class Grow:
     """A growable 1-D numpy array with a fill value."""
 
     __slots__ = ("a", "fill")
@@ -49,14 +49,14 @@ class _Rows:
     __slots__ = ("start", "length", "succ", "prob", "reward", "obs", "n", "changes", "immediate")
 
     def __init__(self) -> None:
-        self.start = _Grow(np.int64, -1)
-        self.length = _Grow(np.int64, 0)
-        self.changes = _Grow(np.int8, -1)     # does the action change the state? (-1 unknown)
-        self.immediate = _Grow(np.float64, np.nan)  # immediate reward r(h, a)
-        self.succ = _Grow(np.int64, 0)
-        self.prob = _Grow(np.float64, 0.0)
-        self.reward = _Grow(np.float64, 0.0)
-        self.obs = _Grow(np.int64, 0)
+        self.start = Grow(np.int64, -1)
+        self.length = Grow(np.int64, 0)
+        self.changes = Grow(np.int8, -1)     # does the action change the state? (-1 unknown)
+        self.immediate = Grow(np.float64, np.nan)  # immediate reward r(h, a)
+        self.succ = Grow(np.int64, 0)
+        self.prob = Grow(np.float64, 0.0)
+        self.reward = Grow(np.float64, 0.0)
+        self.obs = Grow(np.int64, 0)
         self.n = 0
 
 
@@ -84,18 +84,18 @@ class SparseModel:
         self.own_mask = model.task.observer_mask
         self._ids: dict[tuple[int, int], int] = {}
         self.hypotheses: list[tuple[int, int]] = []
-        self._goal = _Grow(np.int64, -1)
+        self._goal = Grow(np.int64, -1)
         #: own states interned: ``owns[own_of[i]]`` is hypothesis i's own state
         self.owns: list[int] = []
         self._own_ids: dict[int, int] = {}
-        self._own_of = _Grow(np.int64, -1)
+        self._own_of = Grow(np.int64, -1)
         self.observations: list[Observation] = []
         self._obs_ids: dict[Observation, int] = {}
         self._rows = [_Rows() for _ in model.actions]
         self._applicable: dict[int, tuple[ObserverAction, ...]] = {}
         # per-step local numbering for the bounds
-        self._g2l = [_Grow(np.int64, -1) for _ in range(model.horizon + 1)]
-        self._l2g = [_Grow(np.int64, -1) for _ in range(model.horizon + 1)]
+        self._g2l = [Grow(np.int64, -1) for _ in range(model.horizon + 1)]
+        self._l2g = [Grow(np.int64, -1) for _ in range(model.horizon + 1)]
         self._nloc = [0] * (model.horizon + 1)
 
     # -- numbering ---------------------------------------------------------

@@ -155,8 +155,6 @@ class AnytimeSearch:
         self.lb_top = None  # LB backups over the top-k actions by upper bound (None: all)
         #: a trial stops where the gap is below this share of the root's (scaled by γ^-t)
         self.eps_share = 0.8
-        #: nodes a branching trial may visit (0: single-path trials)
-        self.sweep_quota = 0
         self.stats = AnytimeStats()
         self._next_progress = 1.0
         ids, probs = self.sparse.vector(model.initial_belief())
@@ -362,33 +360,6 @@ class AnytimeSearch:
         self.stats.trials += 1
         return path
 
-    def _sweep(self, eps: float, quota: int) -> None:
-        """A trial that branches: depth first over the upper-bound-greedy
-        subtree, into every child with excess gap (largest first), up to
-        ``quota`` nodes; each node is backed up once, after its subtree, so
-        the upper levels are not backed up again for every leaf."""
-        g = self.gamma
-        left = [quota]
-
-        def visit(n: Node) -> None:
-            if n.t >= self.horizon or left[0] <= 0 or self.budget.spent():
-                return
-            threshold = eps / g ** n.t if g > 0 else eps
-            if n.gap <= threshold or not self.expand(n):
-                return
-            left[0] -= 1
-            best = n.actions[self._best_upper(n)]
-            order = sorted(((o.probability * (g * c.gap - threshold), k) for k, (o, c)
-                            in enumerate(zip(best.outcomes, best.children))), reverse=True)
-            for e, k in order:
-                if e <= 0:
-                    break
-                visit(best.children[k])
-            self.backup(n)
-
-        visit(self.root)
-        self.stats.trials += 1
-
     def solve(self) -> AnytimeResult:
         root = self.root
         start = time.perf_counter()
@@ -407,10 +378,7 @@ class AnytimeSearch:
                 break
             before = (root.lb, root.ub)
             eps = self.eps_share * root.gap
-            if self.sweep_quota:
-                self._sweep(eps, self.sweep_quota)
-            else:
-                self._trial(eps)
+            self._trial(eps)
             if (root.lb, root.ub) != before:
                 self._record(start)
             self._report(start)

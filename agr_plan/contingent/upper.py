@@ -28,7 +28,7 @@ import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.budget import Budget
-from agr_plan.contingent.sparse import SparseModel
+from agr_plan.contingent.sparse import Grow, SparseModel
 
 
 class _Buffer:
@@ -115,9 +115,8 @@ class FullyObservableCorners:
         self.crude = CrudeBound(self.model)
         self.gamma = self.model.discount
         H = self.model.horizon
-        self._v = [np.full(16, np.nan) for _ in range(H + 1)]
-        self._v[H] = np.zeros(16)
-        self._cont = [np.zeros(16) for _ in range(H)]
+        self._v = [Grow(np.float64, np.nan) for _ in range(H)] + [Grow(np.float64, 0.0)]
+        self._cont = [Grow(np.float64, 0.0) for _ in range(H)]
         self._crude_at: list[set[int]] = [set() for _ in range(H)]  # local ids valued by the crude bound
         self._active: list[dict[int, dict[int, float]]] = [{} for _ in range(H)]
         self._plans: dict[int, tuple[tuple[ObserverAction, ...], ObserverAction | None]] = {}
@@ -129,28 +128,10 @@ class FullyObservableCorners:
         self._reward_support = support
 
     def _array(self, t: int) -> np.ndarray:
-        v = self._v[t]
-        n = self.sparse.local_size(t)
-        if n > len(v):
-            cap = len(v)
-            while cap < n:
-                cap *= 2
-            new = np.full(cap, 0.0 if t == self.model.horizon else np.nan)
-            new[:len(v)] = v
-            self._v[t] = v = new
-        return v
+        return self._v[t].ensure(self.sparse.local_size(t))
 
     def _cont_array(self, t: int) -> np.ndarray:
-        c = self._cont[t]
-        n = self.sparse.local_size(t)
-        if n > len(c):
-            cap = len(c)
-            while cap < n:
-                cap *= 2
-            new = np.zeros(cap)
-            new[:len(c)] = c
-            self._cont[t] = c = new
-        return c
+        return self._cont[t].ensure(self.sparse.local_size(t))
 
     def values(self, t: int, loc: np.ndarray) -> np.ndarray:
         """``V_FO`` at step ``t``'s local ids (computed on demand)."""
@@ -158,7 +139,7 @@ class FullyObservableCorners:
         out = v[loc]
         if np.isnan(out).any():
             self._compute(t, np.unique(loc[np.isnan(out)]))
-            out = self._v[t][loc]
+            out = self._v[t].a[loc]
         return out
 
     def _plan(self, gid: int) -> tuple[tuple[ObserverAction, ...], ObserverAction | None]:

@@ -16,7 +16,7 @@ from agr_plan.compile.model import AgrModel, Belief, Observation
 from agr_plan.compile.variants import VARIANTS
 from agr_plan.engine import Engine
 from agr_plan.contingent.plantree import PlanExecutor
-from agr_plan.errors import ExportError, OptionError
+from agr_plan.errors import OptionError
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import RETURNS_FILES, ReturnsRow, returns_row, write_entropy_csv, write_returns
 from agr_plan.evaluate.simulate import Episode, simulate

@@ -24,7 +24,6 @@ with its error and the run goes on.
 
 from __future__ import annotations
 
-import io
 import re
 import tarfile
 import tempfile

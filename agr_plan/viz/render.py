@@ -22,7 +22,6 @@ against it.  Every file is written atomically (:mod:`agr_plan.outfiles`).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from agr_plan.contingent.compact import STYLES, policy_graph

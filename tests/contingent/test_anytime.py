@@ -120,7 +120,9 @@ def test_auto_picks_the_search(tmp_path):
     det = solve_model(compile_corridor(tmp_path, 2, horizon=6))
     assert det.solver == "exact" and det.exact
     small = solve_model(compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann"))
-    assert small.solver == "exact" and small.exact  # finished within its slice
+    assert small.solver == "anytime" and small.exact  # the bounds met
+    assert small.value == pytest.approx(solve_model(compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann"),
+                                                    solver="exact").value, abs=TOL)
     big = solve_model(compile_agr(load_bundled("corridor"), target_model="boltzmann"), SearchLimits(max_nodes=50))
     assert big.solver == "anytime" and not big.exact
 
