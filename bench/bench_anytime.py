@@ -95,6 +95,7 @@ def instances(quick: bool):
               ("boltzmann", 1.0, scaled_corridor(10), 30.0), ("boltzmann", 1.0, scaled_map(8, 8, 4, 0), 60.0)]
     if not quick:
         scaled += [("optimal", None, scaled_map(30, 30, 4, 0), 600.0),
+                   ("optimal", None, scaled_map(40, 40, 4, 0), 600.0),
                    ("boltzmann", 1.0, scaled_map(12, 12, 4, 0), 120.0)]
     for target, beta, inst, limit in scaled:
         rows.append((f"{inst.name} (scaled), {target}" + (f" beta {beta:g}" if beta else ""), inst.files,
