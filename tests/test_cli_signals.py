@@ -46,6 +46,7 @@ def run_until_progress_then(sig: int) -> tuple[int, str]:
     return proc.returncode, (err + rest).decode()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
 def test_a_signal_mid_search_ends_with_one_line_of_its_own(sig, code, word):
     rc, err = run_until_progress_then(sig)

@@ -92,6 +92,7 @@ def test_tcp_scheduler_without_dask_names_the_extra(monkeypatch):
         engine.check_scheduler("tcp://127.0.0.1:8786")
 
 
+@pytest.mark.slow
 @needs_dask
 def test_local_cluster_gives_the_serial_results():
     tasks = list(range(12))

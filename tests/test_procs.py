@@ -136,6 +136,7 @@ def our_processes(marker: Path) -> list[int]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HAVE_FD, reason="up-fast-downward is not installed")
 def test_no_fast_downward_process_survives_a_timeout(tmp_path, monkeypatch):
     import tempfile
@@ -160,8 +161,9 @@ def test_no_fast_downward_process_survives_a_timeout(tmp_path, monkeypatch):
 
 
 @pytest.mark.skipif(not HAVE_FD, reason="up-fast-downward is not installed")
+@pytest.mark.slow
 @pytest.mark.parametrize("scheduler,sig", [("processes", signal.SIGINT), ("processes", signal.SIGTERM),
-                                           pytest.param("local", signal.SIGTERM, marks=pytest.mark.slow)])
+                                           ("local", signal.SIGTERM)])
 def test_no_fast_downward_process_survives_a_stopped_dataset_run(tmp_path, scheduler, sig):
     """`recognize --dataset` with two workers, each in a long Fast Downward
     search, stopped by Ctrl-C (to the whole group, as a terminal sends it) or

@@ -69,6 +69,7 @@ def test_a_cell_is_the_evaluate_pipeline(config):
         assert by[(v, 14, 200)] >= by[(v, 10, 200)]
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_the_engine(config, tmp_path):
     cfg = load_sweep(config)
     serial = sweep_csv(run_sweep(cfg))

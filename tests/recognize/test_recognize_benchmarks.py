@@ -50,6 +50,7 @@ BLOCKS = [(30, "block-words-aaai_p01_hyp-0_30_0.tar.bz2"), (100, "block-words-aa
           (30, "block-words-aaai_p02_hyp-1_30_0.tar.bz2")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("percent,name", GRID)
 def test_grid_benchmarks_rank_the_true_goal_first(tmp_path, percent, name):
     rp = problem("easy-ipc-grid", percent, name, tmp_path)
@@ -88,6 +89,7 @@ def test_invalid_benchmark_domains_give_an_error_inside_the_archive(tmp_path, do
     assert str(info.value).startswith(f"{sources[0].path}/domain.pddl:")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("percent,name", BLOCKS)
 def test_blocks_benchmarks_true_goal_among_three(tmp_path, percent, name):
     rp = problem("blocks-world", percent, name, tmp_path)

@@ -25,6 +25,7 @@ def costs(rec):
     return [(g.cost_with, g.cost_without) for g in rec.goals]
 
 
+@pytest.mark.slow
 @needs_fd
 @pytest.mark.parametrize("builder,true,percent", [(blocks_instance, 0, 50), (grid_instance, 1, 30)])
 def test_builtin_and_fast_downward_agree_on_every_cost(tmp_path, builder, true, percent):
