@@ -33,7 +33,7 @@ from typing import Callable
 
 from agr_plan.compile import compile_agr
 from agr_plan.compile.model import AgrModel
-from agr_plan.compile.target_models import TARGET_MODELS, target_model_spec
+from agr_plan.compile.target_models import TARGET_MODELS, models_taking, target_model_spec
 from agr_plan.compile.variants import VARIANTS
 from agr_plan.contingent.online import Policy
 from agr_plan.contingent.budget import Budget, SearchLimits, default_memory_limit_mb
@@ -110,9 +110,8 @@ class SolveOptions:
             raise OptionError(f"must lie in (0, 1], got {self.discount}", parameter="discount")
         spec = target_model_spec(self.target_model)
         if self.beta is not None:
-            if "beta" not in spec.parameters:
-                users = [m.name for m in TARGET_MODELS.values() if "beta" in m.parameters]
-                raise OptionError(f"applies only with `target_model` {' or '.join(users)}, "
+            if not spec.takes("beta"):
+                raise OptionError(f"applies only with `target_model` {' or '.join(models_taking('beta'))}, "
                                   f"not {self.target_model!r}", parameter="beta")
             check_finite("beta", self.beta, minimum=0.0)
         if self.goal_reward is not None:

@@ -15,7 +15,8 @@ to a distribution ``((probability, i), ...)``:
 
 Adding a model means adding one :class:`TargetModelSpec` to
 :data:`TARGET_MODELS` (and its tests); the compiler, the command line's
-choices and the option checks read them from here.
+choices, the option checks and the sweep's grid (which cells take a
+``beta``: :func:`models_taking`) read them from here.
 """
 
 from __future__ import annotations
@@ -55,6 +56,10 @@ class TargetModelSpec:
     rule: Rule
     parameters: Mapping[str, float] = field(default_factory=dict)
 
+    def takes(self, parameter: str) -> bool:
+        """Whether the model has the parameter ``parameter`` (``"beta"``)."""
+        return parameter in self.parameters
+
     def distribution(self, q: list[tuple[int, float]], h: float,
                      params: Mapping[str, float] | None = None) -> Distribution:
         return self.rule(q, h, self.parameters if params is None else params)
@@ -66,6 +71,12 @@ TARGET_MODELS: dict[str, TargetModelSpec] = {m.name: m for m in (
     TargetModelSpec("boltzmann", "pi(a | s, g) ~ exp(-beta (c(a) + h*(s_a, g) - h*(s, g))) "
                     "(Ramírez & Geffner 2010)", _boltzmann, {"beta": 1.0}),
 )}
+
+
+def models_taking(parameter: str) -> tuple[str, ...]:
+    """The registered target models that have the parameter ``parameter``
+    (``models_taking("beta") == ("boltzmann",)``), in registry order."""
+    return tuple(m.name for m in TARGET_MODELS.values() if m.takes(parameter))
 
 
 def target_model_spec(name: str) -> TargetModelSpec:

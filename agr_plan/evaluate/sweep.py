@@ -52,6 +52,7 @@ from typing import Any, Callable
 
 from agr_plan.application import SolveOptions
 from agr_plan.compile import TARGET_MODELS, VARIANTS
+from agr_plan.compile.target_models import models_taking
 from agr_plan.engine import Engine
 from agr_plan.errors import ExportError, InputError, Location, OptionError
 from agr_plan.evaluate.run import EvalConfig, evaluate
@@ -213,15 +214,17 @@ def load_sweep(path: str | Path) -> SweepConfig:
     for m in models:
         if m not in TARGET_MODELS:
             raise _err(path, f"[grid] target_model: unknown model {m!r} (known: {', '.join(TARGET_MODELS)})")
-    if "beta" in grid and "boltzmann" not in models:
-        raise _err(path, "[grid] beta: only Boltzmann cells have a beta; add \"boltzmann\" to target_model")
+    takers = models_taking("beta")
+    if "beta" in grid and not set(models) & set(takers):
+        wanted = " or ".join(f'"{m}"' for m in takers)
+        raise _err(path, f"[grid] beta: only {', '.join(takers)} cells have a beta; add {wanted} to target_model")
     cells = []
     for d in domains:
         for v in variants:
             for h in horizons:
                 for g in discounts:
                     for m in models:
-                        for b in (betas if m == "boltzmann" else [None]):
+                        for b in (betas if m in takers else [None]):
                             for r in rewards:
                                 try:
                                     SolveOptions(v, h, g, m, b, r).check()

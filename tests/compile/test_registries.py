@@ -15,6 +15,7 @@ from agr_plan.compile import target_models, variants
 from agr_plan.compile.target_models import TARGET_MODELS, TargetModelSpec
 from agr_plan.compile.variants import PENALTY, VARIANTS, Variant
 from agr_plan.evaluate.run import EvalConfig
+from agr_plan.evaluate.sweep import load_sweep
 from agr_plan.generators.corridor import corridor_files
 from tests.helpers import CorridorSpec
 
@@ -31,6 +32,8 @@ def test_the_paper_variants_and_target_models_are_registered():
     assert [v.full_sensing for v in VARIANTS.values()] == [False, True, False, False]
     assert dict(TARGET_MODELS["boltzmann"].parameters) == {"beta": 1.0}
     assert dict(TARGET_MODELS["optimal"].parameters) == {}
+    assert target_models.models_taking("beta") == ("boltzmann",)
+    assert TARGET_MODELS["boltzmann"].takes("beta") and not TARGET_MODELS["optimal"].takes("beta")
     assert all(v.description and m.description for v in VARIANTS.values() for m in TARGET_MODELS.values())
 
 
@@ -90,3 +93,19 @@ def test_a_target_model_registered_in_one_place_works_everywhere(monkeypatch):
     with pytest.raises(agr_plan.errors.OptionError, match="beta"):
         agr_plan.solve(corridor(), target_model="uniform", beta=1.0)
     assert target_models.target_model_spec("uniform").name == "uniform"
+
+
+def test_the_sweep_reads_which_target_models_take_a_beta_from_the_registry(monkeypatch, tmp_path):
+    # "soft": Boltzmann under another name; it has a beta, so the sweep's beta axis multiplies its cells
+    soft = TargetModelSpec("soft", "Boltzmann by another name", TARGET_MODELS["boltzmann"].rule, {"beta": 1.0})
+    monkeypatch.setitem(TARGET_MODELS, "soft", soft)
+    path = tmp_path / "s.toml"
+    path.write_text('episodes = 4\n[[domains]]\nname = "c"\ngenerate = "corridor"\nsize = 1\n'
+                    '[grid]\nvariants = ["agr"]\nhorizon = [4]\ntarget_model = ["optimal", "soft"]\n'
+                    'beta = [0.5, 2.0]\n')
+    assert [(c.target_model, c.beta) for c in load_sweep(path).cells] == [("optimal", None), ("soft", 0.5),
+                                                                         ("soft", 2.0)]
+    path.write_text(path.read_text().replace('"optimal", "soft"', '"optimal"'))
+    with pytest.raises(agr_plan.errors.InputError, match='only boltzmann, soft cells have a beta; add "boltzmann" '
+                                                         'or "soft" to target_model'):
+        load_sweep(path)

@@ -110,7 +110,7 @@ def test_generated_domains_and_boltzmann_cells(tmp_path):
     ("[[domains]]\nname = \"x\"\ngenerate = \"corridor\"\nwidth = 3\n", "unknown key(s) width"),
     ("[[domains]]\nname = \"x\"\ndomain = \"d.pddl\"\n", "needs observer, goals"),
     ("[[domains]]\nname = \"x\"\ngenerate = \"corridor\"\n[grid]\nvariants = [\"best\"]\n", "unknown variant 'best'"),
-    ("[[domains]]\nname = \"x\"\ngenerate = \"corridor\"\n[grid]\nbeta = [1.0]\n", "only Boltzmann cells"),
+    ("[[domains]]\nname = \"x\"\ngenerate = \"corridor\"\n[grid]\nbeta = [1.0]\n", "only boltzmann cells have a beta"),
     ("[[domains]]\nname = \"x\"\ngenerate = \"corridor\"\n[grid]\nhorizon = [-1]\n", "horizon"),
     ("[[domains]]\nname = \"x\"\ngenerate = \"corridor\"\n[grid]\ndiscount = [1.5]\n", "discount"),
     ("[[domains]]\nname = \"x\"\ngenerate = \"corridor\"\n[grid]\nhorizon = 30\n", "expected a non-empty list"),
