@@ -15,14 +15,12 @@ Machines are shared and noisy: compare ratios within one run.
 from __future__ import annotations
 
 import sys
-import tempfile
 import time
 from collections import deque
-from pathlib import Path
 
 from tables import markdown_table
 
-from agr_plan.pddl.loader import load_agr_problem
+from agr_plan import load_text
 from agr_plan.task.ground import ground
 from agr_plan.task.successors import SuccessorGenerator
 
@@ -61,12 +59,9 @@ def grid_files(w: int, observer_walks: bool) -> dict[str, str]:
     return {"domain.pddl": domain, "observer.pddl": observer, "goals.txt": f"(at c{w - 1}_0)\n"}
 
 
-def load(tmp: str, files: dict[str, str]):
-    d = Path(tmp)
-    for k, v in files.items():
-        (d / k).write_text(v)
+def load(files: dict[str, str]):
     t0 = time.perf_counter()
-    p = load_agr_problem(d / "domain.pddl", d / "observer.pddl", d / "goals.txt")
+    p = load_text(files["domain.pddl"], files["observer.pddl"], files["goals.txt"])
     t1 = time.perf_counter()
     task = ground(p)
     t2 = time.perf_counter()
@@ -92,16 +87,14 @@ def bfs(task) -> tuple[int, float]:
 def main() -> int:
     rows = []
     for w in (10, 20, 30):
-        with tempfile.TemporaryDirectory() as tmp:
-            task, tp, tg = load(tmp, grid_files(w, False))
+        task, tp, tg = load(grid_files(w, False))
         rows.append((f"grid {w}x{w}", f"{tp:.3f}", f"{tg:.3f}", str(len(task.atoms)),
                      str(len(task.target_operators))))
     print(markdown_table(("problem", "parse s", "ground s", "atoms", "target ops"), rows))
     print()
     rows = []
     for n in (12, 18):
-        with tempfile.TemporaryDirectory() as tmp:
-            task, _, _ = load(tmp, grid_files(n, True))
+        task, _, _ = load(grid_files(n, True))
         states, secs = bfs(task)
         rows.append((f"2 agents {n}x{n}", str(states), f"{secs:.3f}", f"{states / secs:,.0f}"))
     print(markdown_table(("problem", "reachable states", "BFS s", "expansions/s"), rows))

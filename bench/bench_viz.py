@@ -13,33 +13,27 @@ from __future__ import annotations
 import argparse
 import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agr_plan.compile import compile_agr  # noqa: E402
+from agr_plan import application, load_text  # noqa: E402
+from agr_plan.application import SolveOptions  # noqa: E402
 from agr_plan.contingent.compact import policy_graph  # noqa: E402
-from agr_plan.contingent.plantree import build_plan_tree  # noqa: E402
-from agr_plan.contingent.search import AndOrSearch  # noqa: E402
 from agr_plan.generators.corridor import corridor_files  # noqa: E402
 from agr_plan.generators.map import paper_map_files  # noqa: E402
-from agr_plan.pddl.loader import load_agr_problem  # noqa: E402
 from agr_plan.viz.draw import figure_size, render_figure  # noqa: E402
 from agr_plan.viz.html import render_html  # noqa: E402
 from agr_plan.viz.labels import PlanMeta  # noqa: E402
 from agr_plan.viz.scene import build_scene  # noqa: E402
 
 
-def plan(files: dict[str, str], tmp: Path):
-    for name, text in files.items():
-        (tmp / name).write_text(text)
-    p = load_agr_problem(tmp / "domain.pddl", tmp / "observer.pddl", tmp / "goals.txt")
-    model = compile_agr(p)
-    search = AndOrSearch(model)
-    search.solve()
-    return model, build_plan_tree(search)
+def plan(files: dict[str, str]):
+    """The exact plan at the paper's horizon 30 and discount 0.95, through the application layer."""
+    problem = load_text(files["domain.pddl"], files["observer.pddl"], files["goals.txt"])
+    sol = application.solve(problem, SolveOptions(horizon=30, discount=0.95, solver="exact"))
+    return sol.model, sol.plan
 
 
 def main() -> None:
@@ -53,8 +47,7 @@ def main() -> None:
     print(f"{'domain':12s} {'style':8s} {'engine':9s} {'plan':>5s} {'drawn':>5s} {'png px':>12s} "
           f"{'png KB':>7s} {'svg KB':>7s} {'html KB':>8s} {'layout s':>8s} {'draw s':>7s}")
     for name, files in cases:
-        with tempfile.TemporaryDirectory() as tmp:
-            model, root = plan(files, Path(tmp))
+        model, root = plan(files)
         for style in ("compact", "full"):
             g = policy_graph(root, style)
             for engine in engines:
