@@ -207,7 +207,7 @@ def load_agr_sources(
     if tprob is None:
         raise PddlSyntaxError(
             "no target problem: add (define (problem ...) (:init ...)) after the domain, "
-            "or pass --target-problem", tdom.loc)
+            "or pass `target_problem`", tdom.loc)
     if tdom.sensors:
         raise PddlSemanticError(
             f"(:sensor {tdom.sensors[0].name} ...) in the target's file: sensors belong in the observer's file",

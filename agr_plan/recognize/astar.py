@@ -116,11 +116,11 @@ def astar(init: int, operators: Sequence[Operator], goal: Condition, heuristic: 
         if expanded > max_nodes:
             raise SearchBudgetError(
                 f"A* expanded its node limit of {max_nodes} nodes without solving {what} "
-                f"({len(best)} states reached; raise --max-nodes or use --planner fast-downward)")
+                f"({len(best)} states reached; raise `max_nodes` or use `planner` fast-downward)")
         if not expanded & 1023 and time.perf_counter() > deadline:
             raise SearchBudgetError(
                 f"A* ran out of its time limit of {time_limit:g} s without solving {what} "
-                f"({expanded} nodes expanded; raise --time-limit)")
+                f"({expanded} nodes expanded; raise `time_limit`)")
         for i in succ(s):
             op = operators[i]
             t = op.apply(s)

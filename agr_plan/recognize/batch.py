@@ -62,7 +62,7 @@ def read_records(path: Path) -> list[ProblemRecord]:
                 out.append(ProblemRecord.from_json(json.loads(line)))
             except (ValueError, KeyError, TypeError) as e:
                 raise InputError(f"not a result record ({type(e).__name__}: {e}); remove the line or use a "
-                                 "new --out", Location(str(path), i)) from None
+                                 "new `out`", Location(str(path), i)) from None
     return out
 
 
@@ -73,13 +73,13 @@ class ResultsLog:
     def __init__(self, out: str | Path, settings: dict) -> None:
         self.out = Path(out)
         if self.out.exists() and not self.out.is_dir():
-            raise OptionError(f"--out {out}: exists and is not a directory")
+            raise OptionError(f"{out}: exists and is not a directory", parameter="out")
         try:
             self.out.mkdir(parents=True, exist_ok=True)
         except OSError as e:
-            raise OptionError(f"--out {out}: cannot create the directory: {e.strerror}") from None
+            raise OptionError(f"{out}: cannot create the directory: {e.strerror}", parameter="out") from None
         if not os.access(self.out, os.W_OK | os.X_OK):
-            raise OptionError(f"--out {out}: directory is not writable")
+            raise OptionError(f"{out}: directory is not writable", parameter="out")
         spath = self.out / SETTINGS
         if spath.exists():
             try:
@@ -88,8 +88,8 @@ class ResultsLog:
                 raise InputError(f"cannot read the run's settings: {e}", Location(str(spath))) from None
             if old != settings:
                 diff = sorted(k for k in set(old) | set(settings) if old.get(k) != settings.get(k))
-                raise OptionError(f"--out {out} holds a run with other settings ({', '.join(diff)} differ): "
-                                  "give the same dataset and method options to resume it, or a new --out")
+                raise OptionError(f"{out} holds a run with other settings ({', '.join(diff)} differ): give the "
+                                  "same dataset and method options to resume it, or a new `out`", parameter="out")
         else:
             write_text(spath, json.dumps(settings, indent=1, sort_keys=True) + "\n")
         self.path = self.out / RESULTS

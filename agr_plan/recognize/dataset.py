@@ -63,7 +63,7 @@ def discover(root: str | Path) -> list[ProblemSource]:
     """Every problem under ``root`` (see the module docstring)."""
     root = Path(root)
     if not root.is_dir():
-        raise InputError("--dataset: not a directory", Location(str(root)))
+        raise InputError("`dataset`: not a directory", Location(str(root)))
     found: list[ProblemSource] = []
 
     def add(p: Path) -> None:

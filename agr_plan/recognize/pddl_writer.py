@@ -55,7 +55,7 @@ class _Names:
 def _integer_cost(op: Operator) -> int:
     if op.cost < 0 or not float(op.cost).is_integer():
         raise SearchError(f"action {op.name} costs {op.cost:g}: external planners need non-negative "
-                          "integer action costs (use --planner builtin)")
+                          "integer action costs (use `planner` builtin)")
     return int(op.cost)
 
 

@@ -103,7 +103,8 @@ class BuiltinPlanner:
 
     def __post_init__(self) -> None:
         if self.heuristic not in HEURISTICS:
-            raise OptionError(f"--heuristic must be one of {', '.join(HEURISTICS)}, got {self.heuristic!r}")
+            raise OptionError(f"must be one of {', '.join(HEURISTICS)}, got {self.heuristic!r}",
+                              parameter="heuristic")
 
     @property
     def exact(self) -> bool:
@@ -189,8 +190,8 @@ def fast_downward_script() -> Path:
         if script.is_file():
             return script
     if spec is None:
-        raise OptionError(f"--planner fast-downward needs the Python package {FD_PACKAGE!r}, which is not "
-                          f"installed: pip install {FD_PACKAGE} (or use --planner builtin)")
+        raise OptionError(f"fast-downward needs the Python package {FD_PACKAGE!r}, which is not "
+                          f"installed: pip install {FD_PACKAGE} (or use `planner` builtin)", parameter="planner")
     raise OptionError(f"the {FD_PACKAGE} package at {', '.join(locations)} has no downward/fast-downward.py; "
                       f"reinstall it (pip install --force-reinstall {FD_PACKAGE})")
 
@@ -347,13 +348,13 @@ def make_planner(name: str, *, heuristic: str = "lmcut", max_nodes: int = 200_00
     """The planner registered as ``name`` (``search``: Fast Downward's
     search, one of :data:`FD_SEARCHES`)."""
     if name not in PLANNERS:
-        raise OptionError(f"--planner must be one of {', '.join(PLANNERS)}, got {name!r}")
+        raise OptionError(f"must be one of {', '.join(PLANNERS)}, got {name!r}", parameter="planner")
     if max_nodes <= 0:
-        raise OptionError(f"--max-nodes must be positive, got {max_nodes}")
+        raise OptionError(f"must be positive, got {max_nodes}", parameter="max_nodes")
     if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
-        raise OptionError(f"--time-limit must be a positive number of seconds, got {time_limit}")
+        raise OptionError(f"must be a positive number of seconds, got {time_limit}", parameter="time_limit")
     if jobs <= 0:
-        raise OptionError(f"--jobs must be positive, got {jobs}")
+        raise OptionError(f"must be positive, got {jobs}", parameter="jobs")
     if name == "builtin":
         return BuiltinPlanner(heuristic, max_nodes, time_limit)
     return FastDownwardPlanner(jobs, time_limit, search)

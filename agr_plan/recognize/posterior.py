@@ -31,7 +31,7 @@ TIE = 1e-9  # relative tolerance for "top-ranked"
 
 def check_beta(beta: float) -> None:
     if not (isinstance(beta, (int, float)) and math.isfinite(beta) and beta >= 0):
-        raise OptionError(f"--beta must be a finite non-negative number, got {beta}")
+        raise OptionError(f"must be a finite non-negative number, got {beta}", parameter="beta")
 
 
 def likelihood_rg2010(cost_with: float, cost_without: float, beta: float) -> float:
@@ -65,7 +65,7 @@ def posterior(cost_with: Sequence[float], cost_without: Sequence[float], prior: 
               method: str = "rg2010", beta: float = 1.0) -> Posterior:
     """P(G | O) for every goal (see the module docstring)."""
     if method not in METHODS:
-        raise OptionError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
+        raise OptionError(f"must be one of {', '.join(METHODS)}, got {method!r}", parameter="method")
     check_beta(beta)
     if method == "rg2010":
         lik = tuple(likelihood_rg2010(w, wo, beta) for w, wo in zip(cost_with, cost_without))

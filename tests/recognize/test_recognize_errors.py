@@ -120,12 +120,13 @@ def test_missing_observation_file(blocks_files):
 def test_bad_options(blocks_files):
     from agr_plan.recognize.planners import make_planner
     from agr_plan.recognize.posterior import check_beta
-    with pytest.raises(OptionError, match="--beta"):
-        check_beta(-1.0)
-    with pytest.raises(OptionError, match="--beta"):
-        check_beta(float("nan"))
-    with pytest.raises(OptionError, match="--max-nodes"):
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(OptionError, match="must be a finite non-negative number") as info:
+            check_beta(bad)
+        assert info.value.parameter == "beta"
+    with pytest.raises(OptionError, match="must be positive") as info:
         make_planner("builtin", max_nodes=0)
+    assert info.value.parameter == "max_nodes"
 
 
 def test_benchmark_hyps_with_repeated_lines_load_with_the_repeats_merged(tmp_path):
