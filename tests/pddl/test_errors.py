@@ -469,7 +469,7 @@ def test_target_file_without_problem(tmp_path):
     text = DOMAIN[:DOMAIN.index("(define (problem")]
     inp = Inputs(tmp_path, domain=text)
     line = line_of(text, "(define (domain")
-    check(fails(inp), PddlSyntaxError, inp.domain, line, "target problem", "--target-problem")
+    check(fails(inp), PddlSyntaxError, inp.domain, line, "target problem", "`target_problem`")
 
 
 def test_two_domains_in_one_file(tmp_path):
