@@ -52,6 +52,10 @@ from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.procs import Terminated
 from agr_plan.recognize import command as recognize_command
+from agr_plan.recognize.heuristics import HEURISTICS
+from agr_plan.recognize.methods import METHODS
+from agr_plan.recognize.noise import NOISE_POLICIES
+from agr_plan.recognize.planners import PLANNERS
 from agr_plan.viz import FORMATS, PICTURES, PlanMeta, render_text, write_tree
 
 SUBCOMMANDS = ("solve", "generate", "evaluate", "reproduce", "recognize", "sweep")
@@ -100,6 +104,69 @@ def _add_pomdp(p: argparse.ArgumentParser) -> None:
                    help=f"SARSOP's time limit in seconds (default {pomdp_command.DEFAULT_TIMEOUT:g})")
     g.add_argument("--precision", type=float, metavar="P",
                    help="SARSOP's target gap between its bounds (default: SARSOP's, 1e-3)")
+
+
+def _add_recognize(sub) -> None:
+    p = sub.add_parser(
+        "recognize", help="passive goal recognition (Ramirez & Geffner; landmarks) on benchmark files",
+        description="Rank candidate goals given observed actions: by optimal (or LAMA) planning on the task with "
+                    "the observations compiled in (rg2010, rg2009, rg2010-lama), or by landmarks (no planner).")
+    p.add_argument("domain", nargs="?", help="the acting agent's domain (domain.pddl)")
+    p.add_argument("template", nargs="?",
+                   help="its problem with the initial state (template.pddl; its :goal is ignored)")
+    p.add_argument("--goals", help="candidate goals, one per line (hyps.dat)")
+    p.add_argument("--obs", help="observed actions, one per line (obs.dat)")
+    p.add_argument("--prior", help="goal prior: one weight per goal line (default uniform)")
+    p.add_argument("--true-goal", help="the true goal (real_hyp.dat), marked in the output")
+    p.add_argument("--method", default="rg2010", metavar="|".join(METHODS),
+                   help="rg2010: P(O|G) from the cost difference (default); rg2009: goals with an optimal plan "
+                        "compatible with O; rg2010-lama: rg2010 on LAMA's costs (approximate); landmarks-gc / "
+                        "landmarks-uniq: goal completion / landmark uniqueness.  With --dataset: several, "
+                        "comma-separated, or all")
+    p.add_argument("--beta", type=float, default=1.0, help="rationality of rg2010's likelihood (default 1.0)")
+    p.add_argument("--threshold", type=float, default=0.0,
+                   help="landmark methods: recognise the goals scoring at least the best minus this (default 0)")
+    p.add_argument("--planner", choices=tuple(PLANNERS),
+                   help="rg2010 / rg2009's optimal planner: builtin A* (default) or fast-downward "
+                        "(pip install up-fast-downward)")
+    p.add_argument("--heuristic", default="lmcut", choices=HEURISTICS,
+                   help="builtin A* heuristic (default lmcut; hmax is used when actions have "
+                        "conditional effects)")
+    p.add_argument("--max-nodes", type=int, default=200_000,
+                   help="builtin A*: node expansions per search before giving up (default 200000)")
+    p.add_argument("--time-limit", type=float, help="seconds per planner call")
+    p.add_argument("--jobs", type=int, default=1, help="fast-downward calls run in parallel (default 1)")
+    p.add_argument("--noise", default="fail", choices=NOISE_POLICIES,
+                   help="an observation that matches no ground operator: fail (an error, the default) or "
+                        "skip (drop it, and say so)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument("--dataset", metavar="DIR",
+                   help="run every problem (a directory or .tar.bz2 with the five benchmark files) under DIR")
+    p.add_argument("--limit", type=int,
+                   help="--dataset: at most N problems per domain and level, evenly spaced in natural order")
+    p.add_argument("--levels", help="--dataset: only these levels (folders holding the problems), e.g. 30,100")
+    p.add_argument("--domains", help="--dataset: only these domains (folders above the levels), comma-separated")
+    p.add_argument("--out", metavar="DIR",
+                   help="--dataset: write results.jsonl (one line per problem as it finishes), run.json and "
+                        "summary.md/json to DIR; a run into the same DIR resumes, skipping problems done")
+    p.add_argument("--report", metavar="FILE.md", help="--dataset: write the Markdown report of the run")
+    p.add_argument("--workers", type=int, help="--dataset: problems run in parallel (default: the cores, at most 8)")
+    p.add_argument("--scheduler", default="local", metavar="local|processes|tcp://HOST:PORT",
+                   help="--dataset: where problems run (see agr-plan evaluate --help; default local)")
+    p.add_argument("--no-progress", action="store_true", help="--dataset: no progress bar on stderr")
+
+
+def _add_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="evaluate a grid of domains, variants, beta, horizon, discount and "
+                                     "goal rewards: one tidy table and plots",
+                         description="Every cell of the grid in CONFIG.toml is one evaluate run (seeded), "
+                                     "run on the engine (--scheduler).")
+    p.add_argument("config", help="the sweep configuration (TOML; see the README)")
+    p.add_argument("--out", default="agr-sweep", help="output folder (default ./agr-sweep)")
+    p.add_argument("--workers", type=int, help="cells run in parallel (default: the cores, at most 8)")
+    p.add_argument("--scheduler", default="local", metavar="local|processes|tcp://HOST:PORT",
+                   help="where cells run (see agr-plan evaluate --help; default local)")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -152,8 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--workers", type=int)
     r.add_argument("--out", default="docs", help="folder for reproduction.md and figures (default docs)")
-    recognize_command.add_parser(sub)
-    sweep_command.add_parser(sub)
+    _add_recognize(sub)
+    _add_sweep(sub)
     g = sub.add_parser("generate", help="write a bundled domain at a chosen size")
     gsub = g.add_subparsers(dest="domain_kind", parser_class=_Parser, required=True)
     c = gsub.add_parser("corridor", help="the corridor domain with positions -N..N")
@@ -192,13 +259,19 @@ def _option_names(parser: argparse.ArgumentParser) -> set[str]:
     return names
 
 
+def name_flags(text: str) -> str:
+    """``text`` with every library parameter it quotes in backticks named
+    by its flag (```time_limit``` -> ``--time-limit``); other backticked
+    words are left as they are."""
+    names = _option_names(build_parser()) | set(FLAGS)
+    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: _flag(m.group(1)) if m.group(1) in names else m.group(0), text)
+
+
 def error_text(e: AgrError) -> str:
     """The one-line message of ``e``, with library parameters named by
     their flags: an :class:`OptionError`'s ``parameter`` (``horizon`` ->
     ``--horizon``), and any parameter the message quotes in backticks."""
-    text = f"{_flag(e.parameter)} {e.detail}" if isinstance(e, OptionError) and e.parameter else str(e)
-    names = _option_names(build_parser()) | set(FLAGS)
-    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: _flag(m.group(1)) if m.group(1) in names else m.group(0), text)
+    return name_flags(f"{_flag(e.parameter)} {e.detail}" if isinstance(e, OptionError) and e.parameter else str(e))
 
 
 def _default_memory_text() -> str:
@@ -386,6 +459,25 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _from_args(cls, args: argparse.Namespace):
+    """The options dataclass ``cls`` with each field taken from the parsed
+    option of the same name."""
+    return cls(**{f.name: getattr(args, f.name) for f in dataclasses.fields(cls)})
+
+
+def cmd_recognize(args: argparse.Namespace) -> int:
+    options = _from_args(recognize_command.RecognizeOptions, args)
+    options.check()
+    command_line = None
+    if options.dataset is not None and options.report is not None:
+        command_line = " ".join(["agr-plan recognize"] + [f"{_flag(k)} {v}" for k, v in options.report_settings()])
+    return recognize_command.run(options, name_flags=name_flags, command_line=command_line)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    return sweep_command.run(_from_args(sweep_command.SweepOptions, args))
+
+
 class _TrackedStream:
     """``sys.stderr`` while :func:`main` runs: remembers whether the text
     written last left a line open (a progress bar's ``\\r...`` without a
@@ -465,8 +557,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             build_parser().print_help()
             return EXIT_INPUT
         commands = {"solve": cmd_solve, "generate": cmd_generate, "evaluate": cmd_evaluate,
-                    "reproduce": cmd_reproduce, "recognize": recognize_command.run,
-                    "sweep": sweep_command.run}
+                    "reproduce": cmd_reproduce, "recognize": cmd_recognize,
+                    "sweep": cmd_sweep}
         return commands[args.command](args)
     except AgrError as e:
         _say(err, f"agr-plan: error: {error_text(e)}")

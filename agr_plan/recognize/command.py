@@ -3,19 +3,24 @@
 ``agr-plan recognize domain.pddl template.pddl --goals hyps.dat --obs obs.dat``
 ranks the candidate goals given the observed actions;
 ``agr-plan recognize --dataset DIR`` runs a folder of benchmark problems as a
-batch job (per-problem results as they finish, resumable ``--out DIR``,
+batch job (per-problem results as they finish, a resumable ``out`` folder,
 filters, a progress bar, a summary table, optionally the Markdown report
-``--report FILE``) on an :mod:`agr_plan.engine`.  ``add_parser`` registers
-the subcommand, ``run`` executes it and returns the exit code; errors are
-raised as :class:`~agr_plan.errors.AgrError` for ``cli.py`` to report.
+``report``) on an :mod:`agr_plan.engine`.
+
+:class:`RecognizeOptions` holds the options (``cli.py`` builds it from its
+flags); ``run(options)`` executes the command and returns the exit code.
+Errors are raised as :class:`~agr_plan.errors.AgrError` naming parameters
+(:class:`~agr_plan.errors.OptionError`'s ``parameter``, or the parameter in
+backticks), for ``cli.py`` to report with its flags.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.errors import OptionError
@@ -23,126 +28,163 @@ from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_path, write_text
 from agr_plan.recognize.batch import ResultsLog, run_settings
 from agr_plan.recognize.dataset import DatasetResult, ProgressBar, discover, run_dataset, select
-from agr_plan.recognize.heuristics import HEURISTICS
 from agr_plan.recognize.landmark_recognizer import LANDMARK_METHODS, LandmarkScores
 from agr_plan.recognize.loader import load_recognition_problem
-from agr_plan.recognize.methods import METHODS, PLANNER_METHODS, MethodConfig, Outcome, parse_methods, run_methods
-from agr_plan.recognize.noise import NOISE_POLICIES
-from agr_plan.recognize.planners import PLANNERS
+from agr_plan.recognize.methods import (BETA_METHODS, METHODS, PLANNER_METHODS, MethodConfig, Outcome, parse_methods,
+                                        run_methods)
 from agr_plan.recognize.recognizer import Recognition
 from agr_plan.recognize.report import FOOTNOTE, report_markdown, summary_json, summary_text
 
 EXIT_OK = 0
 
 
-def add_parser(subparsers) -> None:
-    """Add ``recognize`` to an argparse subparsers object (its
-    ``parser_class`` is used as given)."""
-    p = subparsers.add_parser(
-        "recognize", help="passive goal recognition (Ramirez & Geffner; landmarks) on benchmark files",
-        description="Rank candidate goals given observed actions: by optimal (or LAMA) planning on the task with "
-                    "the observations compiled in (rg2010, rg2009, rg2010-lama), or by landmarks (no planner).")
-    p.add_argument("domain", nargs="?", help="the acting agent's domain (domain.pddl)")
-    p.add_argument("template", nargs="?",
-                   help="its problem with the initial state (template.pddl; its :goal is ignored)")
-    p.add_argument("--goals", help="candidate goals, one per line (hyps.dat)")
-    p.add_argument("--obs", help="observed actions, one per line (obs.dat)")
-    p.add_argument("--prior", help="goal prior: one weight per goal line (default uniform)")
-    p.add_argument("--true-goal", help="the true goal (real_hyp.dat), marked in the output")
-    p.add_argument("--method", default="rg2010", metavar="|".join(METHODS),
-                   help="rg2010: P(O|G) from the cost difference (default); rg2009: goals with an optimal plan "
-                        "compatible with O; rg2010-lama: rg2010 on LAMA's costs (approximate); landmarks-gc / "
-                        "landmarks-uniq: goal completion / landmark uniqueness.  With --dataset: several, "
-                        "comma-separated, or all")
-    p.add_argument("--beta", type=float, default=1.0, help="rationality of rg2010's likelihood (default 1.0)")
-    p.add_argument("--threshold", type=float, default=0.0,
-                   help="landmark methods: recognise the goals scoring at least the best minus this (default 0)")
-    p.add_argument("--planner", choices=tuple(PLANNERS),
-                   help="rg2010 / rg2009's optimal planner: builtin A* (default) or fast-downward "
-                        "(pip install up-fast-downward)")
-    p.add_argument("--heuristic", default="lmcut", choices=HEURISTICS,
-                   help="builtin A* heuristic (default lmcut; hmax is used when actions have "
-                        "conditional effects)")
-    p.add_argument("--max-nodes", type=int, default=200_000,
-                   help="builtin A*: node expansions per search before giving up (default 200000)")
-    p.add_argument("--time-limit", type=float, help="seconds per planner call")
-    p.add_argument("--jobs", type=int, default=1, help="fast-downward calls run in parallel (default 1)")
-    p.add_argument("--noise", default="fail", choices=NOISE_POLICIES,
-                   help="an observation that matches no ground operator: fail (an error, the default) or "
-                        "skip (drop it, and say so)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of text")
-    p.add_argument("--dataset", metavar="DIR",
-                   help="run every problem (a directory or .tar.bz2 with the five benchmark files) under DIR")
-    p.add_argument("--limit", type=int,
-                   help="--dataset: at most N problems per domain and level, evenly spaced in natural order")
-    p.add_argument("--levels", help="--dataset: only these levels (folders holding the problems), e.g. 30,100")
-    p.add_argument("--domains", help="--dataset: only these domains (folders above the levels), comma-separated")
-    p.add_argument("--out", metavar="DIR",
-                   help="--dataset: write results.jsonl (one line per problem as it finishes), run.json and "
-                        "summary.md/json to DIR; a run into the same DIR resumes, skipping problems done")
-    p.add_argument("--report", metavar="FILE.md", help="--dataset: write the Markdown report of the run")
-    p.add_argument("--workers", type=int, help="--dataset: problems run in parallel (default: the cores, at most 8)")
-    p.add_argument("--scheduler", default="local", metavar="local|processes|tcp://HOST:PORT",
-                   help="--dataset: where problems run (see agr-plan evaluate --help; default local)")
-    p.add_argument("--no-progress", action="store_true", help="--dataset: no progress bar on stderr")
+def _unchanged(text: str) -> str:
+    return text
+
+
+@dataclass(frozen=True, slots=True)
+class RecognizeOptions:
+    """The options of one ``recognize`` run.
+
+    One problem: ``domain`` (the acting agent's domain file), ``template``
+    (its problem with the initial state; its ``:goal`` is ignored), ``goals``
+    (hyps.dat), ``obs`` (obs.dat), optionally ``prior`` (one weight per goal
+    line) and ``true_goal`` (real_hyp.dat, marked in the output).  Or a
+    batch: ``dataset`` (a folder of problems, each a directory or .tar.bz2
+    with the five files), filtered by ``limit`` (problems per domain and
+    level), ``levels`` and ``domains`` (comma-separated names), with results
+    in the folder ``out`` (resumable), the Markdown report ``report``, on
+    ``workers`` processes of ``scheduler`` (see :mod:`agr_plan.engine`) and a
+    progress bar on stderr unless ``no_progress``.
+
+    The methods: ``method`` (one of
+    :data:`~agr_plan.recognize.methods.METHODS`; with ``dataset`` several,
+    comma-separated, or ``all``), with ``beta`` (rg2010's rationality),
+    ``threshold`` (the landmark methods), ``planner`` (rg2010 / rg2009's
+    optimal planner; None: ``builtin``), ``heuristic``, ``max_nodes`` and
+    ``time_limit`` (per planner call) for the builtin A*, ``jobs`` (parallel
+    Fast Downward calls) and ``noise`` (``fail`` or ``skip`` an observation
+    that matches no ground operator).  ``json``: print JSON instead of text."""
+
+    domain: str | None = None
+    template: str | None = None
+    goals: str | None = None
+    obs: str | None = None
+    prior: str | None = None
+    true_goal: str | None = None
+    method: str = "rg2010"
+    beta: float = 1.0
+    threshold: float = 0.0
+    planner: str | None = None
+    heuristic: str = "lmcut"
+    max_nodes: int = 200_000
+    time_limit: float | None = None
+    jobs: int = 1
+    noise: str = "fail"
+    json: bool = False
+    dataset: str | None = None
+    limit: int | None = None
+    levels: str | None = None
+    domains: str | None = None
+    out: str | None = None
+    report: str | None = None
+    workers: int | None = None
+    scheduler: str = "local"
+    no_progress: bool = False
+
+    @property
+    def methods(self) -> tuple[str, ...]:
+        """The methods ``method`` names (checked)."""
+        return parse_methods(self.method)
+
+    def configs(self) -> list[MethodConfig]:
+        """One checked :class:`MethodConfig` per method; :class:`OptionError`
+        for a setting none of the methods reads."""
+        methods = self.methods
+        if self.planner is not None and not set(methods) & set(PLANNER_METHODS):
+            raise OptionError(f"applies to {' and '.join(PLANNER_METHODS)} only "
+                              f"({'rg2010-lama always runs Fast Downward; ' if 'rg2010-lama' in methods else ''}"
+                              "the landmark methods run no planner)", parameter="planner")
+        if self.threshold != 0 and not set(methods) & set(LANDMARK_METHODS):
+            raise OptionError(f"applies to {' and '.join(LANDMARK_METHODS)} only", parameter="threshold")
+        if self.beta != 1.0 and not set(methods) & set(BETA_METHODS):
+            raise OptionError(f"applies to {' and '.join(BETA_METHODS)} only", parameter="beta")
+        configs = [MethodConfig(m, self.beta, self.threshold, self.planner or "builtin", self.heuristic,
+                                self.max_nodes, self.time_limit, self.jobs, self.noise) for m in methods]
+        for c in configs:
+            c.check()
+        return configs
+
+    def check(self) -> None:
+        """Raise :class:`OptionError` (naming the parameter) on the first
+        option outside its domain or not applying to this run."""
+        if self.dataset is not None:
+            given = [f for f, v in (("domain", self.domain), ("template", self.template), ("`goals`", self.goals),
+                                    ("`obs`", self.obs), ("`prior`", self.prior), ("`true_goal`", self.true_goal))
+                     if v is not None]
+            if given:
+                raise OptionError(f"reads every problem's own files: do not give {', '.join(given)}",
+                                  parameter="dataset")
+            if self.limit is not None and self.limit <= 0:
+                raise OptionError(f"must be positive, got {self.limit}", parameter="limit")
+            check_scheduler(self.scheduler)
+        else:
+            dataset_only = [f"`{f}`" for f in ("limit", "levels", "domains", "out", "report", "workers")
+                            if getattr(self, f) is not None] + (["`no_progress`"] if self.no_progress else [])
+            if dataset_only:
+                raise OptionError(f"{', '.join(dataset_only)} only apply with `dataset`")
+            missing = [f for f, v in (("domain.pddl", self.domain), ("`goals`", self.goals), ("`obs`", self.obs))
+                       if v is None]
+            if missing:
+                raise OptionError(f"recognize needs {', '.join(missing)} (or `dataset` DIR)")
+            if len(self.methods) != 1:
+                raise OptionError("one `method` for a single problem (several only with `dataset`)")
+        self.configs()
+
+    def report_settings(self) -> list[tuple[str, str]]:
+        """The settings the dataset report names, as (parameter, value)
+        pairs: the dataset folder by name only, the methods, and the other
+        options that were given."""
+        methods = self.methods
+        out = [("dataset", Path(self.dataset or ".").resolve().name),
+               ("method", ",".join(methods) if len(methods) < len(METHODS) else "all")]
+        for name in ("planner", "time_limit", "limit", "levels", "domains", "noise", "workers", "report"):
+            v = getattr(self, name)
+            if v is not None and not (name == "noise" and v == "fail"):
+                out.append((name, f"{v:g}" if isinstance(v, float) else str(v)))
+        return out
+
+
+def run(options: RecognizeOptions, *, name_flags: Callable[[str], str] = _unchanged,
+        command_line: str | None = None) -> int:
+    """Execute ``agr-plan recognize`` (see the module docstring).
+    ``name_flags`` rewrites the parameters a printed note or a recorded
+    failure quotes in backticks (``cli.py`` passes the one that names its
+    flags); ``command_line`` is the command the dataset report names
+    (default: the :meth:`~RecognizeOptions.report_settings`, as
+    ``parameter=value``)."""
+    options.check()
+    if options.dataset is not None:
+        return _run_dataset(options, name_flags, command_line)
+    [config] = options.configs()
+    rp = load_recognition_problem(options.domain, options.template, options.goals, options.obs,
+                                  prior_path=options.prior, true_goal_path=options.true_goal)
+    [out] = run_methods(rp, [config])
+    for o in out.skipped:
+        print(name_flags(f"  note: {o.loc}: {o} matches no ground operator: skipped (`noise` skip)"),
+              file=sys.stderr if options.json else sys.stdout)
+    names = [str(g) for g in rp.problem.goals]
+    if options.json:
+        print(dumps(_json_goals(out, names, rp.true_goal)))
+    else:
+        _print_text(out, names, options, rp.true_goal, config)
+    return EXIT_OK
 
 
 def _cost(x: float) -> str:
     if x == math.inf:
         return "inf"
     return str(int(x)) if float(x).is_integer() else f"{x:.4g}"
-
-
-def _configs(args: argparse.Namespace, methods: tuple[str, ...]) -> list[MethodConfig]:
-    if args.planner is not None and not set(methods) & set(PLANNER_METHODS):
-        raise OptionError(f"--planner applies to {' and '.join(PLANNER_METHODS)} only "
-                          f"({'rg2010-lama always runs Fast Downward; ' if 'rg2010-lama' in methods else ''}"
-                          "the landmark methods run no planner)")
-    if args.threshold != 0 and not set(methods) & set(LANDMARK_METHODS):
-        raise OptionError(f"--threshold applies to {' and '.join(LANDMARK_METHODS)} only")
-    if args.beta != 1.0 and not set(methods) & {"rg2010", "rg2010-lama"}:
-        raise OptionError("--beta applies to rg2010 and rg2010-lama only")
-    configs = [MethodConfig(m, args.beta, args.threshold, args.planner or "builtin", args.heuristic, args.max_nodes,
-                            args.time_limit, args.jobs, args.noise) for m in methods]
-    for c in configs:
-        c.check()
-    return configs
-
-
-def run(args: argparse.Namespace) -> int:
-    """Execute ``agr-plan recognize`` (see the module docstring)."""
-    if args.dataset is not None:
-        given = [f for f, v in (("domain", args.domain), ("template", args.template), ("--goals", args.goals),
-                                ("--obs", args.obs), ("--prior", args.prior), ("--true-goal", args.true_goal))
-                 if v is not None]
-        if given:
-            raise OptionError(f"--dataset reads every problem's own files: do not give {', '.join(given)}")
-        return _run_dataset(args)
-    dataset_only = [f for f, v in (("--limit", args.limit), ("--levels", args.levels), ("--domains", args.domains),
-                                   ("--out", args.out), ("--report", args.report), ("--workers", args.workers))
-                    if v is not None] + (["--no-progress"] if args.no_progress else [])
-    if dataset_only:
-        raise OptionError(f"{', '.join(dataset_only)} only apply with --dataset")
-    missing = [f for f, v in (("domain.pddl", args.domain), ("--goals", args.goals), ("--obs", args.obs))
-               if v is None]
-    if missing:
-        raise OptionError(f"recognize needs {', '.join(missing)} (or --dataset DIR)")
-    methods = parse_methods(args.method)
-    if len(methods) != 1:
-        raise OptionError("one --method for a single problem (several only with --dataset)")
-    [config] = _configs(args, methods)
-    rp = load_recognition_problem(args.domain, args.template, args.goals, args.obs, prior_path=args.prior,
-                                  true_goal_path=args.true_goal)
-    [out] = run_methods(rp, [config])
-    for o in out.skipped:
-        print(f"  note: {o.loc}: {o} matches no ground operator: skipped (--noise skip)",
-              file=sys.stderr if args.json else sys.stdout)
-    names = [str(g) for g in rp.problem.goals]
-    if args.json:
-        print(dumps(_json_goals(out, names, rp.true_goal)))
-    else:
-        _print_text(out, names, args, rp.true_goal, config)
-    return EXIT_OK
 
 
 def _json_goals(out: Outcome, names: list[str], true_goal: int | None) -> list[dict]:
@@ -171,13 +213,13 @@ def _planner_label(rec: Recognition, config: MethodConfig) -> str:
     return "fast-downward"
 
 
-def _print_text(out: Outcome, names: list[str], args: argparse.Namespace, true_goal: int | None,
+def _print_text(out: Outcome, names: list[str], options: RecognizeOptions, true_goal: int | None,
                 config: MethodConfig) -> None:
-    files = args.domain + (f" + {args.template}" if args.template else "")
+    files = f"{options.domain}" + (f" + {options.template}" if options.template else "")
     n_obs = out.n_observations
     rec = out.detail
     if isinstance(rec, Recognition):
-        beta = f", beta {args.beta:g}" if config.method in ("rg2010", "rg2010-lama") else ""
+        beta = f", beta {config.beta:g}" if config.method in BETA_METHODS else ""
         how = f"{config.method}{beta}, planner {_planner_label(rec, config)}"
     else:
         how = f"{config.method}, threshold {config.threshold:g}"
@@ -213,84 +255,71 @@ def _print_text(out: Outcome, names: list[str], args: argparse.Namespace, true_g
         print(f"  time: {out.seconds:.3f} s; achieved: the goal's fact landmarks the observations show achieved")
 
 
-def _names(text: str | None, option: str) -> tuple[str, ...] | None:
+def _names(text: str | None, parameter: str) -> tuple[str, ...] | None:
     if text is None:
         return None
     names = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
     if not names:
-        raise OptionError(f"{option}: give one or more names, comma-separated")
+        raise OptionError(f"`{parameter}`: give one or more names, comma-separated")
     return names
 
 
-def _command_line(args: argparse.Namespace, methods: tuple[str, ...]) -> str:
-    """The command as the report shows it (the dataset folder by name only)."""
-    parts = ["agr-plan recognize", f"--dataset {Path(args.dataset).resolve().name}",
-             f"--method {','.join(methods) if len(methods) < len(METHODS) else 'all'}"]
-    for flag, v in (("--planner", args.planner), ("--time-limit", args.time_limit), ("--limit", args.limit),
-                    ("--levels", args.levels), ("--domains", args.domains), ("--noise", args.noise),
-                    ("--workers", args.workers), ("--report", args.report)):
-        if v is not None and not (flag == "--noise" and v == "fail"):
-            parts.append(f"{flag} {v:g}" if isinstance(v, float) else f"{flag} {v}")
-    return " ".join(parts)
-
-
-def _run_dataset(args: argparse.Namespace) -> int:
-    if args.limit is not None and args.limit <= 0:
-        raise OptionError(f"--limit must be positive, got {args.limit}")
-    check_scheduler(args.scheduler)
-    methods = parse_methods(args.method)
-    configs = _configs(args, methods)
-    if args.report is not None:
-        check_output_path(args.report, option="--report", formats=(".md",))
-    levels, domains = _names(args.levels, "--levels"), _names(args.domains, "--domains")
-    sources = select(discover(args.dataset), args.limit, levels, domains)
+def _run_dataset(options: RecognizeOptions, name_flags: Callable[[str], str], command_line: str | None) -> int:
+    configs = options.configs()
+    if options.report is not None:
+        check_output_path(options.report, option="`report`", formats=(".md",))
+    levels, domains = _names(options.levels, "levels"), _names(options.domains, "domains")
+    dataset = str(options.dataset)
+    sources = select(discover(dataset), options.limit, levels, domains)
     if not sources:
-        what = " matching --levels/--domains" if levels or domains else ""
-        raise OptionError(f"--dataset {args.dataset}: no problem found{what} (directories or .tar.bz2 archives "
+        what = " matching `levels`/`domains`" if levels or domains else ""
+        raise OptionError(f"`dataset` {dataset}: no problem found{what} (directories or .tar.bz2 archives "
                           "holding domain.pddl, template.pddl, hyps.dat, obs.dat, real_hyp.dat)")
-    log = ResultsLog(args.out, run_settings(args.dataset, configs)) if args.out else None
+    log = ResultsLog(options.out, run_settings(dataset, configs)) if options.out else None
     try:
         names = {s.name for s in sources}
         done = [r for r in log.records if r.name in names] if log else []
-        progress = None if args.no_progress else ProgressBar(len(sources), sys.stderr)
-        with make_engine(args.scheduler, args.workers) as engine:
+        progress = None if options.no_progress else ProgressBar(len(sources), sys.stderr)
+        with make_engine(options.scheduler, options.workers) as engine:
             result = run_dataset(sources, configs, engine, progress, done, log.append if log else None)
     finally:
         if log is not None:
             log.close()
-    if args.out:
-        out = Path(args.out)
+    if options.out:
+        out = Path(options.out)
         write_text(out / "summary.json", dumps(summary_json(result)) + "\n")
         write_text(out / "summary.md", "\n".join(["```"] + summary_text(result) + ["```", "", FOOTNOTE, ""]))
-    if args.report:
-        write_text(args.report, report_markdown(result, configs, _command_line(args, methods),
-                                                "Measured on a shared 2-core machine: seconds are wall time and "
-                                                "noisy.") + "\n")
-    if args.json:
-        print(dumps({"dataset": args.dataset, "methods": [c.label for c in configs],
+    if options.report:
+        if command_line is None:
+            command_line = "recognize " + " ".join(f"{k}={v}" for k, v in options.report_settings())
+        write_text(options.report, report_markdown(result, configs, command_line,
+                                                   "Measured on a shared 2-core machine: seconds are wall time "
+                                                   "and noisy.") + "\n")
+    if options.json:
+        print(dumps({"dataset": dataset, "methods": [c.label for c in configs],
                      "summary": summary_json(result), "problems": [r.as_json() for r in result.records]}))
         return EXIT_OK
-    _print_summary(args, result, configs, len(done))
+    _print_summary(options, result, configs, len(done), name_flags)
     return EXIT_OK
 
 
-def _print_summary(args: argparse.Namespace, result: DatasetResult, configs: list[MethodConfig],
-                   resumed: int) -> None:
-    again = f" ({resumed} from an earlier run in {args.out})" if resumed else ""
-    print(f"recognize --dataset {args.dataset}: {len(result.records)} problems{again}; "
-          + ", ".join(c.label for c in configs) + (f"; noise {args.noise}" if args.noise != "fail" else ""))
+def _print_summary(options: RecognizeOptions, result: DatasetResult, configs: list[MethodConfig],
+                   resumed: int, name_flags: Callable[[str], str]) -> None:
+    again = f" ({resumed} from an earlier run in {options.out})" if resumed else ""
+    print(name_flags(f"recognize `dataset` {options.dataset}: {len(result.records)} problems{again}; ")
+          + ", ".join(c.label for c in configs) + (f"; noise {options.noise}" if options.noise != "fail" else ""))
     for line in summary_text(result):
         print(line)
     print("  " + FOOTNOTE.replace("; top-hit", ";\n  top-hit"))
     for r in result.records:
         if r.error is not None:
-            print(f"  failed: {r.name}: {r.error}")
+            print(f"  failed: {r.name}: {name_flags(r.error)}")
         for m in r.results:
             if m.error is not None:
-                print(f"  failed: {r.name} ({m.method}): {m.error}")
+                print(f"  failed: {r.name} ({m.method}): {name_flags(m.error)}")
         if r.skipped:
             print(f"  skipped observations: {r.name}: " + "; ".join(r.skipped))
-    if args.out:
-        print(f"  results: {args.out}/results.jsonl, {args.out}/summary.md")
-    if args.report:
-        print(f"  report: {args.report}")
+    if options.out:
+        print(f"  results: {options.out}/results.jsonl, {options.out}/summary.md")
+    if options.report:
+        print(f"  report: {options.report}")

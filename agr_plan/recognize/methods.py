@@ -35,6 +35,8 @@ from agr_plan.task.task import GroundTask
 
 METHODS = ("rg2010", "rg2009", "landmarks-gc", "landmarks-uniq", "rg2010-lama")
 PLANNER_METHODS = ("rg2010", "rg2009")
+#: the methods whose likelihood reads ``beta``
+BETA_METHODS = ("rg2010", "rg2010-lama")
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,44 +1,24 @@
 """``agr-plan recognize`` end to end: text and JSON output, option checks,
 one-line errors, and ``--dataset`` scoring (accuracy with ties split,
-spread, failures recorded) over directories and .tar.bz2 archives.
-
-Until ``cli.py`` registers the subcommand, the tests drive
-``command.add_parser`` / ``command.run`` through a parser built like the CLI's
-(raising instead of exiting; errors printed as one line)."""
+spread, failures recorded) over directories and .tar.bz2 archives, through
+``agr_plan.cli.main``."""
 
 from __future__ import annotations
 
-import argparse
 import io
 import json
 import tarfile
 
 import pytest
 
-from agr_plan.errors import AgrError, OptionError
-from agr_plan.recognize import command
 from agr_plan.recognize.dataset import ProgressBar, discover, run_dataset
 from agr_plan.recognize.methods import MethodConfig
 from tests.recognize.builders import blocks_instance, dijkstra_plan, grid_instance
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # type: ignore[override]
-        raise OptionError(f"{self.prog}: {message}")
-
-
 def cli(argv: list[str]) -> int:
-    from agr_plan import cli as real
-    if "recognize" in getattr(real, "SUBCOMMANDS", ()):
-        return real.main(argv)
-    parser = _Parser(prog="agr-plan")
-    command.add_parser(parser.add_subparsers(dest="command", parser_class=_Parser))
-    try:
-        return command.run(parser.parse_args(argv))
-    except AgrError as e:
-        import sys
-        print(f"agr-plan: error: {e}", file=sys.stderr)
-        return e.exit_code
+    from agr_plan.cli import main
+    return main(argv)
 
 
 @pytest.fixture
