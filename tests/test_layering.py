@@ -5,7 +5,6 @@ parameters to flags, so the command still names the flag and exits 2."""
 
 from __future__ import annotations
 
-import argparse
 import ast
 import math
 import re
@@ -13,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from agr_plan.cli import build_parser, main, name_flags
+from agr_plan.cli import _flag, _option_names, build_parser, main, name_flags
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.evaluate.sweep_command import SweepOptions
 from agr_plan.generators.corridor import corridor_files
@@ -29,18 +28,8 @@ from tests.recognize.builders import grid_instance
 PACKAGE = Path(__file__).resolve().parents[1] / "agr_plan"
 
 
-def _flags(parser: argparse.ArgumentParser) -> set[str]:
-    """Every option string of ``parser`` and its subcommands."""
-    out = set()
-    for action in parser._actions:  # noqa: SLF001 - argparse offers no public walk
-        out |= {s for s in action.option_strings if s.startswith("--")}
-        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
-            for sub in action.choices.values():
-                out |= _flags(sub)
-    return out
-
-
-FLAGS = _flags(build_parser())
+#: every flag of the command (its options' destinations, as cli.py names them)
+FLAGS = {_flag(name) for name in _option_names(build_parser())}
 
 
 def _strings(node: ast.AST) -> list[str]:
