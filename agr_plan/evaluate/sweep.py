@@ -44,12 +44,12 @@ from __future__ import annotations
 import csv
 import io
 import math
-import tempfile
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+from agr_plan.api import load_text
 from agr_plan.application import SolveOptions
 from agr_plan.compile import TARGET_MODELS, VARIANTS
 from agr_plan.compile.target_models import models_taking
@@ -57,8 +57,6 @@ from agr_plan.engine import Engine
 from agr_plan.errors import ExportError, InputError, Location, OptionError
 from agr_plan.evaluate.run import EvalConfig, evaluate
 from agr_plan.outfiles import atomic_output, write_bytes, write_text
-from agr_plan.pddl.loader import load_agr_problem
-from agr_plan.task.ground import ground
 
 TOP_KEYS = {"episodes", "seed", "max_nodes", "time_limit", "domains", "grid"}
 DOMAIN_FILES = ("domain", "observer", "goals", "target_problem", "observer_problem", "prior")
@@ -245,21 +243,16 @@ class CellTask:
 
 
 def run_cell(shared: None, t: CellTask) -> dict:
-    """One cell through the library pipeline (an engine task): load,
-    ground, :func:`evaluate` with one variant, episodes in this worker."""
-    c = t.cell
-    with tempfile.TemporaryDirectory(prefix="agr-sweep-") as tmp:
-        paths = {}
-        for role, text in t.domain.files.items():
-            paths[role] = Path(tmp) / f"{role}.{'txt' if role in ('goals', 'prior') else 'pddl'}"
-            paths[role].write_text(text, encoding="utf-8")
-        problem = load_agr_problem(paths["domain"], paths["observer"], paths["goals"],
-                                   target_problem=paths.get("target_problem"),
-                                   observer_problem=paths.get("observer_problem"), prior_path=paths.get("prior"),
-                                   goal_reward=c.goal_reward)
+    """One cell through the library pipeline (an engine task): load the
+    domain's texts (:func:`agr_plan.api.load_text`) and :func:`evaluate`
+    with one variant (the cell's goal reward through its options), episodes
+    in this worker."""
+    c, f = t.cell, t.domain.files
+    problem = load_text(f["domain"], f["observer"], f["goals"], target_problem_text=f.get("target_problem"),
+                        observer_problem_text=f.get("observer_problem"), prior_text=f.get("prior"))
     config = EvalConfig((c.variant,), c.horizon, c.discount, c.target_model, c.beta, t.episodes, t.seed, 1,
-                        t.max_nodes, t.time_limit)
-    res = evaluate(problem, ground(problem), config)
+                        t.max_nodes, t.time_limit, goal_reward=c.goal_reward)
+    res = evaluate(problem, None, config)
     [row] = res.rows
     eps = res.episodes[c.variant]
     final = sum(e.entropy[-1] for e in eps) / len(eps)
