@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import io
 import os
 import re
@@ -259,11 +260,17 @@ def _option_names(parser: argparse.ArgumentParser) -> set[str]:
     return names
 
 
+@functools.lru_cache(maxsize=1)
+def _parameters() -> frozenset[str]:
+    """The library parameters the command sets (its options' destinations)."""
+    return frozenset(_option_names(build_parser()) | set(FLAGS))
+
+
 def name_flags(text: str) -> str:
     """``text`` with every library parameter it quotes in backticks named
-    by its flag (```time_limit``` -> ``--time-limit``); other backticked
+    by its flag (`` `time_limit` `` -> ``--time-limit``); other backticked
     words are left as they are."""
-    names = _option_names(build_parser()) | set(FLAGS)
+    names = _parameters()
     return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: _flag(m.group(1)) if m.group(1) in names else m.group(0), text)
 
 
