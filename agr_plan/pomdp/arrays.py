@@ -9,7 +9,11 @@ the stacked index ``a * n_states + s``:
 * ``o_ptr``/``o_obs``/``o_prob``: row ``(a, s')`` holds the observation
   distribution of ``s'`` reached by ``a``; ``det_obs[a, s']`` is its
   observation when it is deterministic (one entry), else -1;
-* ``reward[a, s]``: the expected immediate reward of ``a`` in ``s``.
+* ``reward[a, s]``: the expected immediate reward of ``a`` in ``s``,
+  ``sum_s' T(s, a, s') R(s, a, s')`` -- exactly ``R`` itself when every next
+  state of positive probability has the same reward ``R`` (the sum would be
+  off by rounding, e.g. ``-1.9999999999999998`` for ``-2``).  This is the
+  reward the ``.pomdp`` writer exports and the evaluator uses.
 
 :func:`gather` reads many CSR rows at once (the vectorised belief update of
 :mod:`~agr_plan.pomdp.evaluate`), and :func:`check_arrays` validates every
@@ -74,12 +78,25 @@ def flat_arrays(pomdp) -> FlatArrays:
     det = np.full(na * ns, -1, dtype=np.int64)
     single = lengths == 1
     det[single] = o_obs[o_ptr[:-1][single]]
-    row_of = np.repeat(np.arange(na * ns), np.diff(t_ptr))
-    reward = np.bincount(row_of, weights=t_prob * t_reward, minlength=na * ns).reshape(na, ns)
+    reward = expected_reward(t_ptr, t_prob, t_reward).reshape(na, ns)
     start = sorted(pomdp.start)
     return FlatArrays(ns, na, no, float(pomdp.discount), t_ptr, t_next, t_prob, t_reward, o_ptr, o_obs, o_prob,
                       det.reshape(na, ns), reward,
                       np.array([s for s, _ in start], dtype=np.int64), np.array([p for _, p in start], dtype=float))
+
+
+def expected_reward(ptr: np.ndarray, prob: np.ndarray, reward: np.ndarray) -> np.ndarray:
+    """Per CSR row: ``sum p * r`` over its entries, or exactly ``r`` when
+    every entry of positive probability has the reward ``r`` (see the
+    module docstring); 0 for a row without such entries."""
+    n = len(ptr) - 1
+    row_of = np.repeat(np.arange(n), np.diff(ptr))
+    mean = np.bincount(row_of, weights=prob * reward, minlength=n)
+    live = prob > 0.0
+    lo, hi = np.full(n, np.inf), np.full(n, -np.inf)
+    np.minimum.at(lo, row_of[live], reward[live])
+    np.maximum.at(hi, row_of[live], reward[live])
+    return np.where(lo == hi, lo, mean)
 
 
 def gather(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
