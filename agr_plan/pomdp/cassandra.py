@@ -8,19 +8,28 @@ explicit line per non-zero entry, in index order::
 
     T: <action> : <state> : <next state> <probability>
     O: <action> : <next state> : <observation> <probability>
-    R: <action> : <state> : <next state> : * <reward>
+    R: <action> : * : * : * <default reward of the action>
     R: <action> : <state> : * : * <reward>
 
-Rewards are written per ``(s, a, s')`` with the observation wildcard because
-the AGR goal reward depends on the next state; a row whose next states all
-share one reward is written once with the next-state wildcard (the same
-model: the other next states have probability 0).  That is not only shorter:
-SARSOP's ``.pomdp`` loader is quadratic in the number of ``R:`` entries with
-an explicit next state (15 s against 1 s for the time-indexed corridor).
-Numbers are Python's
-shortest round-trip repr, written positionally with a decimal point (the
-format asks for a digit on both sides of the point), so a file reads back
-to the very same floats.  Nothing depends on hash order: two runs -- with
+Rewards are written per ``(a, s)``, as the expected immediate reward
+``R(a, s) = sum_s' T(s, a, s') R(s, a, s')`` (``FlatArrays.reward``,
+:mod:`~agr_plan.pomdp.arrays`):
+the AGR goal reward can depend on the next state, but every value -- and
+SARSOP, which computes exactly this sum when it loads a file -- depends on
+the rewards only through ``R(a, s)``, and nothing here depends on the
+observation.  Per action, the most frequent ``R(a, s)`` (ties: ``0.0`` if it
+is among them, else the smallest) is written first with state wildcards,
+unless it is ``0.0`` (the format's default); then one line per state whose
+reward differs.  The order matters: a later line overrides an earlier one,
+so the default must come first.  So there are at most ``#actions + #(a, s)
+differing from their default`` ``R:`` lines.  That is what makes the file
+fast to load: SARSOP's ``.pomdp`` loader appends each ``R:`` line to a
+linked list by walking it, quadratic in their number (README, "POMDP
+export", has the measured load times).
+
+Numbers are Python's shortest round-trip repr, written positionally with a
+decimal point (the format asks for a digit on both sides of the point), so
+a file reads back to the very same floats.  Nothing depends on hash order: two runs -- with
 any ``PYTHONHASHSEED`` -- write the same bytes.
 """
 
@@ -29,6 +38,8 @@ from __future__ import annotations
 from decimal import Decimal
 from pathlib import Path
 from typing import IO, Iterable, Iterator
+
+import numpy as np
 
 from agr_plan.errors import ExportError
 from agr_plan.pomdp.flat import FlatPomdp, IndexMaps, valid_name, write_lines
@@ -109,19 +120,40 @@ def cassandra_lines(pomdp: FlatPomdp) -> Iterator[str]:
                 if p > 0.0:
                     yield f"{head}{O[o]} {format_number(p)}"
     yield ""
-    for a, rows in enumerate(pomdp.transitions):
-        name = A[a]
-        for s, row in enumerate(rows):
-            head = f"R: {name} : {S[s]} : "
-            rewards = {r for _, p, r in row if p > 0.0}
-            if len(rewards) == 1:  # the same for every next state
-                r = rewards.pop()
-                if r != 0.0:
-                    yield f"{head}* : * {format_number(r)}"
-                continue
-            for s2, p, r in row:
-                if p > 0.0 and r != 0.0:
-                    yield f"{head}{S[s2]} : * {format_number(r)}"
+    yield from reward_lines(pomdp)
+
+
+def default_rewards(reward: np.ndarray) -> np.ndarray:
+    """Per row of ``reward`` (one row per action): its most frequent value;
+    among equally frequent values ``0.0`` if it is one, else the smallest."""
+    out = np.zeros(len(reward))
+    for a, row in enumerate(reward):
+        values, counts = np.unique(row, return_counts=True)  # sorted ascending
+        top = values[counts == counts.max()]
+        out[a] = 0.0 if (top == 0.0).any() else top[0]
+    return out
+
+
+def reward_lines(pomdp: FlatPomdp) -> Iterator[str]:
+    """The ``R:`` lines: per action, the default expected reward with state
+    wildcards (omitted when ``0.0``), then the states whose expected reward
+    differs from it, in index order (see the module docstring)."""
+    S, A = pomdp.states, pomdp.actions
+    reward = pomdp.arrays().reward
+    text: dict[float, str] = {}
+
+    def number(x: float) -> str:
+        r = text.get(x)
+        if r is None:
+            r = text[x] = format_number(x)
+        return r
+
+    for a, default in enumerate(default_rewards(reward).tolist()):
+        row = reward[a]
+        if default != 0.0:
+            yield f"R: {A[a]} : * : * : * {number(default)}"
+        for s in np.flatnonzero(row != default).tolist():
+            yield f"R: {A[a]} : {S[s]} : * : * {number(float(row[s]))}"
 
 
 def write_cassandra(pomdp: FlatPomdp, out: str | Path | IO[str]) -> IndexMaps:

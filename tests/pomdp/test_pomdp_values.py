@@ -115,10 +115,13 @@ def test_observer_preconditions(tmp_path, horizon):
 @pytest.mark.parametrize("horizon", [4, 8])
 def test_stochastic_target_with_rewards_that_depend_on_the_next_state(corridors, horizon):
     # a Boltzmann target may or may not pass an open door: the goal reward
-    # depends on the next state, so R: lines name it
+    # depends on the next state; the file holds its expectation per (a, s),
+    # with no next state named
     model = compile_agr(corridors(1), "agr", horizon=horizon, target_model="boltzmann", beta=1.0)
+    flat = flatten(model)
+    assert any(len({r for _, p, r in row if p > 0}) > 1 for rows in flat.transitions for row in rows)
     buf = io.StringIO()
-    write_cassandra(flatten(model), buf)
-    assert any(line.startswith("R:") and "goal-met : * 200.0" in line for line in buf.getvalue().splitlines())
+    write_cassandra(flat, buf)
+    assert all(line.split(":")[3].strip() == "*" for line in buf.getvalue().splitlines() if line.startswith("R:"))
     assert file_value(model, False) == pytest.approx(search_value(model), rel=1e-9)
     assert file_value(model, True) == pytest.approx(search_value(model), rel=1e-9)
