@@ -19,18 +19,22 @@ The result is a :class:`FlatPomdp` whose rewards are the expectations over
 observations of ``R(a, s, s', o)``; it is checked (every row sums to 1) unless
 ``check=False``.  Errors are :class:`PomdpFileError`, with file and line.
 
-Files made of single explicit entries -- ``T: a : s : s' p``,
-``O: a : s' : o p``, ``R: a : s : s' : * r`` and ``R: a : s : * : * r``,
-which is all that :mod:`~agr_plan.pomdp.cassandra` writes -- take a
-vectorised path: the body is split into tokens once, names are resolved per
-distinct token, numbers are converted by numpy, and "a later entry
-overrides an earlier one" is a stable sort.  Anything else (wildcards,
-rows, matrices, indices for names, a malformed line) is read by the general
-parser, which also reports every error; both give the same model.
+Files made of single entries -- ``T: a : s : s' p`` and ``O: a : s' : o p``
+with names, and ``R: a : s : s' : * r`` where each of ``a``, ``s``, ``s'``
+is a name or ``*`` (so ``R: a : * : * : * r``, an action's default, and
+``R: a : s : * : * r``, which is all that :mod:`~agr_plan.pomdp.cassandra`
+writes) -- take a vectorised path: the body is split into tokens once,
+names are resolved per distinct token, numbers are converted by numpy, and
+"a later entry overrides an earlier one" is a stable sort per wildcard
+pattern, then, per transition, the latest of the matching entries of the
+eight patterns.  Anything else (other wildcards, rows, matrices, indices for
+names, a malformed line) is read by the general parser, which also reports
+every error; both give the same model.
 """
 
 from __future__ import annotations
 
+import itertools
 import re
 from pathlib import Path
 
@@ -433,9 +437,11 @@ def _explicit_body(text: str, index: dict[str, dict[str, int]], ns: int, na: int
     th, oh = head[is_t], head[is_o]
     ta, ts, ts2 = action[code[th + 2]], state[code[th + 4]], state[code[th + 6]]
     oa, os2, oo = action[code[oh + 2]], state[code[oh + 4]], obs[code[oh + 6]]
-    ra, rs = action[code[rh + 2]], state[code[rh + 4]]
-    wild = star[rh + 6]
-    rs2 = np.where(wild, 0, state[code[rh + 6]])
+    # a reward entry's action, state and next state: a name, or * (wild)
+    wa, ws, ws2 = star[rh + 2], star[rh + 4], star[rh + 6]
+    ra = np.where(wa, 0, action[code[rh + 2]])
+    rs = np.where(ws, 0, state[code[rh + 4]])
+    rs2 = np.where(ws2, 0, state[code[rh + 6]])
     if min(ta.min(initial=0), ts.min(initial=0), ts2.min(initial=0), oa.min(initial=0), os2.min(initial=0),
            oo.min(initial=0), ra.min(initial=0), rs.min(initial=0), rs2.min(initial=0)) < 0:
         return None  # an index for a name, or an unknown name: the general parser says which
@@ -445,11 +451,19 @@ def _explicit_body(text: str, index: dict[str, dict[str, int]], ns: int, na: int
     keep = _last_wins(tkey)
     keep = keep[tp[keep] != 0.0]
     ta, ts, ts2, tp, tkey = ta[keep], ts[keep], ts2[keep], tp[keep], tkey[keep]
-    # rewards: the later of the matching (a, s, s') and (a, s, *) entries
+    # rewards: per transition, the latest entry that matches it, over the
+    # eight patterns of wildcards (a key made of the named fields only)
     order = np.arange(len(rv))
     reward = np.zeros(len(tkey))
     best = np.full(len(tkey), -1)
-    for mask, keys, probe in ((~wild, (ra * ns + rs) * ns + rs2, tkey), (wild, ra * ns + rs, ta * ns + ts)):
+    for pattern in itertools.product((False, True), repeat=3):
+        mask = (wa == pattern[0]) & (ws == pattern[1]) & (ws2 == pattern[2])
+        if not mask.any():
+            continue
+        keys, probe = np.zeros(len(rv), dtype=np.int64), np.zeros(len(tkey), dtype=np.int64)
+        for wild, size, field, of_t in zip(pattern, (na, ns, ns), (ra, rs, rs2), (ta, ts, ts2)):
+            if not wild:
+                keys, probe = keys * size + field, probe * size + of_t
         k, v, o = keys[mask], rv[mask], order[mask]
         last = _last_wins(k)
         k, v, o = k[last], v[last], o[last]
