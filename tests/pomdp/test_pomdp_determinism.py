@@ -26,10 +26,13 @@ def export_all(out: Path) -> dict[str, str]:
     out.mkdir(parents=True, exist_ok=True)
     corridor = load_agr_problem(*bundled_paths("corridor"))
     small = load_agr_problem(*write_files(out / "corridor3", corridor_files(3)))
-    for label, problem, variant, time_indexed in (("corridor-agr", corridor, "agr", False),
-                                                  ("corridor-ub", corridor, "ub", False),
-                                                  ("small-lbt-timed", small, "lb-t", True)):
-        flat = flatten(compile_agr(problem, variant), time_indexed)
+    for label, problem, variant, time_indexed, options in (
+            ("corridor-agr", corridor, "agr", False, {}),
+            ("corridor-ub", corridor, "ub", False, {}),
+            ("small-lbt-timed", small, "lb-t", True, {}),
+            # rewards that depend on the next state: written as expectations
+            ("small-boltzmann-timed", small, "agr", True, {"horizon": 8, "target_model": "boltzmann"})):
+        flat = flatten(compile_agr(problem, variant, **options), time_indexed)
         write_cassandra(flat, out / f"{label}.pomdp")
         write_pomdpx(flat, out / f"{label}.pomdpx")
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
@@ -52,6 +55,6 @@ def export_with_seed(tmp_path: Path, seed: str) -> dict[str, str]:
 def test_exports_do_not_depend_on_the_hash_seed(tmp_path):
     a = export_with_seed(tmp_path, "0")
     b = export_with_seed(tmp_path, "4242")
-    assert len(a) == 6
+    assert len(a) == 8
     assert a == b
     assert export_all(tmp_path / "here") == a  # this process, whatever its seed

@@ -177,9 +177,10 @@ def same_model(a, b) -> None:
         assert getattr(a, field) == getattr(b, field), field
 
 
+@pytest.mark.parametrize("target", ["optimal", "boltzmann"])
 @pytest.mark.parametrize("time_indexed", [False, True])
-def test_the_vectorised_path_reads_exports_as_the_general_parser_does(monkeypatch, tmp_path, time_indexed):
-    model = compile_corridor(tmp_path, 2, horizon=6)
+def test_the_vectorised_path_reads_exports_as_the_general_parser_does(monkeypatch, tmp_path, time_indexed, target):
+    model = compile_corridor(tmp_path, 2, horizon=6, target_model=target)
     buf = io.StringIO()
     write_cassandra(flatten(model, time_indexed), buf)
     text = buf.getvalue()
@@ -219,6 +220,55 @@ def test_later_entries_override_earlier_ones_on_both_paths():
     same_model(fast, general)
     assert fast.transitions[0] == (((0, 0.5, -4.0), (1, 0.5, -6.0)), ((1, 1.0, -2.0),))
     assert fast.emissions[0] == (((0, 1.0),), ((0, 1.0),))
+
+
+WILDCARD_REWARDS = """discount: 0.5
+values: reward
+states: a b c
+actions: go stay
+observations: x
+T: go : a : b 0.5
+T: go : a : c 0.5
+T: go : b : c 1.0
+T: go : c : c 1.0
+T: stay : a : a 1.0
+T: stay : b : b 1.0
+T: stay : c : c 1.0
+O: go : a : x 1.0
+O: go : b : x 1.0
+O: go : c : x 1.0
+O: stay : a : x 1.0
+O: stay : b : x 1.0
+O: stay : c : x 1.0
+R: * : * : * : * 1.0      # everything pays 1 ...
+R: go : * : * : * 3.0     # ... go pays 3 (the action's default) ...
+R: go : b : * : * 5.0     # ... except from b
+R: go : c : * : * 0.0     # and nothing from c: a zero overrides too
+R: * : a : c : * 7.0      # from a into c, under any action
+R: stay : * : b : * 2.0   # stay into b
+"""
+
+
+def test_wildcard_reward_lines_take_the_vectorised_path_with_the_general_result(monkeypatch):
+    general = parse_pomdp(WILDCARD_REWARDS, vectorised=False)
+    monkeypatch.setattr(reader._Reader, "_reward_spec", lambda *a: pytest.fail("general path taken"))
+    fast = parse_pomdp(WILDCARD_REWARDS)
+    same_model(fast, general)
+    go, stay = fast.transitions
+    assert go == (((1, 0.5, 3.0), (2, 0.5, 7.0)), ((2, 1.0, 5.0),), ((2, 1.0, 0.0),))
+    assert stay == (((0, 1.0, 1.0),), ((1, 1.0, 2.0),), ((2, 1.0, 1.0),))
+    assert fast.expected_rewards() == ((5.0, 5.0, 0.0), (1.0, 2.0, 1.0))
+
+
+@pytest.mark.parametrize("line", ["R: go : a : b : x 1.0", "R: go : a : * : x 1.0", "R: go : 0 : * : * 1.0"])
+def test_reward_lines_naming_observations_or_indices_take_the_general_path(monkeypatch, line):
+    text = OVERRIDES + line + "\n"
+    general = parse_pomdp(text, vectorised=False)
+    calls = []
+    original = reader._Reader._reward_spec
+    monkeypatch.setattr(reader._Reader, "_reward_spec", lambda *a: (calls.append(1), original(*a))[1])
+    same_model(parse_pomdp(text), general)
+    assert calls
 
 
 @pytest.mark.parametrize("line", ["T: go : a : 1 1.0", "T: go : * : b 1.0", "T: go : a : b inf",
