@@ -9,18 +9,25 @@ explicit entries in index order::
 
     <Entry><Instance>a s s'</Instance><ProbTable>p</ProbTable></Entry>
 
-The reward function has the parents ``action state_0 state_1`` when the
-reward of some transition depends on its next state (the AGR goal reward
-can: it is paid when the goal first holds), else ``action state_0`` -- the
-same model, and much faster for SARSOP to load than next-state wildcards,
-which its parser expands over every state.  Byte-identical across runs and
-hash seeds, like the ``.pomdp`` writer.
+The reward function has the parents ``action state_0``: one entry per
+``(a, s)`` whose expected immediate reward ``R(a, s) = sum_s' T(s, a, s')
+R(s, a, s')`` (``FlatArrays.reward``, as in the ``.pomdp`` export) is not
+zero.  The AGR goal reward can depend on the next state, but values only
+depend on ``R(a, s)``; and SARSOP's POMDPX loader allocates one table row
+per combination of parent values, so the parents ``action state_0
+state_1`` -- which the writer used to give when a reward depends on the
+next state -- need ``#actions * #states**2`` rows: the time-indexed
+Boltzmann corridor (17,678 states) died of ``std::bad_alloc`` after 2 GB.
+No ``*`` instances either: SARSOP expands them over every value.
+Byte-identical across runs and hash seeds, like the ``.pomdp`` writer.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import IO, Iterator
+
+import numpy as np
 
 from agr_plan.pomdp.cassandra import check_names, format_number, wrap
 from agr_plan.pomdp.flat import FlatPomdp, IndexMaps, write_lines
@@ -86,25 +93,16 @@ def pomdpx_lines(pomdp: FlatPomdp) -> Iterator[str]:
     yield "</Parameter></CondProb>"
     yield "</ObsFunction>"
     yield "<RewardFunction>"
-    # parents (action, state_0) when no row's reward depends on the next
-    # state (SARSOP expands a "*" in a TBL instance over every value, which
-    # is slow on a flat model); else (action, state_0, state_1), explicit
-    by_next = any(len({r for _, p, r in row if p > 0.0}) > 1 for rows in pomdp.transitions for row in rows)
-    parents = f"{ACTION} {STATE_PREV} {STATE_NEXT}" if by_next else f"{ACTION} {STATE_PREV}"
+    parents = f"{ACTION} {STATE_PREV}"
     yield f'<Func><Var>{REWARD}</Var><Parent>{parents}</Parent><Parameter type="TBL">'
+    reward = pomdp.arrays().reward
     any_reward = False
-    for a, rows in enumerate(pomdp.transitions):
-        for s, row in enumerate(rows):
-            if by_next:
-                entries = [(f"{A[a]} {S[s]} {S[s2]}", r) for s2, p, r in row if p > 0.0 and r != 0.0]
-            else:
-                r = next((r for _, p, r in row if p > 0.0), 0.0)
-                entries = [(f"{A[a]} {S[s]}", r)] if r != 0.0 else []
-            for instance, r in entries:
-                any_reward = True
-                yield f"<Entry><Instance>{instance}</Instance><ValueTable>{format_number(r)}</ValueTable></Entry>"
+    for a, s in zip(*(i.tolist() for i in np.nonzero(reward))):  # row-major: by action, then state
+        any_reward = True
+        yield (f"<Entry><Instance>{A[a]} {S[s]}</Instance>"
+               f"<ValueTable>{format_number(float(reward[a, s]))}</ValueTable></Entry>")
     if not any_reward:  # a TBL needs an entry
-        yield f"<Entry><Instance>{' '.join(['*'] * len(parents.split()))}</Instance><ValueTable>0.0</ValueTable></Entry>"
+        yield "<Entry><Instance>* *</Instance><ValueTable>0.0</ValueTable></Entry>"
     yield "</Parameter></Func>"
     yield "</RewardFunction>"
     yield "</pomdpx>"

@@ -187,19 +187,25 @@ def test_unwritable_paths_are_export_errors(exported, tmp_path):
             writer(flat, tmp_path / "no" / "such" / "dir" / "x.pomdp")
 
 
-def test_rewards_depending_on_the_next_state_are_kept_in_pomdpx(tmp_path):
+def test_pomdpx_rewards_depending_on_the_next_state_are_their_expectations(tmp_path):
+    # parents (action, state_0) only: SARSOP's POMDPX loader allocates a row
+    # per (a, s, s') otherwise
     model = compile_agr(corridor_problem(tmp_path, 1), "agr", horizon=4, target_model="boltzmann")
     flat = flatten(model)
+    assert any(len({r for _, p, r in row if p > 0}) > 1 for rows in flat.transitions for row in rows)
     buf = io.StringIO()
     write_pomdpx(flat, buf)
     func = ET.fromstring(buf.getvalue().encode("ISO-8859-1")).find("RewardFunction").find("Func")
-    assert func.findtext("Parent").split() == ["action", "state_0", "state_1"]
+    assert func.findtext("Parent").split() == ["action", "state_0"]
     S = {n: i for i, n in enumerate(flat.states)}
     A = {n: i for i, n in enumerate(flat.actions)}
-    R = {(A[a], S[s], S[s2]): float(e.findtext("ValueTable"))
-         for e in func.iter("Entry") for a, s, s2 in [e.findtext("Instance").split()]}
-    assert R == {(a, s, s2): r for a, rows in enumerate(flat.transitions) for s, row in enumerate(rows)
-                 for s2, _, r in row if r}
+    R = {(A[a], S[s]): float(e.findtext("ValueTable"))
+         for e in func.iter("Entry") for a, s in [e.findtext("Instance").split()]}
+    by_hand = {(a, s): sum(p * r for _, p, r in row)
+               for a, rows in enumerate(flat.transitions) for s, row in enumerate(rows)}
+    assert R.keys() == {k for k, v in by_hand.items() if v}
+    for key, value in R.items():
+        assert value == pytest.approx(by_hand[key], rel=1e-12)
 
 
 def test_numbers_are_decimal_literals_that_read_back_exactly():

@@ -3,7 +3,8 @@ most, holding the expected immediate reward ``sum_s' T(s, a, s') R(s, a, s')``
 after a per-action default; what they hold is checked against sums computed
 here from the flat model's rows, the file read back has the flat model's
 exact values, the line count has its bound, and -- with the real
-``pomdpsol`` -- SARSOP's bounds bracket the exact value of such a file."""
+``pomdpsol`` -- SARSOP's bounds bracket the exact value of such a file
+(and of its ``.pomdpx`` twin, whose rewards are the same expectations)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from agr_plan.compile import compile_agr
 from agr_plan.pomdp.cassandra import write_cassandra
 from agr_plan.pomdp.evaluate import optimal_value, policy_value
 from agr_plan.pomdp.flat import flatten
+from agr_plan.pomdp.pomdpx import write_pomdpx
 from agr_plan.pomdp.reader import parse_pomdp
 from agr_plan.pomdp.sarsop import run_sarsop
 from tests.helpers import corridor_problem
@@ -149,13 +151,15 @@ def test_read_back_has_the_flat_models_values(corridors, n, target, horizon, tim
 
 
 @needs_pomdpsol
-def test_sarsop_brackets_the_exact_value_of_a_boltzmann_export(tmp_path, corridors):
+@pytest.mark.parametrize("suffix", [".pomdp", ".pomdpx"])
+def test_sarsop_brackets_the_exact_value_of_a_boltzmann_export(tmp_path, corridors, suffix):
     model = compile_agr(corridors(1), "agr", horizon=8, target_model="boltzmann", beta=1.0)
     flat = flatten(model, time_indexed=True)
-    path = tmp_path / "boltzmann.pomdp"
-    write_cassandra(flat, path)
-    exact = optimal_value(parse_pomdp(path.read_text()), 8)
-    assert exact == pytest.approx(optimal_value(flat, 8), rel=1e-12)
+    path = tmp_path / f"boltzmann{suffix}"
+    (write_cassandra if suffix == ".pomdp" else write_pomdpx)(flat, path)
+    exact = optimal_value(flat, 8)
+    if suffix == ".pomdp":  # what our reader makes of the file has the same value
+        assert optimal_value(parse_pomdp(path.read_text()), 8) == pytest.approx(exact, rel=1e-12)
     res = run_sarsop(path, timeout=60)
     tol = 1e-5 * abs(exact) + 1e-3  # pomdpsol prints 6 significant digits
     assert res.lower - tol <= exact <= res.upper + tol
