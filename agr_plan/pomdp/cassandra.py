@@ -12,25 +12,27 @@ explicit line per non-zero entry, in index order::
     R: <action> : <state> : * : * <reward>
 
 Rewards are written per ``(a, s)``, as the expected immediate reward
-``R(a, s) = sum_s' T(s, a, s') R(s, a, s')`` (``FlatArrays.reward``,
-:mod:`~agr_plan.pomdp.arrays`):
-the AGR goal reward can depend on the next state, but every value -- and
-SARSOP, which computes exactly this sum when it loads a file -- depends on
-the rewards only through ``R(a, s)``, and nothing here depends on the
-observation.  Per action, the most frequent ``R(a, s)`` (ties: ``0.0`` if it
-is among them, else the smallest) is written first with state wildcards,
-unless it is ``0.0`` (the format's default); then one line per state whose
-reward differs.  The order matters: a later line overrides an earlier one,
-so the default must come first.  So there are at most ``#actions + #(a, s)
-differing from their default`` ``R:`` lines.  That is what makes the file
-fast to load: SARSOP's ``.pomdp`` loader appends each ``R:`` line to a
-linked list by walking it, quadratic in their number (README, "POMDP
-export", has the measured load times).
+``R(a, s) = sum_s' T(s, a, s') R(s, a, s')`` (``FlatArrays.reward`` of
+:mod:`~agr_plan.pomdp.arrays`): the AGR goal reward can depend on the next
+state, but every value -- and SARSOP, which computes exactly this sum when
+it loads a file -- depends on the rewards only through ``R(a, s)``, and
+nothing here depends on the observation.  Per action, the most frequent
+``R(a, s)`` (ties: ``0.0`` if it is among them, else the smallest) is
+written first with state wildcards, unless it is ``0.0`` (the format's
+default); then one line per state whose reward differs.  The order
+matters: a later line overrides an earlier one, so the default must come
+first.  So there are at most ``#actions + #(a, s) differing from their
+default`` ``R:`` lines.  That is what makes the file fast to load: SARSOP's
+``.pomdp`` loader appends each ``R:`` line to a linked list by walking it,
+quadratic in their number.  The time-indexed bundled corridor with a
+Boltzmann target had 428,249 ``R:`` lines, one per ``(s, a, s')`` where
+the reward depends on ``s'``, and took 978 s and 1.7 GB to load; it now has 12,038 and loads in 10.6 s and 119 MB
+(README, "POMDP export", has the table).
 
 Numbers are Python's shortest round-trip repr, written positionally with a
 decimal point (the format asks for a digit on both sides of the point), so
-a file reads back to the very same floats.  Nothing depends on hash order: two runs -- with
-any ``PYTHONHASHSEED`` -- write the same bytes.
+a file reads back to the very same floats.  Nothing depends on hash
+order: two runs -- with any ``PYTHONHASHSEED`` -- write the same bytes.
 """
 
 from __future__ import annotations
