@@ -216,10 +216,12 @@ def observation_name(model: AgrModel, obs: Observation) -> str:
 def _merge(parts: list[tuple[float, float]]) -> tuple[float, float]:
     """(probability, reward) of outcomes that reach the same state: the
     summed probability and the probability-weighted mean reward (exactly the
-    reward when they agree)."""
-    p = sum(q for q, _ in parts)
+    reward when they agree).  The sum is capped at 1: a float sum of
+    probabilities that add up to 1 may round to 1.0000000000000002, which
+    SARSOP refuses ("Bad probability")."""
+    p = math.fsum(q for q, _ in parts)
     rewards = {r for _, r in parts}
-    return p, rewards.pop() if len(rewards) == 1 else sum(q * r for q, r in parts) / p
+    return min(p, 1.0), rewards.pop() if len(rewards) == 1 else math.fsum(q * r for q, r in parts) / p
 
 
 def _penalty(max_abs_reward: float, length: float) -> float:
@@ -345,7 +347,8 @@ def flatten(model: AgrModel, time_indexed: bool = False, max_states: int = MAX_S
                     used_penalty = True
                     trow.append(((end, 1.0, penalty),))
                 elif t + 1 >= model.horizon:
-                    trow.append(((end,) + _merge([(q, r) for _, q, r in row]),))
+                    # the whole row ends the episode: probability 1 exactly
+                    trow.append(((end, 1.0, _merge([(q, r) for _, q, r in row])[1]),))
                 else:
                     trow.append(tuple(sorted((index[(t + 1, g, s2)], q, r) for s2, q, r in row)))
             else:

@@ -247,3 +247,26 @@ def test_pomdpx_holds_the_same_model(exported):
     R = {(A[a], S[s]): r for (a, s), r in entries("RewardFunction", "ValueTable")}
     expected = {(a, s): r for a, rows in enumerate(flat.expected_rewards()) for s, r in enumerate(rows) if r}
     assert R == expected
+
+
+@pytest.mark.parametrize("time_indexed", [True, False])
+def test_every_probability_is_one_at_most_and_rows_sum_to_one(time_indexed):
+    """SARSOP refuses a file with a probability above 1 ("Bad probability").
+    The kitchen with a Boltzmann target at horizon 5 sums the target's move
+    probabilities into one `end` entry (time-indexed) and into states reached
+    by several moves; a sum of floats may round above 1.  Every entry the
+    writer emits lies in (0, 1], every row sums to 1 within 1e-12, and a row
+    whose whole mass goes to `end` is exactly 1."""
+    m = compile_agr(load_bundled("kitchen"), target_model="boltzmann", beta=1.0, horizon=5)
+    flat = flatten(m, time_indexed)
+    buf = io.StringIO()
+    write_cassandra(flat, buf)
+    probs = [float(line.split()[-1]) for line in buf.getvalue().splitlines() if line[:2] in ("T:", "O:")]
+    assert probs and all(0.0 < q <= 1.0 for q in probs)
+    end = flat.states.index("end") if time_indexed else None
+    for rows in flat.transitions:
+        for row in rows:
+            assert abs(sum(q for _, q, _ in row) - 1.0) <= 1e-12
+            assert all(0.0 < q <= 1.0 for _, q, _ in row)
+            if len(row) == 1 and row[0][0] == end:
+                assert row[0][1] == 1.0
