@@ -19,7 +19,7 @@ still pay) with the optimal and the Boltzmann target.
 
 Machines are shared and noisy: compare ratios within one run.
 
-    python bench/bench_anytime.py [--quick] [--sarsop-timeout 300] [--no-sarsop]
+    python bench/bench_anytime.py [--quick] [--sarsop-timeout 300] [--no-sarsop] [--only TEXT]
 """
 
 from __future__ import annotations
@@ -123,12 +123,15 @@ def main() -> int:
     ap.add_argument("--sarsop-timeout", type=float, default=120.0, help="SARSOP's search seconds per row")
     ap.add_argument("--sarsop-max-states", type=int, default=60_000, help="skip SARSOP on larger exports")
     ap.add_argument("--no-sarsop", action="store_true")
+    ap.add_argument("--only", metavar="TEXT", help="run only the rows whose instance name contains TEXT")
     args = ap.parse_args()
     sarsop = not args.no_sarsop and shutil.which("pomdpsol") is not None
     header = ["instance", "hypotheses", "method", "lower", "upper", "gap", "seconds", "to 1 %", "peak MB",
               "SARSOP lower", "SARSOP upper", "SARSOP s (+load)", "SARSOP to 1 %", "SARSOP MB"]
     rows = []
     for name, files, horizon, discount, target, beta, limit, with_sarsop in instances(args.quick):
+        if args.only and args.only not in name:
+            continue
         spec = {"files": files, "horizon": horizon, "discount": discount, "target": target, "beta": beta,
                 "time_limit": limit, "sarsop": sarsop and with_sarsop, "sarsop_timeout": args.sarsop_timeout,
                 "sarsop_max_states": args.sarsop_max_states}

@@ -117,7 +117,7 @@ def run(options: PomdpOptions, model: AgrModel, search_value: float | None) -> d
             pv = None
         out["sarsop"] = {
             "lower": res.lower, "upper": res.upper, "seconds": res.seconds, "loading_seconds": res.loading_seconds,
-            "wall_seconds": res.wall_seconds, "stopped_by": res.stopped_by, "alphas": len(res.policy.vectors),
+            "wall_seconds": res.wall_seconds, "stopped_by": res.stopped_by, "alphas": len(res.policy),
             "objective": f"{model.horizon}-step" if time_indexed else "infinite-horizon discounted",
             "policy_file": str(policy_path) if options.export_pomdp is not None else None,
             "first_action": model.actions[_model_action(index, first)].name,

@@ -23,10 +23,11 @@ the AGR model through the export's :class:`IndexMaps`, for simulators.
 
 from __future__ import annotations
 
+import io
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import IO, Mapping, Sequence
 
 import numpy as np
 
@@ -76,29 +77,53 @@ def _arrays(belief: FlatBelief, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class AlphaVectorPolicy:
-    """A set of alpha vectors over ``n_states`` flat states."""
+    """A set of alpha vectors over ``n_states`` flat states, held as one
+    matrix (a row per vector) with their actions and observed-state values."""
 
     def __init__(self, vectors: Sequence[AlphaVector], n_states: int, n_obs_values: int = 1,
                  model: str | None = None) -> None:
-        if not vectors:
-            raise ExportError("an alpha-vector policy needs at least one vector")
         for v in vectors:
             if len(v.values) != n_states:
                 raise ExportError(f"an alpha vector has {len(v.values)} entries, expected {n_states}")
-            if not 0 <= v.obs_value < n_obs_values:
-                raise ExportError(f"obsValue {v.obs_value} outside 0..{n_obs_values - 1}")
-        self.vectors = tuple(vectors)
-        self.n_states = n_states
+        matrix = np.array([v.values for v in vectors], dtype=float).reshape(len(vectors), n_states)
+        self._init(matrix, np.array([v.action for v in vectors], dtype=np.int64),
+                   np.array([v.obs_value for v in vectors], dtype=np.int64), n_obs_values, model)
+
+    @classmethod
+    def from_arrays(cls, matrix: np.ndarray, actions: np.ndarray, obs_values: np.ndarray, n_obs_values: int = 1,
+                    model: str | None = None) -> "AlphaVectorPolicy":
+        """The policy of ``matrix`` (a row per vector), without per-vector objects."""
+        self = cls.__new__(cls)
+        self._init(np.asarray(matrix, dtype=float), np.asarray(actions, dtype=np.int64),
+                   np.asarray(obs_values, dtype=np.int64), n_obs_values, model)
+        return self
+
+    def _init(self, matrix: np.ndarray, actions: np.ndarray, obs_values: np.ndarray, n_obs_values: int,
+              model: str | None) -> None:
+        if not len(matrix):
+            raise ExportError("an alpha-vector policy needs at least one vector")
+        bad = (obs_values < 0) | (obs_values >= n_obs_values)
+        if bad.any():
+            raise ExportError(f"obsValue {int(obs_values[bad][0])} outside 0..{n_obs_values - 1}")
+        self.matrix = matrix
+        self.actions = actions
+        self.obs_values = obs_values
+        self.n_states = matrix.shape[1]
         self.n_obs_values = n_obs_values
         self.model = model
-        #: the vectors as one matrix, with their actions and observed-state values
-        self.matrix = np.array([v.values for v in self.vectors], dtype=float).reshape(len(self.vectors), n_states)
-        actions = np.array([v.action for v in self.vectors], dtype=np.int64)
-        obs_values = np.array([v.obs_value for v in self.vectors], dtype=np.int64)
-        self._by_obs = {k: (self.matrix[obs_values == k], actions[obs_values == k]) for k in range(n_obs_values)}
+        self._by_obs = {k: (matrix[obs_values == k], actions[obs_values == k]) for k in range(n_obs_values)}
+
+    def __len__(self) -> int:
+        return len(self.matrix)
+
+    @property
+    def vectors(self) -> tuple[AlphaVector, ...]:
+        """The vectors one by one (built on demand: a large policy is a matrix)."""
+        return tuple(AlphaVector(int(a), int(o), tuple(row.tolist()))
+                     for a, o, row in zip(self.actions, self.obs_values, self.matrix))
 
     def __repr__(self) -> str:
-        return f"AlphaVectorPolicy({len(self.vectors)} vectors over {self.n_states} states)"
+        return f"AlphaVectorPolicy({len(self)} vectors over {self.n_states} states)"
 
     # -- queries ------------------------------------------------------------
     def best(self, belief: FlatBelief, obs_value: int = 0) -> tuple[int, float]:
@@ -127,54 +152,84 @@ class AlphaVectorPolicy:
     @classmethod
     def parse(cls, text: str, name: str = "<string>") -> "AlphaVectorPolicy":
         """Parse the text of a SARSOP policy file."""
-        try:
-            root = ET.fromstring(text)
-        except ET.ParseError as e:
-            raise ExportError(f"{name}: not a SARSOP policy file (XML error: {e})") from None
-        if root.tag != "Policy":
-            raise ExportError(f"{name}: expected a <Policy> element, found <{root.tag}>")
-        av = root.find("AlphaVector")
-        if av is None:
-            raise ExportError(f"{name}: the policy has no <AlphaVector> element")
-        try:
-            n = int(av.get("vectorLength", ""))
-            k = int(av.get("numObsValue", "1"))
-            declared = int(av.get("numVectors", "-1"))
-        except ValueError:
-            raise ExportError(f"{name}: <AlphaVector> needs integer vectorLength/numObsValue/numVectors") from None
-        vectors = []
-        for el in av:
-            try:
-                action = int(el.get("action", ""))
-                obs_value = int(el.get("obsValue", ""))
-                if el.tag == "Vector":
-                    values = tuple(float(x) for x in (el.text or "").split())
-                elif el.tag == "SparseVector":
-                    dense = [0.0] * n
-                    for entry in el.findall("Entry"):
-                        i, x = (entry.text or "").split()
-                        dense[int(i)] = float(x)
-                    values = tuple(dense)
-                else:
-                    raise ExportError(f"{name}: unexpected <{el.tag}> in <AlphaVector>")
-            except (ValueError, IndexError):
-                raise ExportError(f"{name}: malformed <{el.tag}> (vector {len(vectors) + 1})") from None
-            if len(values) != n:
-                raise ExportError(f"{name}: vector {len(vectors) + 1} has {len(values)} entries, "
-                                  f"vectorLength is {n}")
-            vectors.append(AlphaVector(action, obs_value, values))
-        if declared >= 0 and declared != len(vectors):
-            raise ExportError(f"{name}: numVectors is {declared} but the file has {len(vectors)} vectors")
-        return cls(vectors, n, k, root.get("model"))
+        return cls._stream(io.BytesIO(text.encode("ISO-8859-1", errors="replace")), name)
 
     @classmethod
     def read(cls, path: str | Path) -> "AlphaVectorPolicy":
-        """Read a SARSOP policy file (``out.policy``)."""
+        """Read a SARSOP policy file (``out.policy``), streaming: a policy of
+        thousands of dense vectors over tens of thousands of states is a
+        file of gigabytes, and only its matrix is kept in memory."""
         try:
-            text = Path(path).read_text(encoding="ISO-8859-1")
+            with open(path, "rb") as f:
+                return cls._stream(f, str(path))
         except OSError as e:
             raise ExportError(f"cannot read the policy file {path}: {e.strerror}") from None
-        return cls.parse(text, str(path))
+
+    @classmethod
+    def _stream(cls, source: IO[bytes], name: str) -> "AlphaVectorPolicy":
+        n = declared = k = -1
+        model = None
+        rows: list[np.ndarray] = []
+        matrix = None
+        actions: list[int] = []
+        obs_values: list[int] = []
+        depth = 0
+        try:
+            for event, el in ET.iterparse(source, events=("start", "end")):
+                if event == "start":
+                    depth += 1
+                    if depth == 1:
+                        if el.tag != "Policy":
+                            raise ExportError(f"{name}: expected a <Policy> element, found <{el.tag}>")
+                        model = el.get("model")
+                    elif depth == 2 and el.tag == "AlphaVector":
+                        try:
+                            n = int(el.get("vectorLength", ""))
+                            k = int(el.get("numObsValue", "1"))
+                            declared = int(el.get("numVectors", "-1"))
+                        except ValueError:
+                            raise ExportError(f"{name}: <AlphaVector> needs integer "
+                                              "vectorLength/numObsValue/numVectors") from None
+                        if declared >= 0:
+                            matrix = np.empty((declared, n))
+                    continue
+                depth -= 1
+                if depth != 2:
+                    continue
+                if n < 0:
+                    raise ExportError(f"{name}: <{el.tag}> outside <AlphaVector>")
+                i = len(actions)
+                try:
+                    actions.append(int(el.get("action", "")))
+                    obs_values.append(int(el.get("obsValue", "")))
+                    if el.tag == "Vector":
+                        values = np.array((el.text or "").split(), dtype=float)
+                    elif el.tag == "SparseVector":
+                        values = np.zeros(n)
+                        for entry in el.findall("Entry"):
+                            j, x = (entry.text or "").split()
+                            values[int(j)] = float(x)
+                    else:
+                        raise ExportError(f"{name}: unexpected <{el.tag}> in <AlphaVector>")
+                except (ValueError, IndexError):
+                    raise ExportError(f"{name}: malformed <{el.tag}> (vector {i + 1})") from None
+                if len(values) != n:
+                    raise ExportError(f"{name}: vector {i + 1} has {len(values)} entries, vectorLength is {n}")
+                if matrix is not None and i < len(matrix):
+                    matrix[i] = values
+                else:
+                    rows.append(values)
+                el.clear()
+        except ET.ParseError as e:
+            raise ExportError(f"{name}: not a SARSOP policy file (XML error: {e})") from None
+        if n < 0:
+            raise ExportError(f"{name}: the policy has no <AlphaVector> element")
+        if declared >= 0 and declared != len(actions):
+            raise ExportError(f"{name}: numVectors is {declared} but the file has {len(actions)} vectors")
+        if matrix is None:
+            matrix = np.array(rows, dtype=float).reshape(len(rows), n)
+        return cls.from_arrays(matrix, np.array(actions, dtype=np.int64), np.array(obs_values, dtype=np.int64),
+                               k, model)
 
 
 class ModelPolicy:

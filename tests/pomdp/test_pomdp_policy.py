@@ -108,3 +108,36 @@ def test_model_policy_acts_on_agr_beliefs(tmp_path):
             assert value == pytest.approx(10 + sum(-2 * 0.95 ** t for t in range(1, 10)))
     with pytest.raises(ExportError, match="states"):
         ModelPolicy(AlphaVectorPolicy(vectors[:1], n), flatten(model).index_maps(), False)
+
+
+@pytest.mark.parametrize("declare", [True, False])
+def test_a_large_policy_is_read_by_streaming_into_one_matrix(tmp_path, declare):
+    """A file of dense and sparse vectors written here (random values, a
+    fixed seed) reads back as exactly that matrix, with or without
+    ``numVectors``; ``parse`` on the text gives the same policy."""
+    import numpy as np
+    rng = np.random.default_rng(7)
+    n, m = 500, 60
+    matrix = np.round(rng.normal(size=(m, n)) * 100, 4)
+    matrix[1::3, ::2] = 0.0
+    actions = rng.integers(0, 5, size=m)
+    lines = ['<?xml version="1.0" encoding="ISO-8859-1"?>', '<Policy version="0.1" type="value" model="m.pomdp">',
+             f'<AlphaVector vectorLength="{n}" numObsValue="1"' + (f' numVectors="{m}">' if declare else ">")]
+    for i in range(m):
+        if i % 3 == 1:
+            entries = "".join(f"<Entry>{j} {float(matrix[i, j])!r}</Entry>" for j in np.flatnonzero(matrix[i]))
+            lines.append(f'<SparseVector action="{actions[i]}" obsValue="0">{entries}</SparseVector>')
+        else:
+            lines.append(f'<Vector action="{actions[i]}" obsValue="0">'
+                         + " ".join(repr(float(x)) for x in matrix[i]) + " </Vector>")
+    lines.append("</AlphaVector> </Policy>")
+    path = tmp_path / "m.policy"
+    path.write_text("\n".join(lines), encoding="ISO-8859-1")
+    p = AlphaVectorPolicy.read(path)
+    assert len(p) == m and p.n_states == n and p.model == "m.pomdp"
+    assert np.array_equal(p.matrix, matrix) and np.array_equal(p.actions, actions)
+    q = AlphaVectorPolicy.parse(path.read_text(encoding="ISO-8859-1"))
+    assert np.array_equal(q.matrix, p.matrix)
+    belief = {3: 0.25, 100: 0.75}
+    best = int(np.argmax(matrix[:, [3, 100]] @ np.array([0.25, 0.75])))
+    assert p.action(belief) == actions[best]
