@@ -75,7 +75,7 @@ class SearchLimits:
 class Budget:
     """The running account of one solve's :class:`SearchLimits`."""
 
-    #: share of the time limit after which precomputations use fallbacks
+    #: share of the time (or memory) limit after which precomputations use fallbacks
     SOFT_SHARE = 0.6
 
     def __init__(self, limits: SearchLimits = SearchLimits(), start: float | None = None) -> None:
@@ -84,6 +84,8 @@ class Budget:
         self.nodes = 0
         self.stopped_by: str | None = None
         self._checks = 0
+        self._peak = 0.0       # the last peak memory read (MiB)
+        self._peak_at = -1.0   # when it was read (perf_counter)
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.start
@@ -98,9 +100,21 @@ class Budget:
             self.stopped_by = "max-nodes"
         elif lim.time_limit is not None and self.elapsed() >= lim.time_limit:
             self.stopped_by = "time-limit"
-        elif lim.max_memory_mb is not None and self._checks % 64 == 0 and peak_memory_mb() >= lim.max_memory_mb:
+        elif lim.max_memory_mb is not None and self._memory_mb(self._checks % 64 == 0) >= lim.max_memory_mb:
             self.stopped_by = "max-memory"
         return self.stopped_by is not None
+
+    #: the peak memory is read at least this often (seconds) while checks come
+    MEMORY_PERIOD = 0.25
+
+    def _memory_mb(self, due: bool) -> float:
+        """The process's peak memory, read when ``due`` or when the last
+        reading is older than :attr:`MEMORY_PERIOD` (a few expansions of a
+        large model can take seconds and gigabytes), else the last reading."""
+        now = time.perf_counter()
+        if due or now - self._peak_at >= self.MEMORY_PERIOD:
+            self._peak, self._peak_at = peak_memory_mb(), now
+        return self._peak
 
     def time_share_spent(self, share: float) -> bool:
         """True when ``share`` of the time limit has passed (never without one)."""
@@ -108,8 +122,12 @@ class Budget:
         return lim is not None and self.elapsed() >= share * lim
 
     def soft_spent(self) -> bool:
-        """Precomputations should switch to their cheap fallbacks now."""
-        return self.stopped_by is not None or self.time_share_spent(self.SOFT_SHARE)
+        """Precomputations should switch to their cheap fallbacks now: past
+        :attr:`SOFT_SHARE` of the time limit or of the memory limit."""
+        if self.stopped_by is not None or self.time_share_spent(self.SOFT_SHARE):
+            return True
+        mem = self.limits.max_memory_mb
+        return mem is not None and self._memory_mb(False) >= self.SOFT_SHARE * mem
 
     def overrun(self) -> bool:
         """Past the time limit by its tolerance (10 % + 0.5 s): even plan

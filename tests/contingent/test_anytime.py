@@ -143,3 +143,18 @@ def test_gap_stops_the_search_when_the_certified_gap_is_reached():
 def test_bad_gaps_are_refused(gap):
     with pytest.raises(OptionError):
         SearchLimits(gap=gap)
+
+
+def test_memory_is_read_on_the_first_check_and_softens_precomputations():
+    """The peak memory is read at once (not only every 64 checks: a few
+    expansions of a large model take gigabytes), a limit below it stops the
+    budget, and past SOFT_SHARE of it precomputations fall back."""
+    from agr_plan.contingent.budget import peak_memory_mb
+    peak = peak_memory_mb()
+    if peak <= 0:
+        pytest.skip("this platform does not report peak memory")
+    assert Budget(SearchLimits(max_memory_mb=peak / 2)).spent()
+    soft = Budget(SearchLimits(max_memory_mb=peak / Budget.SOFT_SHARE * 0.99))
+    assert soft.soft_spent() and not soft.spent()
+    roomy = Budget(SearchLimits(max_memory_mb=peak * 10))
+    assert not roomy.soft_spent() and not roomy.spent()
