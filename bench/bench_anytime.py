@@ -96,6 +96,8 @@ def instances(quick: bool):
     if not quick:
         scaled += [("optimal", None, scaled_map(30, 30, 4, 0), 600.0),
                    ("optimal", None, scaled_map(40, 40, 4, 0), 600.0),
+                   ("optimal", None, scaled_map(30, 30, 6, 0), 600.0),
+                   ("optimal", None, scaled_map(40, 40, 8, 0), 600.0),  # 1.5 x 10^6 hypotheses, H = 220
                    ("boltzmann", 1.0, scaled_map(12, 12, 4, 0), 120.0)]
     for target, beta, inst, limit in scaled:
         rows.append((f"{inst.name} (scaled), {target}" + (f" beta {beta:g}" if beta else ""), inst.files,
