@@ -288,6 +288,9 @@ class OwnTaskPolicy:
         self.gamma = sparse.model.discount
         self._own_mask = sparse.own_mask
         self._memo: dict[tuple[int, int], tuple[float, ObserverAction | None]] = {}
+        #: per (own state, action index): (pessimistic reward, next own state) --
+        #: the same own state recurs at every step of a long horizon
+        self._step: dict[tuple[int, int], tuple[float, int]] = {}
 
     def _reward(self, own: int, action: ObserverAction) -> float:
         r = action.penalty
@@ -297,6 +300,13 @@ class OwnTaskPolicy:
             elif term.condition.holds(own):
                 r += term.amount
         return r
+
+    def _apply(self, own: int, action: ObserverAction) -> tuple[float, int]:
+        key = (own, action.index)
+        hit = self._step.get(key)
+        if hit is None:
+            hit = self._step[key] = (self._reward(own, action), action.operator.apply(own) & self._own_mask)
+        return hit
 
     def action(self, t: int, own: int) -> ObserverAction | None:
         return self._value(t, own)[1]
@@ -311,19 +321,19 @@ class OwnTaskPolicy:
         if hit is not None:
             return hit
         actions = self.sparse.applicable
-        mask = self._own_mask
+        step = self._apply
         layers = [{own}]
         for k in range(t, self.horizon - 1):
-            layers.append({a.operator.apply(o) & mask for o in layers[-1] if (k, o) not in memo
-                           for a in actions(o)})
+            layers.append({step(o, a)[1] for o in layers[-1] if (k, o) not in memo for a in actions(o)})
         for k in range(self.horizon - 1, t - 1, -1):
             for o in sorted(layers[k - t]):
                 if (k, o) in memo:
                     continue
                 best: tuple[float, ObserverAction | None] = (NEG_INF, None)
                 for a in actions(o):
-                    cont = memo[(k + 1, a.operator.apply(o) & mask)][0] if k + 1 < self.horizon else 0.0
-                    v = self._reward(o, a) + self.gamma * cont
+                    r, nxt = step(o, a)
+                    cont = memo[(k + 1, nxt)][0] if k + 1 < self.horizon else 0.0
+                    v = r + self.gamma * cont
                     if v > best[0]:
                         best = (v, a)
                 memo[(k, o)] = best
