@@ -37,6 +37,7 @@ order: two runs -- with any ``PYTHONHASHSEED`` -- write the same bytes.
 
 from __future__ import annotations
 
+import functools
 from decimal import Decimal
 from pathlib import Path
 from typing import IO, Iterable, Iterator
@@ -142,13 +143,7 @@ def reward_lines(pomdp: FlatPomdp) -> Iterator[str]:
     differs from it, in index order (see the module docstring)."""
     S, A = pomdp.states, pomdp.actions
     reward = pomdp.arrays().reward
-    text: dict[float, str] = {}
-
-    def number(x: float) -> str:
-        r = text.get(x)
-        if r is None:
-            r = text[x] = format_number(x)
-        return r
+    number = functools.lru_cache(maxsize=None)(format_number)  # few distinct rewards, many lines
 
     for a, default in enumerate(default_rewards(reward).tolist()):
         row = reward[a]
