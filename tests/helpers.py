@@ -366,8 +366,9 @@ def solve_plan(problem, variant: str = "agr", horizon: int = 30, max_nodes: int 
 # --------------------------------------------------------------------------- reference solvers
 
 
-def brute_force(model) -> float:
-    """Plain memoised expectimax over (t, belief): every applicable action
+def brute_force(model, t0: int = 0, belief=None) -> float:
+    """Plain memoised expectimax over (t, belief) from ``belief`` at step
+    ``t0`` (default: the initial belief at 0): every applicable action
     (``model.applicable``, not the pruned candidates), every observation
     branch; no bounds, no pruning."""
     gamma = model.discount
@@ -388,7 +389,7 @@ def brute_force(model) -> float:
         memo[key] = best
         return best
 
-    return v(0, model.initial_belief())
+    return v(t0, model.initial_belief() if belief is None else belief)
 
 
 def executor_value(model, root) -> float:

@@ -250,6 +250,10 @@ class SparseModel:
                 best_inert[key] = (r, a)
         return tuple(sorted(active + [a for _, a in best_inert.values()], key=lambda a: a.index))
 
+    def changes(self, action: ObserverAction, ids: np.ndarray) -> np.ndarray:
+        """Does ``action`` change the state of each hypothesis?"""
+        return self._flags(action, ids)[0] == 1
+
     def immediate(self, action: ObserverAction, ids: np.ndarray) -> np.ndarray:
         """The immediate reward ``r(h, a)`` per hypothesis."""
         return self._flags(action, ids)[1]

@@ -40,6 +40,7 @@ import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.budget import Budget
+from agr_plan.contingent.informed import InformedCorners
 from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
 from agr_plan.contingent.sparse import Outcome, SparseModel
 from agr_plan.contingent.upper import SawtoothUpperBound
@@ -118,6 +119,7 @@ class AnytimeStats:
     upper_points: int = 0
     seconds: float = 0.0
     stopped_by: str | None = None  # a budget, or "gap" / "exact"
+    corners: str = ""  # the corner bound of the upper bound ("fast informed" / "fully observable")
     #: (seconds, lower, upper) of the root at each improvement
     history: list[tuple[float, float, float]] = field(default_factory=list)
 
@@ -150,7 +152,6 @@ class AnytimeSearch:
             lower = PointBasedLowerBound(SparseModel(model), budget.soft_spent)
         self.sparse = lower.sparse
         self.lower = lower
-        self.upper = SawtoothUpperBound(self.sparse, budget)
         self.memo: dict[tuple[int, bytes], Node] = {}
         self.lb_top = None  # LB backups over the top-k actions by upper bound (None: all)
         #: a trial stops where the gap is below this share of the root's (scaled by γ^-t)
@@ -158,7 +159,15 @@ class AnytimeSearch:
         self.stats = AnytimeStats()
         self._next_progress = 1.0
         ids, probs = self.sparse.vector(model.initial_belief())
+        self.upper = SawtoothUpperBound(self.sparse, budget, self._corners(ids))
         self.root = self.node(0, ids, probs, self.sparse.key(ids, probs))
+
+    def _corners(self, root: np.ndarray):
+        """The fast informed bound for a stochastic target where it fits
+        (tighter corners), else None: the fully observable ones."""
+        if self.model.target.model == "optimal":
+            return None  # one successor per move: the two bounds coincide
+        return InformedCorners.build(self.sparse, root, self.budget)
 
     # -- nodes -------------------------------------------------------------
     def node(self, t: int, ids: np.ndarray, probs: np.ndarray, key: bytes) -> Node:
@@ -172,6 +181,9 @@ class AnytimeSearch:
         self.stats.nodes += 1
         if t < self.horizon:
             n.corner = n.ub = self.upper.corner_value(t, loc, probs)
+            committed = self.upper.committed(t, ids, probs)
+            if committed is not None and committed < n.ub:
+                n.ub = committed
             n.lb = -math.inf
             n.lb_row = -1
             self.refresh(n)
@@ -199,9 +211,9 @@ class AnytimeSearch:
         observable Q-value until its branch is made."""
         if n.actions is None:
             sp = self.sparse
-            fo = self.upper.fully_observable
+            corners = self.upper.corner_bound
             acts = sp.candidate_actions(n.ids, n.probs)
-            n.actions = list(zip(acts, fo.q_values(n.t, acts, n.ids, n.probs).tolist()))
+            n.actions = list(zip(acts, corners.q_values(n.t, acts, n.ids, n.probs).tolist()))
             self.stats.expanded += 1
             self.budget.nodes += 1
         return n.actions
@@ -385,6 +397,7 @@ class AnytimeSearch:
         self.stats.seconds = time.perf_counter() - start
         self.stats.alpha_vectors = self.lower.size
         self.stats.upper_points = self.upper.size
+        self.stats.corners = self.upper.corner_bound.name
         return AnytimeResult(root.lb, root.lb, root.ub, root.gap <= _tol(root.ub), self.stats)
 
     def _record(self, start: float) -> None:

@@ -1,8 +1,10 @@
 """An upper bound that holds at every belief and tightens with backups.
 
 Corners: ``C_t(h)``, an upper bound on the value of hypothesis ``h`` known
-for certain at step ``t`` -- the fully observable value (the observer who
-knows the hidden state and the goal; the paper's UB pushed to the goal), or,
+for certain at step ``t`` -- for a stochastic target the fast informed bound
+(:mod:`~agr_plan.contingent.informed`) where it fits, else the fully
+observable value (the observer who knows the hidden state and the goal; the
+paper's UB pushed to the goal), or,
 when the budget does not leave time to compute it, the *crude* bound
 ``Σ_{k < H-t} γ^k r_max`` plus the unpaid goal rewards discounted by the
 fewest steps the target needs (``h*`` over the largest action cost).  The
@@ -107,6 +109,8 @@ class FullyObservableCorners:
     ``Q_FO(h, a) = r(h, a) + C(h)`` for the rest.  When the budget's soft
     deadline has passed, hypotheses not yet valued get the crude bound
     instead (a Bellman backup of valid upper bounds stays valid)."""
+
+    name = "fully observable"
 
     def __init__(self, sparse: SparseModel, budget: Budget) -> None:
         self.sparse = sparse
@@ -293,16 +297,24 @@ class FullyObservableCorners:
             out[k] = float(q @ probs)
         return out
 
+    def committed(self, t: int, ids: np.ndarray, probs: np.ndarray) -> None:
+        """No cheap ``max_a Σ_h b(h) Q(h, a)`` here (it would cost a
+        :meth:`q_values` per node): None."""
+        return None
+
 
 class SawtoothUpperBound:
-    """Corner values per step and the sawtooth over backed-up points."""
+    """Corner values per step and the sawtooth over backed-up points.
 
-    def __init__(self, sparse: SparseModel, budget: Budget) -> None:
+    ``corners``: the corner bound (``values``, ``q_values``, ``committed``,
+    ``name``); by default the fully observable one."""
+
+    def __init__(self, sparse: SparseModel, budget: Budget, corners=None) -> None:
         model = sparse.model
         self.model = model
         self.sparse = sparse
         self.budget = budget
-        self.fully_observable = FullyObservableCorners(sparse, budget)
+        self.corner_bound = FullyObservableCorners(sparse, budget) if corners is None else corners
         H = model.horizon
         self._scratch = [np.zeros(16) for _ in range(H)]
         self._pid = [_Buffer(np.int64) for _ in range(H)]
@@ -328,12 +340,19 @@ class SawtoothUpperBound:
     # -- corners -------------------------------------------------------------
     def corners(self, t: int, loc: np.ndarray) -> np.ndarray:
         """``C_t`` at the local ids (computed once each, then fixed)."""
-        return self.fully_observable.values(t, loc)
+        return self.corner_bound.values(t, loc)
 
     def corner_value(self, t: int, loc: np.ndarray, probs: np.ndarray) -> float:
         if t >= self.model.horizon:
             return 0.0
         return float(self.corners(t, loc) @ probs)
+
+    def committed(self, t: int, ids: np.ndarray, probs: np.ndarray) -> float | None:
+        """``max_a Σ_h b(h) Q(h, a)`` where the corners give it cheaply (at
+        most the corner value: one action for every hypothesis), else None."""
+        if t >= self.model.horizon:
+            return 0.0
+        return self.corner_bound.committed(t, ids, probs)
 
     # -- points ----------------------------------------------------------------
     def add_point(self, t: int, loc: np.ndarray, probs: np.ndarray, value: float, corner: float) -> None:
