@@ -191,10 +191,11 @@ class InformedCorners:
         rows = self._q[t][self._positions(t, self.sparse.local(t, ids))]
         return probs @ rows[:, [a.index for a in actions]]
 
-    def committed(self, t: int, ids: np.ndarray, probs: np.ndarray) -> float:
+    def committed(self, t: int, loc: np.ndarray, probs: np.ndarray) -> float:
         """``max_a Σ_h b(h) Q_t(h, a)`` over the actions applicable at the
-        belief (0 when none is): an upper bound on ``V_t(b)``."""
-        rows = self._q[t][self._positions(t, self.sparse.local(t, ids))]
+        belief (step-local ids ``loc``; 0 when no action is applicable): an
+        upper bound on ``V_t(b)``."""
+        rows = self._q[t][self._positions(t, loc)]
         applicable = np.isfinite(rows[0])
         if not applicable.any():
             return 0.0

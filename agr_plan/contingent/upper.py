@@ -297,7 +297,7 @@ class FullyObservableCorners:
             out[k] = float(q @ probs)
         return out
 
-    def committed(self, t: int, ids: np.ndarray, probs: np.ndarray) -> None:
+    def committed(self, t: int, loc: np.ndarray, probs: np.ndarray) -> None:
         """No cheap ``max_a Σ_h b(h) Q(h, a)`` here (it would cost a
         :meth:`q_values` per node): None."""
         return None
@@ -347,34 +347,38 @@ class SawtoothUpperBound:
             return 0.0
         return float(self.corners(t, loc) @ probs)
 
-    def committed(self, t: int, ids: np.ndarray, probs: np.ndarray) -> float | None:
+    def committed(self, t: int, loc: np.ndarray, probs: np.ndarray) -> float | None:
         """``max_a Σ_h b(h) Q(h, a)`` where the corners give it cheaply (at
         most the corner value: one action for every hypothesis), else None."""
         if t >= self.model.horizon:
             return 0.0
-        return self.corner_bound.committed(t, ids, probs)
+        return self.corner_bound.committed(t, loc, probs)
 
     # -- points ----------------------------------------------------------------
-    def add_point(self, t: int, loc: np.ndarray, probs: np.ndarray, value: float, corner: float) -> None:
-        """Record ``value >= V_t(b)`` at the belief (ids, probs)."""
+    def add_point(self, t: int, loc: np.ndarray, probs: np.ndarray, value: float, corner: float,
+                  sig: np.uint64 | None = None) -> None:
+        """Record ``value >= V_t(b)`` at the belief (ids, probs); ``sig``
+        its :meth:`signature` when known."""
         if value >= corner:
             return  # no better than the corners: nothing to add
         self._starts[t].extend(np.array([self._pid[t].n]))
         self._lengths[t].extend(np.array([len(loc)]))
-        self._sigs[t].extend(np.array([self.signature(loc)], dtype=np.uint64))
+        self._sigs[t].extend(np.array([self.signature(loc) if sig is None else sig], dtype=np.uint64))
         self._pid[t].extend(loc)
         self._pp[t].extend(probs)
         self._delta[t].extend(np.array([value - corner]))
 
     def refine(self, t: int, loc: np.ndarray, probs: np.ndarray, corner: float, current: float,
-               seen: int) -> tuple[float, int]:
-        """``min(current, sawtooth over points seen..)``, and the new count."""
+               seen: int, sig: np.uint64 | None = None) -> tuple[float, int]:
+        """``min(current, sawtooth over points seen..)``, and the new count
+        (``sig``: the belief's :meth:`signature`, computed when not given)."""
         if t >= self.model.horizon:
             return 0.0, 0
         n = self._starts[t].n
         if seen >= n:
             return current, n
-        sig = self.signature(loc)
+        if sig is None:
+            sig = self.signature(loc)
         cand = np.flatnonzero((self._sigs[t].view(seen) & ~sig) == 0)
         if not len(cand):
             return current, n

@@ -133,7 +133,7 @@ def test_the_committed_bound_holds_at_the_beliefs_the_search_meets(tmp_path):
         nodes = [n for n in search.memo.values() if n.t < model.horizon]
         assert len(nodes) > 5
         for n in nodes[::2]:
-            c = ic.committed(n.t, n.ids, n.probs)
+            c = ic.committed(n.t, n.loc, n.probs)
             assert c <= float(ic.values(n.t, n.loc) @ n.probs) + TOL
             assert brute_force(model, n.t, search.sparse.belief(n.ids, n.probs)) <= c + TOL
 
