@@ -302,8 +302,9 @@ class AnytimeSearch:
     # -- backups -----------------------------------------------------------
     def backup(self, n: Node) -> None:
         """Bellman backup of both bounds at ``n``: the upper bound over all
-        actions, the lower bound over the actions that can still beat it
-        (their branches made)."""
+        actions, the lower bound over the actions that can still beat it --
+        in decreasing order of their upper bounds, each branch made while its
+        upper bound exceeds the best lower bound found so far."""
         if n.t >= self.horizon:
             return
         actions = self.expand(n)
@@ -322,7 +323,11 @@ class AnytimeSearch:
         if self.lb_top is not None:
             order = order[:self.lb_top]
         for k in order:
-            if self.q_upper(actions[k]) <= n.lb + _tol(n.lb):
+            # an action whose upper bound cannot beat the best lower bound
+            # found (or the node's) cannot give the best plan; it is below the
+            # node's new upper bound too, so that backup loses nothing either
+            floor = max(n.lb, best_lo)
+            if self.q_upper(actions[k]) <= floor + _tol(floor):
                 continue
             b = self.branch(n, k)
             self.materialize(n, b)
