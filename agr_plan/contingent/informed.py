@@ -48,7 +48,8 @@ class InformedCorners:
     docstring) over the hypotheses reachable from a root belief; build with
     :meth:`build`.  Same interface as the fully observable corners:
     :meth:`values` at step-local ids and :meth:`q_values` per action, plus
-    :meth:`committed`, the bound ``max_a Σ_h b(h) Q_t(h, a)``."""
+    :meth:`action_values`, whose maximum ``max_a Σ_h b(h) Q_t(h, a)`` is a
+    bound at every belief."""
 
     name = "fast informed"
 
@@ -191,12 +192,12 @@ class InformedCorners:
         rows = self._q[t][self._positions(t, self.sparse.local(t, ids))]
         return probs @ rows[:, [a.index for a in actions]]
 
-    def committed(self, t: int, loc: np.ndarray, probs: np.ndarray) -> float:
-        """``max_a Σ_h b(h) Q_t(h, a)`` over the actions applicable at the
-        belief (step-local ids ``loc``; 0 when no action is applicable): an
-        upper bound on ``V_t(b)``."""
+    def action_values(self, t: int, loc: np.ndarray, probs: np.ndarray) -> np.ndarray:
+        """``Σ_h b(h) Q_t(h, a)`` for every action (-inf where not applicable
+        at the belief, whose hypotheses share one own state) at step-local
+        ids ``loc``; its maximum bounds ``V_t(b)``."""
         rows = self._q[t][self._positions(t, loc)]
         applicable = np.isfinite(rows[0])
-        if not applicable.any():
-            return 0.0
-        return float((probs @ rows[:, applicable]).max())
+        out = np.full(rows.shape[1], -np.inf)
+        out[applicable] = probs @ rows[:, applicable]
+        return out

@@ -68,7 +68,7 @@ class Node:
     step ``t`` the bounds have been checked against (both families only
     grow, so a refresh looks at the new ones only)."""
 
-    __slots__ = ("t", "ids", "probs", "loc", "own", "sig", "corner", "ub", "ub_seen", "lb", "lb_row",
+    __slots__ = ("t", "ids", "probs", "loc", "own", "sig", "q", "corner", "ub", "ub_seen", "lb", "lb_row",
                  "lb_seen", "actions")
 
     def __init__(self, t: int, ids: np.ndarray, probs: np.ndarray, loc: np.ndarray, own: int) -> None:
@@ -78,6 +78,7 @@ class Node:
         self.loc = loc
         self.own = own
         self.sig = SawtoothUpperBound.signature(loc)  # the support's summary for the sawtooth
+        self.q = None  # the corners' Σ_h b(h) Q(h, a) per action, where they give it
         self.corner = 0.0
         self.ub = 0.0
         self.ub_seen = 0
@@ -182,9 +183,9 @@ class AnytimeSearch:
         self.stats.nodes += 1
         if t < self.horizon:
             n.corner = n.ub = self.upper.corner_value(t, loc, probs)
-            committed = self.upper.committed(t, loc, probs)
-            if committed is not None and committed < n.ub:
-                n.ub = committed
+            n.q = self.upper.action_values(t, loc, probs)
+            if n.q is not None:
+                n.ub = min(n.ub, self.upper.committed(n.q))
             n.lb = -math.inf
             n.lb_row = -1
             self.refresh(n)
@@ -203,7 +204,7 @@ class AnytimeSearch:
             if v > n.lb:
                 n.lb, n.lb_row = v, row
             n.lb_seen = count
-        n.ub, n.ub_seen = self.upper.refine(t, n.loc, n.probs, n.corner, n.ub, n.ub_seen, n.sig)
+        n.ub, n.ub_seen = self.upper.refine(t, n.loc, n.probs, n.corner, n.ub, n.ub_seen, n.sig, n.q)
         if n.ub < n.lb:  # floating-point noise only: both are valid bounds
             n.ub = n.lb
 
@@ -337,7 +338,7 @@ class AnytimeSearch:
         best_hi = max(self.q_upper(b) for b in actions)
         if best_hi < n.ub - _tol(n.ub):
             n.ub = best_hi
-            self.upper.add_point(n.t, n.loc, n.probs, best_hi, n.corner, n.sig)
+            self.upper.add_point(n.t, n.loc, n.probs, best_hi, n.corner, n.sig, n.q)
         if lo_branch is not None and best_lo > n.lb + _tol(n.lb):
             last = n.t + 1 >= self.horizon
             plan = {} if last else {o.obs: c.lb_row for o, c in zip(lo_branch.outcomes, lo_branch.children)}

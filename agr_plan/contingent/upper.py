@@ -297,17 +297,24 @@ class FullyObservableCorners:
             out[k] = float(q @ probs)
         return out
 
-    def committed(self, t: int, loc: np.ndarray, probs: np.ndarray) -> None:
-        """No cheap ``max_a Σ_h b(h) Q(h, a)`` here (it would cost a
-        :meth:`q_values` per node): None."""
+    def action_values(self, t: int, loc: np.ndarray, probs: np.ndarray) -> None:
+        """No cheap ``Σ_h b(h) Q(h, a)`` for every action here (it would
+        cost a :meth:`q_values` per node): None."""
         return None
 
 
 class SawtoothUpperBound:
     """Corner values per step and the sawtooth over backed-up points.
 
-    ``corners``: the corner bound (``values``, ``q_values``, ``committed``,
-    ``name``); by default the fully observable one."""
+    ``corners``: the corner bound (``values``, ``q_values``,
+    ``action_values``, ``name``); by default the fully observable one.
+
+    Where the corners give ``q_b(a) = Σ_h b(h) Q(h, a)`` for every action
+    (the fast informed bound), so that ``V(b) <= max_a q_b(a)`` at every
+    belief, the sawtooth uses it for the remainder too:
+    ``b = c b_i + (1 - c) b'`` gives
+    ``V(b) <= c v_i + (1 - c) max_a q_{b'}(a) = c v_i + max_a (q_b(a) - c q_{b_i}(a))``,
+    never above the plain sawtooth (``max_a q_{b'} <= Σ_h b'(h) C(h)``)."""
 
     def __init__(self, sparse: SparseModel, budget: Budget, corners=None) -> None:
         model = sparse.model
@@ -323,6 +330,9 @@ class SawtoothUpperBound:
         self._lengths = [_Buffer(np.int64) for _ in range(H)]
         self._sigs = [_Buffer(np.uint64) for _ in range(H)]
         self._delta = [_Buffer(np.float64) for _ in range(H)]
+        self._value = [_Buffer(np.float64) for _ in range(H)]
+        self._width = len(model.actions)
+        self._qpoint = [_Buffer(np.float64) for _ in range(H)]  # per point: q_{b_i}, NaN when unknown
 
     def points(self, t: int) -> int:
         return self._starts[t].n if t < self.model.horizon else 0
@@ -347,20 +357,31 @@ class SawtoothUpperBound:
             return 0.0
         return float(self.corners(t, loc) @ probs)
 
-    def committed(self, t: int, loc: np.ndarray, probs: np.ndarray) -> float | None:
-        """``max_a Σ_h b(h) Q(h, a)`` where the corners give it cheaply (at
-        most the corner value: one action for every hypothesis), else None."""
+    def action_values(self, t: int, loc: np.ndarray, probs: np.ndarray) -> np.ndarray | None:
+        """``q_b(a) = Σ_h b(h) Q(h, a)`` per action (-inf where not
+        applicable) where the corners give it cheaply, else None."""
         if t >= self.model.horizon:
-            return 0.0
-        return self.corner_bound.committed(t, loc, probs)
+            return None
+        return self.corner_bound.action_values(t, loc, probs)
+
+    @staticmethod
+    def committed(q: np.ndarray) -> float:
+        """``max_a q_b(a)`` over the applicable actions (0 when none is):
+        an upper bound on ``V_t(b)``, at most the corner value (one action
+        for every hypothesis)."""
+        finite = q[np.isfinite(q)]
+        return float(finite.max()) if len(finite) else 0.0
 
     # -- points ----------------------------------------------------------------
     def add_point(self, t: int, loc: np.ndarray, probs: np.ndarray, value: float, corner: float,
-                  sig: np.uint64 | None = None) -> None:
+                  sig: np.uint64 | None = None, q: np.ndarray | None = None) -> None:
         """Record ``value >= V_t(b)`` at the belief (ids, probs); ``sig``
-        its :meth:`signature` when known."""
+        its :meth:`signature` and ``q`` its :meth:`action_values` when
+        known."""
         if value >= corner:
             return  # no better than the corners: nothing to add
+        self._value[t].extend(np.array([value]))
+        self._qpoint[t].extend(np.full(self._width, np.nan) if q is None else q)
         self._starts[t].extend(np.array([self._pid[t].n]))
         self._lengths[t].extend(np.array([len(loc)]))
         self._sigs[t].extend(np.array([self.signature(loc) if sig is None else sig], dtype=np.uint64))
@@ -369,9 +390,10 @@ class SawtoothUpperBound:
         self._delta[t].extend(np.array([value - corner]))
 
     def refine(self, t: int, loc: np.ndarray, probs: np.ndarray, corner: float, current: float,
-               seen: int, sig: np.uint64 | None = None) -> tuple[float, int]:
+               seen: int, sig: np.uint64 | None = None, q: np.ndarray | None = None) -> tuple[float, int]:
         """``min(current, sawtooth over points seen..)``, and the new count
-        (``sig``: the belief's :meth:`signature`, computed when not given)."""
+        (``sig``: the belief's :meth:`signature`, computed when not given;
+        ``q``: its :meth:`action_values`, for the committed remainder)."""
         if t >= self.model.horizon:
             return 0.0, 0
         n = self._starts[t].n
@@ -398,5 +420,12 @@ class SawtoothUpperBound:
         ratios = scratch[self._pid[t].data[gather]] / self._pp[t].data[gather]
         scratch[loc] = 0.0
         c = np.minimum.reduceat(ratios, ends - ln)
-        bound = corner + float(np.min(c * self._delta[t].data[cand]))
-        return min(current, bound), n
+        bounds = corner + c * self._delta[t].data[cand]
+        if q is not None:
+            applicable = np.isfinite(q)
+            if applicable.any():
+                qi = self._qpoint[t].data[:n * self._width].reshape(n, self._width)[cand][:, applicable]
+                with np.errstate(invalid="ignore"):
+                    rest = np.max(q[applicable] - c[:, None] * qi, axis=1)
+                bounds = np.fmin(bounds, c * self._value[t].data[cand] + rest)  # NaN: no q_{b_i}
+        return min(current, float(np.min(bounds))), n

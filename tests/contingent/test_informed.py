@@ -133,7 +133,7 @@ def test_the_committed_bound_holds_at_the_beliefs_the_search_meets(tmp_path):
         nodes = [n for n in search.memo.values() if n.t < model.horizon]
         assert len(nodes) > 5
         for n in nodes[::2]:
-            c = ic.committed(n.t, n.loc, n.probs)
+            c = search.upper.committed(ic.action_values(n.t, n.loc, n.probs))
             assert c <= float(ic.values(n.t, n.loc) @ n.probs) + TOL
             assert brute_force(model, n.t, search.sparse.belief(n.ids, n.probs)) <= c + TOL
 
@@ -158,3 +158,20 @@ def test_a_spent_budget_skips_the_table(tmp_path):
     sp = SparseModel(model)
     ids, _ = sp.vector(model.initial_belief())
     assert InformedCorners.build(sp, ids, Budget(SearchLimits(time_limit=0))) is None
+
+
+@pytest.mark.parametrize("budget", [15, 60])
+def test_every_node_bound_holds_after_the_sawtooth_with_committed_remainders(tmp_path, budget):
+    """The sawtooth over the informed corners, ``c v_i + max_a (q_b(a) -
+    c q_{b_i}(a))``, stays above the true value at every node the search
+    made, and the nodes' lower bounds stay below it."""
+    for model in boltzmann_models(tmp_path):
+        search = AnytimeSearch(model, Budget(SearchLimits(max_nodes=budget)))
+        search.solve()
+        assert search.upper.size > 0
+        for n in list(search.memo.values()):
+            if n.t >= model.horizon:
+                continue
+            search.refresh(n)
+            v = brute_force(model, n.t, search.sparse.belief(n.ids, n.probs))
+            assert n.lb <= v + 1e-6 <= n.ub + 2e-6
