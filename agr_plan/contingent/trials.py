@@ -301,6 +301,24 @@ class AnytimeSearch:
             self.materialize(n, b)
 
     # -- backups -----------------------------------------------------------
+    def _max_upper(self, actions: list) -> float:
+        """``max_a`` of the actions' upper bounds with their children's
+        bounds up to date -- refreshing only the branches that can attain
+        it: a stale child bound is still an upper bound, so a branch whose
+        stale bound is below the best fresh one found cannot be the max."""
+        best = -math.inf
+        for entry in sorted(actions, key=lambda b: -self.q_upper(b)):
+            hi = self.q_upper(entry)
+            if hi <= best:
+                break
+            if isinstance(entry, Branch):
+                for c in entry.children:
+                    if c is not None:
+                        self.refresh(c)
+                hi = self.q_upper(entry)
+            best = max(best, hi)
+        return best
+
     def backup(self, n: Node) -> None:
         """Bellman backup of both bounds at ``n``: the upper bound over all
         actions, the lower bound over the actions that can still beat it --
@@ -314,11 +332,6 @@ class AnytimeSearch:
             n.lb = n.ub = 0.0
             return
         self.refresh(n)
-        for k, entry in enumerate(actions):
-            if isinstance(entry, Branch):
-                for c in entry.children:
-                    if c is not None:
-                        self.refresh(c)
         lo_branch, best_lo = None, -math.inf
         order = sorted(range(len(actions)), key=lambda k: -self.q_upper(actions[k]))
         if self.lb_top is not None:
@@ -335,7 +348,7 @@ class AnytimeSearch:
             lo = self.q_lower(b)
             if lo > best_lo:
                 lo_branch, best_lo = b, lo
-        best_hi = max(self.q_upper(b) for b in actions)
+        best_hi = self._max_upper(actions)
         if best_hi < n.ub - _tol(n.ub):
             n.ub = best_hi
             self.upper.add_point(n.t, n.loc, n.probs, best_hi, n.corner, n.sig, n.q)
