@@ -94,10 +94,12 @@ def instances(quick: bool):
     scaled = [("optimal", None, scaled_map(12, 12, 4, 0), 60.0), ("optimal", None, scaled_map(20, 20, 4, 0), 60.0),
               ("boltzmann", 1.0, scaled_corridor(10), 30.0), ("boltzmann", 1.0, scaled_map(8, 8, 4, 0), 60.0)]
     if not quick:
-        scaled += [("optimal", None, scaled_map(30, 30, 4, 0), 600.0),
-                   ("optimal", None, scaled_map(40, 40, 4, 0), 600.0),
-                   ("optimal", None, scaled_map(30, 30, 6, 0), 600.0),
-                   ("optimal", None, scaled_map(40, 40, 8, 0), 600.0),  # 1.5 x 10^6 hypotheses, H = 220
+        scaled += [("optimal", None, scaled_map(24, 24, 4, 0), 60.0),   # 2 x 10^5 hypotheses
+                   ("optimal", None, scaled_map(26, 26, 4, 0), 60.0),   # 2.8 x 10^5
+                   ("optimal", None, scaled_map(30, 30, 4, 0), 600.0),
+                   ("optimal", None, scaled_map(50, 50, 4, 0), 600.0),  # 6.2 x 10^5, H = 190
+                   ("optimal", None, scaled_map(40, 40, 6, 0), 600.0),  # 7.4 x 10^5, H = 145
+                   ("optimal", None, scaled_map(40, 40, 7, 0), 600.0),  # 10^6, H = 190
                    ("boltzmann", 1.0, scaled_map(12, 12, 4, 0), 120.0)]
     for target, beta, inst, limit in scaled:
         rows.append((f"{inst.name} (scaled), {target}" + (f" beta {beta:g}" if beta else ""), inst.files,
