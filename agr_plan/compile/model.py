@@ -192,6 +192,10 @@ class AgrModel:
         self._sensed_cache: dict[int, int] = {}
         self._keep = self._relevance()
         self._trans: dict[tuple[int, int, int], tuple[Transition, ...]] = {}
+        # what the step function has produced so far (for explored(); kept as
+        # it goes: a scan of the transition cache takes seconds at 10^6)
+        self._met_states: set[tuple[int, int]] = set()
+        self._met_observations: set[Observation] = set()
         self._applicable: dict[int, tuple[ObserverAction, ...]] = {}
         self._index_triggers()
 
@@ -390,7 +394,10 @@ class AgrModel:
                 s2 |= self.observer_goal_flag
                 r += self.observer_goal_reward
             s2 &= keep
-            out.append(Transition(q, s2, r, self.observe(action, s2)))
+            obs = self.observe(action, s2)
+            out.append(Transition(q, s2, r, obs))
+            self._met_states.add((goal, s2))
+            self._met_observations.add(obs)
         result = tuple(out)
         self._trans[key] = result
         return result
@@ -434,13 +441,7 @@ class AgrModel:
     def explored(self) -> tuple[int, int]:
         """(hypothesis states, observation classes) met by the step function
         so far -- the part of the joint space a solver actually touched."""
-        states = set()
-        observations = set()
-        for (_, g, _), ts in self._trans.items():
-            for t in ts:
-                states.add((g, t.state))
-                observations.add(t.observation)
-        return len(states), len(observations)
+        return len(self._met_states), len(self._met_observations)
 
     def counts(self) -> dict[str, int]:
         kinds = {"P": 0, "O": 0, "D": 0}
