@@ -13,15 +13,21 @@ observation branch with the largest *weighted excess gap*
 below ``ε γ^{-t}`` or where no branch has excess left; walking back up it
 *backs up* every node of the path: the upper bound by a Bellman backup over
 the children's upper bounds (recorded as a new sawtooth point), the lower
-bound by a point-based backup (a new alpha vector).  ``ε`` is half the
-current root gap, so trials go where the gap is largest.
+bound by a point-based backup (a new alpha vector).  ``ε`` is a share
+(``eps_share``, 0.8) of the current root gap, so trials go where the gap is
+largest.
 
-Economy: an expanded node bounds each action by its fully observable
-Q-value at first, ``Σ_h b(h) Q_FO(h, a)``, and computes the action's
-outcomes and child *nodes* (whose lower bounds cost an alpha evaluation)
-only when a trial takes the action or a backup needs it.  An action whose
-upper bound falls below the node's lower bound is dropped for good (bounds
-only tighten).
+Economy: an expanded node bounds each action by its corners' Q-value at
+first, ``Σ_h b(h) Q(h, a)`` (fast informed or fully observable), and
+computes the action's outcomes and child *nodes* (whose lower bounds cost
+an alpha evaluation) only when a trial takes the action or a backup needs
+it.  An action whose upper bound falls below the node's lower bound is
+dropped for good (bounds only tighten).  One trial in ``full_lower_every``
+(4) backs the lower bound up over every action that can still beat it; the
+others only over the action of highest upper bound, whose branch the trial
+has made anyway (any action gives a valid alpha vector, so this trades
+lower-bound progress for trials: on the corridor with beta 1, 30 s, the
+gap falls from 1.5 % to 1.35 %, on the kitchen, 10 s, from 2.1 % to 1.8 %).
 
 Both bounds are certified at every moment: ``U`` is a Bellman backup of
 valid upper bounds, ``L`` is what the alpha-vector policy earns.  The search
@@ -155,7 +161,11 @@ class AnytimeSearch:
         self.sparse = lower.sparse
         self.lower = lower
         self.memo: dict[tuple[int, bytes], Node] = {}
-        self.lb_top = None  # LB backups over the top-k actions by upper bound (None: all)
+        #: one trial in this many backs the lower bound up over every action
+        #: that can beat it; the others over the action of highest upper
+        #: bound only (the one trials descend), which makes no new branches
+        self.full_lower_every = 4
+        self._lower_width: int | None = None  # actions of the current trial's lower-bound backups
         #: a trial stops where the gap is below this share of the root's (scaled by γ^-t)
         self.eps_share = 0.8
         self.stats = AnytimeStats()
@@ -334,8 +344,8 @@ class AnytimeSearch:
         self.refresh(n)
         lo_branch, best_lo = None, -math.inf
         order = sorted(range(len(actions)), key=lambda k: -self.q_upper(actions[k]))
-        if self.lb_top is not None:
-            order = order[:self.lb_top]
+        if self._lower_width is not None:
+            order = order[:self._lower_width]
         for k in order:
             # an action whose upper bound cannot beat the best lower bound
             # found (or the node's) cannot give the best plan; it is below the
@@ -410,6 +420,8 @@ class AnytimeSearch:
                 break
             before = (root.lb, root.ub)
             eps = self.eps_share * root.gap
+            every = self.full_lower_every
+            self._lower_width = None if every <= 1 or self.stats.trials % every == 0 else 1
             self._trial(eps)
             if (root.lb, root.ub) != before:
                 self._record(start)
