@@ -27,8 +27,9 @@ targets.
 The table is dense over the hypotheses reachable from the root at each
 step (every applicable action followed), computed by backward induction
 vectorised per (step, action); it is built only when it fits
-:data:`MAX_ENTRIES` values and the budget's soft deadline, otherwise the
-search keeps the lazily computed fully observable corners.
+:data:`MAX_ENTRIES` values, a share of the time limit and the budget's soft
+deadline, otherwise the search keeps the lazily computed fully observable
+corners.
 """
 
 from __future__ import annotations
@@ -40,7 +41,10 @@ from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.sparse import Grow, SparseModel
 
 #: the largest table built: Σ_t |reachable hypotheses at t| x |actions|
-MAX_ENTRIES = 4_000_000
+MAX_ENTRIES = 1_000_000
+#: under a time limit, the share of it (at least MIN_SECONDS) the table may take
+TIME_SHARE = 0.05
+MIN_SECONDS = 0.5
 
 
 class InformedCorners:
@@ -66,10 +70,17 @@ class InformedCorners:
               max_entries: int | None = None) -> "InformedCorners | None":
         """The bound over the hypotheses reachable from the ids ``root`` at
         step 0, or None when it would exceed ``max_entries`` values (default
-        :data:`MAX_ENTRIES`) or the budget's soft deadline passes while
-        building it."""
+        :data:`MAX_ENTRIES`), when building it takes more than
+        :data:`TIME_SHARE` of the budget's time limit (at least
+        :data:`MIN_SECONDS`), or when the budget's soft deadline passes."""
         if max_entries is None:
             max_entries = MAX_ENTRIES
+        limit = budget.limits.time_limit
+        stop = None if limit is None else budget.elapsed() + max(MIN_SECONDS, TIME_SHARE * limit)
+
+        def over() -> bool:
+            return budget.soft_spent() or (stop is not None and budget.elapsed() > stop)
+
         horizon = sparse.model.horizon
         width = len(sparse.model.actions)
         if horizon <= 0 or width == 0:
@@ -80,11 +91,11 @@ class InformedCorners:
             succ = [cls._gather(sparse, a, sel[expand])[1] for a, sel, expand, _ in cls._plan(sparse, layers[-1])]
             layers.append(np.unique(np.concatenate(succ)) if succ else np.empty(0, np.int64))
             entries += len(layers[-1]) * width
-            if entries > max_entries or budget.soft_spent():
+            if entries > max_entries or over():
                 return None
         q: list[np.ndarray] = [np.empty((0, width))] * horizon
         for t in range(horizon - 1, -1, -1):
-            if budget.soft_spent():
+            if over():
                 return None
             q[t] = cls._backup(sparse, t, layers, q[t + 1] if t + 1 < horizon else None, width)
         return cls(sparse, layers, q)
