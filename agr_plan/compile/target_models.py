@@ -48,13 +48,17 @@ def _boltzmann(q: list[tuple[int, float]], h: float, params: Mapping[str, float]
 @dataclass(frozen=True, slots=True)
 class TargetModelSpec:
     """One target model: its name (the ``--target-model`` value), a
-    description with its source, the rule, and its parameters with their
-    defaults (e.g. ``{"beta": 1.0}``)."""
+    description with its source, the rule, its parameters with their
+    defaults (e.g. ``{"beta": 1.0}``), and whether it ``spreads``: gives
+    moves that start no optimal plan a positive probability, so that beliefs
+    spread at every step (the solvers' "stochastic target"; the optimal
+    target spreads only over ties between optimal moves)."""
 
     name: str
     description: str
     rule: Rule
     parameters: Mapping[str, float] = field(default_factory=dict)
+    spreads: bool = False
 
     def takes(self, parameter: str) -> bool:
         """Whether the model has the parameter ``parameter`` (``"beta"``)."""
@@ -69,7 +73,7 @@ TARGET_MODELS: dict[str, TargetModelSpec] = {m.name: m for m in (
     TargetModelSpec("optimal", "uniform over the actions that start an optimal plan (Ramírez & Geffner 2009)",
                     _optimal),
     TargetModelSpec("boltzmann", "pi(a | s, g) ~ exp(-beta (c(a) + h*(s_a, g) - h*(s, g))) "
-                    "(Ramírez & Geffner 2010)", _boltzmann, {"beta": 1.0}),
+                    "(Ramírez & Geffner 2010)", _boltzmann, {"beta": 1.0}, spreads=True),
 )}
 
 

@@ -19,10 +19,10 @@ belief ``b`` of step ``t``,
     V_t(b) <= max_a Σ_h b(h) Q_t(h, a) <= Σ_h b(h) V_t(h),
 
 and ``V_t(h)`` is at most the fully observable value (the inner ``max`` is
-taken after the sum over the target's moves instead of before).  For a
-deterministic target every (hypothesis, action) has one successor and the
-two bounds coincide, so the search uses this one only for stochastic
-targets.
+taken after the sum over the target's moves instead of before).  Where a
+(hypothesis, action) has one successor the two bounds coincide; the optimal
+target has more only where optimal moves tie, so the search builds this one
+for the target models that spread beliefs (``TargetModelSpec.spreads``).
 
 The table is dense over the hypotheses reachable from the root at each
 step (every applicable action followed), computed by backward induction
@@ -86,18 +86,20 @@ class InformedCorners:
         if horizon <= 0 or width == 0:
             return None
         layers = [np.unique(root)]
+        plans = [cls._plan(sparse, layers[0])]
         entries = len(layers[0]) * width
         for _ in range(horizon - 1):
-            succ = [cls._gather(sparse, a, sel[expand])[1] for a, sel, expand, _ in cls._plan(sparse, layers[-1])]
+            succ = [sparse.gather(a, sel[expand])[1] for a, sel, expand, _ in plans[-1]]
             layers.append(np.unique(np.concatenate(succ)) if succ else np.empty(0, np.int64))
             entries += len(layers[-1]) * width
             if entries > max_entries or over():
                 return None
+            plans.append(cls._plan(sparse, layers[-1]))
         q: list[np.ndarray] = [np.empty((0, width))] * horizon
         for t in range(horizon - 1, -1, -1):
             if over():
                 return None
-            q[t] = cls._backup(sparse, t, layers, q[t + 1] if t + 1 < horizon else None, width)
+            q[t] = cls._backup(sparse, t, layers, plans[t], q[t + 1] if t + 1 < horizon else None, width)
         return cls(sparse, layers, q)
 
     # -- construction --------------------------------------------------------
@@ -127,23 +129,15 @@ class InformedCorners:
             out.append((a, sel, expand, inert))
         return out
 
-    @staticmethod
-    def _gather(sparse: SparseModel, action: ObserverAction, ids: np.ndarray):
-        start, length, succ, prob, rew, obs = sparse.rows(action, ids)
-        st, ln = start[ids], length[ids]
-        gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
-        owner = np.repeat(np.arange(len(ids)), ln)
-        return owner, succ[gather], prob[gather], rew[gather], obs[gather]
-
     @classmethod
-    def _backup(cls, sparse: SparseModel, t: int, layers: list[np.ndarray], nxt: np.ndarray | None,
+    def _backup(cls, sparse: SparseModel, t: int, layers: list[np.ndarray], plan: list, nxt: np.ndarray | None,
                 width: int) -> np.ndarray:
-        """``Q_t`` over ``layers[t]`` from ``Q_{t+1}`` (``nxt``; None at the
-        last step)."""
+        """``Q_t`` over ``layers[t]`` (whose :meth:`_plan` is ``plan``) from
+        ``Q_{t+1}`` (``nxt``; None at the last step)."""
         ids = layers[t]
         out = np.full((len(ids), width), -np.inf)
         cont: dict[int, np.ndarray] = {}  # observe mask -> Q minus immediate reward of the inert ones
-        for a, sel, expand, inert in cls._plan(sparse, ids):
+        for a, sel, expand, inert in plan:
             pos = np.searchsorted(ids, sel)
             imm = sparse.immediate(a, sel)
             c = cont.setdefault(a.operator.observes, np.full(len(ids), np.nan))
@@ -160,7 +154,7 @@ class InformedCorners:
     def _expanded(sparse: SparseModel, action: ObserverAction, sel: np.ndarray, layer: np.ndarray | None,
                   nxt: np.ndarray | None) -> np.ndarray:
         """``Q_t(h, action)`` at ``sel`` by their transition rows."""
-        owner, succ, prob, rew, obs = InformedCorners._gather(sparse, action, sel)
+        owner, succ, prob, rew, obs = sparse.gather(action, sel)
         q = np.bincount(owner, weights=prob * rew, minlength=len(sel))
         if nxt is None or not len(owner):
             return q

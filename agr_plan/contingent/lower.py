@@ -181,18 +181,14 @@ class PointBasedLowerBound:
         data = {}
         successors = []
         for idx, a in needed.items():
-            start, length, succ, prob, rew, obs = sp.rows(a, gids)
-            st, ln = start[gids], length[gids]
-            total = int(ln.sum())
-            gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(total)
-            owner = np.repeat(np.arange(len(gids)), ln)
-            s2 = None if last else sp.local(t + 1, succ[gather])
+            owner, succ, prob, rew, obs = sp.gather(a, gids)
+            s2 = None if last else sp.local(t + 1, succ)
             if s2 is not None:
                 successors.append(s2)
             applicable = np.fromiter((a.operator.precondition.holds(sp.owns[k]) for k in own_of.tolist()),
                                      dtype=bool, count=len(gids)) if len(owns) > 1 else \
                 np.full(len(gids), a.operator.precondition.holds(sp.owns[owns[0]]))
-            data[idx] = (owner, s2, prob[gather], prob[gather] * rew[gather], obs[gather], applicable)
+            data[idx] = (owner, s2, prob, prob * rew, obs, applicable)
         if successors:
             self.ensure(t + 1, np.concatenate(successors))
         vals = self._grow(t, len(self._vectors[t]), self.sparse.local_size(t))

@@ -85,7 +85,7 @@ def recursion_headroom(horizon: int) -> Iterator[None]:
 
 
 def _deterministic_target(model: AgrModel) -> bool:
-    return model.target.model == "optimal"
+    return not model.target.spec.spreads
 
 
 def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: str = "auto",

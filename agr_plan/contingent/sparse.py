@@ -265,16 +265,9 @@ class SparseModel:
     def outcomes(self, ids: np.ndarray, probs: np.ndarray, action: ObserverAction) -> list[Outcome]:
         """The AND branches of (belief, action), in the order of their
         observations (as :meth:`AgrModel.outcomes`)."""
-        rows = self._fill(action, ids)
-        st = rows.start.a[ids]
-        ln = rows.length.a[ids]
-        total = int(ln.sum())
-        ends = np.cumsum(ln)
-        gather = np.repeat(st - ends + ln, ln) + np.arange(total)
-        succ = rows.succ.a[gather]
-        w = np.repeat(probs, ln) * rows.prob.a[gather]
-        wr = w * rows.reward.a[gather]
-        obs = rows.obs.a[gather]
+        owner, succ, prob, reward, obs = self.gather(action, ids)
+        w = probs[owner] * prob
+        wr = w * reward
         n = self.size
         keys = obs * n + succ
         uk, inv = np.unique(keys, return_inverse=True)
@@ -303,8 +296,12 @@ class SparseModel:
         out.sort(key=lambda o: observations[o.obs])
         return out
 
-    def rows(self, action: ObserverAction, ids: np.ndarray):
-        """(starts, lengths, successors, probabilities, rewards, observation
-        ids) of the rows of ``ids`` (for vectorised alpha evaluation)."""
+    def gather(self, action: ObserverAction, ids: np.ndarray):
+        """The transition rows of ``ids`` under ``action``, concatenated:
+        (owner -- the position in ``ids`` of each entry --, successor ids,
+        probabilities, rewards, observation ids)."""
         rows = self._fill(action, ids)
-        return rows.start.a, rows.length.a, rows.succ.a, rows.prob.a, rows.reward.a, rows.obs.a
+        st, ln = rows.start.a[ids], rows.length.a[ids]
+        at = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
+        return (np.repeat(np.arange(len(ids)), ln), rows.succ.a[at], rows.prob.a[at], rows.reward.a[at],
+                rows.obs.a[at])

@@ -175,10 +175,11 @@ class AnytimeSearch:
         self.root = self.node(0, ids, probs, self.sparse.key(ids, probs))
 
     def _corners(self, root: np.ndarray):
-        """The fast informed bound for a stochastic target where it fits
-        (tighter corners), else None: the fully observable ones."""
-        if self.model.target.model == "optimal":
-            return None  # one successor per move: the two bounds coincide
+        """The fast informed bound for a target model that spreads beliefs
+        where it fits (tighter corners), else None: the fully observable
+        ones (for the optimal target they differ only where optimal moves tie)."""
+        if not self.model.target.spec.spreads:
+            return None
         return InformedCorners.build(self.sparse, root, self.budget)
 
     # -- nodes -------------------------------------------------------------

@@ -208,11 +208,7 @@ class FullyObservableCorners:
                 if self.budget.soft_spent():
                     cut = len(layers) - 1
                     break
-                sel = gids[ks]
-                start, length, s2, *_ = sp.rows(a, sel)
-                st, ln = start[sel], length[sel]
-                gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
-                succ.append(s2[gather])
+                succ.append(sp.gather(a, gids[ks])[1])
             if cut is not None:
                 break
             nxt = sp.local(k + 1, np.unique(np.concatenate(succ))) if succ else np.empty(0, np.int64)
@@ -260,15 +256,10 @@ class FullyObservableCorners:
         """``Q_FO(t, h, a)`` per hypothesis (global ids) by its transition
         rows; step t+1 valued."""
         sp = self.sparse
-        start, length, s2, prob, rew, _ = sp.rows(action, gids)
-        st, ln = start[gids], length[gids]
-        total = int(ln.sum())
-        gather = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(total)
-        owner = np.repeat(np.arange(len(gids)), ln)
-        contrib = prob[gather] * rew[gather]
+        owner, s2, prob, rew, _ = sp.gather(action, gids)
+        contrib = prob * rew
         if t + 1 < self.model.horizon:
-            nxt = self.values(t + 1, sp.local(t + 1, s2[gather]))
-            contrib = contrib + self.gamma * prob[gather] * nxt
+            contrib = contrib + self.gamma * prob * self.values(t + 1, sp.local(t + 1, s2))
         return np.bincount(owner, weights=contrib, minlength=len(gids))
 
     def q_values(self, t: int, actions, ids: np.ndarray, probs: np.ndarray) -> np.ndarray:
