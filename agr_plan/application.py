@@ -51,6 +51,8 @@ from agr_plan.task.task import GroundTask
 #: one belief per step, so memory grows linearly (about 55 MB per 1000 steps
 #: on the corridor); beyond this a run is a typo rather than a model
 MAX_HORIZON = 10_000
+#: the most processes one anytime search may use
+MAX_WORKERS = 64
 
 
 def check_finite(parameter: str, value: object, *, positive: bool = False, minimum: float | None = None,
@@ -79,7 +81,8 @@ class SolveOptions:
     None: half of the machine's memory) are the budgets; ``solver`` is
     ``auto``, ``exact`` or ``anytime`` and ``gap`` the certified relative
     gap at which the anytime search stops (None: only when the bounds meet
-    or a budget is spent)."""
+    or a budget is spent); ``workers`` the processes of the anytime search
+    (:mod:`~agr_plan.contingent.parallel`; 1: this one only)."""
 
     variant: str = "agr"
     horizon: int = 30
@@ -92,6 +95,7 @@ class SolveOptions:
     max_memory_mb: float | None = None
     solver: str = "auto"
     gap: float | None = None
+    workers: int = 1
 
     def check(self) -> None:
         """Raise :class:`OptionError` (naming the parameter) on the first
@@ -128,6 +132,7 @@ class SolveOptions:
             check_finite("gap", self.gap)
             if not 0.0 < self.gap < 1.0:
                 raise OptionError(f"must lie strictly between 0 and 1, got {self.gap}", parameter="gap")
+        check_finite("workers", self.workers, integer=True, minimum=1, maximum=MAX_WORKERS)
 
     @property
     def target_parameters(self) -> dict[str, float]:
@@ -230,7 +235,7 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
         for w in model.warnings if warn is not None else ():
             warn(w)
         t0 = time.perf_counter()
-        result = solve_model(model, budget.limits, options.solver, progress, budget)
+        result = solve_model(model, budget.limits, options.solver, progress, budget, workers=options.workers)
         t1 = time.perf_counter()
     timings["search"], timings["plan"] = t1 - t0 - result.plan_seconds, result.plan_seconds
     return Solution(result.value, result.lower, result.upper, result.exact, result.stats, result.plan, model,

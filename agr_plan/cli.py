@@ -185,6 +185,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--gap", type=float, metavar="G",
                    help="stop once the certified relative gap (upper-lower)/max(|lower|,|upper|) is at most G "
                         "(0 < G < 1)")
+    s.add_argument("--workers", type=int, default=1, metavar="K",
+                   help="processes of the anytime search: K - 1 forked helpers run trials of their own and share "
+                        "their bounds (default 1; each process gets 1/K of the node and memory limits; "
+                        "the exact search runs in one)")
     s.add_argument("--max-nodes", type=int, help="stop after expanding this many OR nodes")
     s.add_argument("--time-limit", type=float, help="stop after S seconds, counted from the start of the run")
     s.add_argument("--max-memory", type=float, metavar="MB",
@@ -306,7 +310,8 @@ def _inputs(args: argparse.Namespace) -> list[str]:
 def _solve_options(args: argparse.Namespace) -> SolveOptions:
     options = SolveOptions(args.variant, args.horizon, args.discount, args.target_model, args.beta,
                            args.goal_reward, args.time_limit, args.max_nodes, getattr(args, "max_memory", None),
-                           getattr(args, "solver", "auto"), getattr(args, "gap", None))
+                           getattr(args, "solver", "auto"), getattr(args, "gap", None),
+                           getattr(args, "workers", 1) if args.command == "solve" else 1)
     options.check()
     return options
 
@@ -368,6 +373,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             "variant": options.variant, "horizon": options.horizon, "discount": options.discount,
             "target_model": options.target_model, "beta": params.get("beta"),
             "nodes": sol.nodes, "seconds": sum(timings.values()), "solver": sol.solver, "gap": sol.gap,
+            "workers": getattr(sol.stats, "workers", 1),
             "stage_seconds": timings, "stopped_by": sol.stopped_by, "sizes": sizes,
             "action_kinds": kinds, "first_action": tree.first_action(model), "warnings": list(model.warnings),
         }
@@ -382,7 +388,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(f"  variant  {options.variant}, horizon {options.horizon}, discount {options.discount}, "
               f"target {options.target_model}{shown_params}")
         print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
-        print(f"  search   {sol.solver}: {sol.nodes} nodes expanded, {sizes['states']} hypothesis states, "
+        workers = getattr(sol.stats, "workers", 1)
+        helpers = (f" (+ {workers - 1} helper process{'es' if workers > 2 else ''}, "
+                   f"{sol.stats.helper_trials} trials)" if workers > 1 else "")
+        print(f"  search   {sol.solver}: {sol.nodes} nodes expanded{helpers}, {sizes['states']} hypothesis states, "
               f"{sizes['observations']} observations seen")
         if sol.exact:
             print(f"  value    {sol.value:.4f} (exact)")

@@ -12,7 +12,9 @@ not within its time), and its peak MB.  Each row runs in a fresh
 subprocess, so peak memory is its own.
 
 Rows: the bundled corridor with a Boltzmann target (beta 1 and 5) and the
-bundled kitchen (beta 1) at the paper's horizon 30, the optimal corridor of
+bundled kitchen (beta 1) at the paper's horizon 30 -- beta 1 also with a
+helper process (``workers=2``, method "anytime x2"; peak MB is the sum of
+both processes' peaks) --, the optimal corridor of
 size 80, and the scaled family (``agr_plan.generators.scale``: horizon,
 discount and goal reward grow with the instance so observing and helping
 still pay) with the optimal and the Boltzmann target.
@@ -45,7 +47,8 @@ spec = json.loads(sys.stdin.read())
 f = spec["files"]
 p = load_text(f["domain.pddl"], f["observer.pddl"], f["goals.txt"])
 opts = SolveOptions(horizon=spec["horizon"], discount=spec["discount"], target_model=spec["target"],
-                    beta=spec.get("beta"), time_limit=spec["time_limit"], gap=spec.get("gap"))
+                    beta=spec.get("beta"), time_limit=spec["time_limit"], gap=spec.get("gap"),
+                    workers=spec.get("workers", 1))
 t0 = time.perf_counter()
 sol = solve(p, opts)
 seconds = time.perf_counter() - t0
@@ -56,6 +59,9 @@ if sol.exact and to1 is None:
 out = {"lower": sol.lower, "upper": sol.upper, "gap": sol.gap, "seconds": seconds, "solver": sol.solver,
        "exact": sol.exact, "hypotheses": sol.model.explored()[0], "to1": to1,
        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+if spec.get("workers", 1) > 1:  # helpers' peak too (forked children; no SARSOP on these rows)
+    out["peak_mb"] += resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    out["solver"] += f" x{sol.stats.workers}"
 if spec.get("sarsop"):
     from agr_plan.pomdp.cassandra import write_cassandra
     from agr_plan.pomdp.flat import flatten
@@ -78,7 +84,7 @@ print(json.dumps(out))
 
 
 def instances(quick: bool):
-    """(name, files, horizon, discount, target, beta, time limit, with SARSOP)."""
+    """(name, files, horizon, discount, target, beta, time limit, with SARSOP, workers)."""
     sys.path.insert(0, str(ROOT))
     from agr_plan.generators.corridor import corridor_files
     from agr_plan.generators.scale import scaled_corridor, scaled_map
@@ -87,10 +93,12 @@ def instances(quick: bool):
         d = ROOT / "domains" / name
         return {k: (d / k).read_text() for k in ("domain.pddl", "observer.pddl", "goals.txt")}
 
-    rows = [("corridor, beta 1", bundled("corridor"), 30, 0.95, "boltzmann", 1.0, 30.0, True),
-            ("corridor, beta 5", bundled("corridor"), 30, 0.95, "boltzmann", 5.0, 30.0, True),
-            ("kitchen, beta 1", bundled("kitchen"), 30, 0.95, "boltzmann", 1.0, 10.0, True),
-            ("corridor-80, optimal", corridor_files(80), 30, 0.95, "optimal", None, 60.0, False)]
+    rows = [("corridor, beta 1", bundled("corridor"), 30, 0.95, "boltzmann", 1.0, 30.0, True, 1),
+            ("corridor, beta 1, 2 processes", bundled("corridor"), 30, 0.95, "boltzmann", 1.0, 30.0, False, 2),
+            ("corridor, beta 5", bundled("corridor"), 30, 0.95, "boltzmann", 5.0, 30.0, True, 1),
+            ("kitchen, beta 1", bundled("kitchen"), 30, 0.95, "boltzmann", 1.0, 10.0, True, 1),
+            ("kitchen, beta 1, 2 processes", bundled("kitchen"), 30, 0.95, "boltzmann", 1.0, 10.0, False, 2),
+            ("corridor-80, optimal", corridor_files(80), 30, 0.95, "optimal", None, 60.0, False, 1)]
     scaled = [("optimal", None, scaled_map(12, 12, 4, 0), 60.0), ("optimal", None, scaled_map(20, 20, 4, 0), 60.0),
               ("boltzmann", 1.0, scaled_corridor(10), 30.0), ("boltzmann", 1.0, scaled_map(8, 8, 4, 0), 60.0)]
     if not quick:
@@ -103,9 +111,9 @@ def instances(quick: bool):
                    ("boltzmann", 1.0, scaled_map(12, 12, 4, 0), 120.0)]
     for target, beta, inst, limit in scaled:
         rows.append((f"{inst.name} (scaled), {target}" + (f" beta {beta:g}" if beta else ""), inst.files,
-                     inst.horizon, inst.discount, target, beta, limit, False))
+                     inst.horizon, inst.discount, target, beta, limit, False, 1))
     if quick:
-        rows = [(n, f, h, d, t, b, min(lim, 10.0), s) for n, f, h, d, t, b, lim, s in rows]
+        rows = [(n, f, h, d, t, b, min(lim, 10.0), s, w) for n, f, h, d, t, b, lim, s, w in rows]
     return rows
 
 
@@ -133,11 +141,11 @@ def main() -> int:
     header = ["instance", "hypotheses", "method", "lower", "upper", "gap", "seconds", "to 1 %", "peak MB",
               "SARSOP lower", "SARSOP upper", "SARSOP s (+load)", "SARSOP to 1 %", "SARSOP MB"]
     rows = []
-    for name, files, horizon, discount, target, beta, limit, with_sarsop in instances(args.quick):
+    for name, files, horizon, discount, target, beta, limit, with_sarsop, workers in instances(args.quick):
         if args.only and args.only not in name:
             continue
         spec = {"files": files, "horizon": horizon, "discount": discount, "target": target, "beta": beta,
-                "time_limit": limit, "sarsop": sarsop and with_sarsop, "sarsop_timeout": args.sarsop_timeout,
+                "time_limit": limit, "workers": workers, "sarsop": sarsop and with_sarsop, "sarsop_timeout": args.sarsop_timeout,
                 "sarsop_max_states": args.sarsop_max_states}
         r = run(spec)
         if "error" in r:

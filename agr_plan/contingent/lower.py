@@ -267,6 +267,20 @@ class PointBasedLowerBound:
         self._values[t][alpha.row, :] = np.nan
         return None
 
+    def add_vectors(self, t: int, plans: list[tuple[ObserverAction, dict[int, AlphaVector], AlphaVector | None]]
+                    ) -> list[AlphaVector]:
+        """Add the plans "``action``, then ``children[o]`` after observation
+        ``o`` (``default`` otherwise)" to ``Γ_t`` as they are -- vectors
+        another search backed up (:mod:`~agr_plan.contingent.parallel`),
+        valid at every belief like any plan -- and value them at the
+        step's computed hypotheses in one pass."""
+        new = [self._add(t, action, children, default) for action, children, default in plans]
+        if new:
+            cols = np.flatnonzero(self._valid(t)[:self.sparse.local_size(t)])
+            if len(cols):
+                self._evaluate(t, new, cols)
+        return new
+
     def action_of(self, t: int, row: int, own: int) -> ObserverAction:
         return self._vectors[t][row].action_at(own)
 

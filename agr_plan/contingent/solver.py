@@ -10,6 +10,10 @@ Two searches share one budget (:class:`~agr_plan.contingent.budget.Budget`):
   stopping at a relative ``gap``; the tool for stochastic targets and large
   models.
 
+With ``workers`` > 1 the anytime search forks helper processes that run
+trials of their own and share their bounds
+(:mod:`~agr_plan.contingent.parallel`).
+
 ``auto`` (the default) runs the exact search for a deterministic target and
 the anytime search for a stochastic one.  (An earlier ``auto`` first tried
 the exact search on a tenth of the budget: on the bundled corridor with a
@@ -29,6 +33,7 @@ from typing import Callable, Iterator
 
 from agr_plan.compile.model import AgrModel
 from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.parallel import ParallelTrials
 from agr_plan.contingent.plantree import PlanNode, build_plan_tree
 from agr_plan.contingent.search import AndOrSearch, SearchStats
 from agr_plan.contingent.trials import AnytimeSearch, AnytimeStats, relative_gap
@@ -90,11 +95,14 @@ def _deterministic_target(model: AgrModel) -> bool:
 
 def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: str = "auto",
                 progress: Callable[[Progress], None] | None = None,
-                budget: Budget | None = None) -> SolveResult:
+                budget: Budget | None = None, workers: int = 1) -> SolveResult:
     """Solve ``model`` from its initial belief within ``limits``.
 
     ``budget``: an account already running (e.g. started before parsing,
-    so the limits count from the first second); otherwise one starts now."""
+    so the limits count from the first second); otherwise one starts now.
+    ``workers``: processes of the anytime search (helpers share their
+    bounds, :mod:`~agr_plan.contingent.parallel`; the exact search runs in
+    one)."""
     if solver not in SOLVERS:
         raise OptionError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
     if budget is None:
@@ -103,7 +111,7 @@ def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: 
     with recursion_headroom(model.horizon):
         if solver == "exact" or (solver == "auto" and _deterministic_target(model)):
             return _exact(model, budget, progress)
-        return _anytime(model, budget, progress)
+        return _anytime(model, budget, progress, workers)
 
 
 def _report(progress, solver: str, budget: Budget) -> Callable:
@@ -129,9 +137,13 @@ def _exact(model: AgrModel, budget: Budget, progress) -> SolveResult:
                        r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 
 
-def _anytime(model: AgrModel, budget: Budget, progress) -> SolveResult:
+def _anytime(model: AgrModel, budget: Budget, progress, workers: int = 1) -> SolveResult:
     search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget))
-    r = search.solve()
+    helpers = ParallelTrials(search, workers)
+    try:
+        r = search.solve()
+    finally:
+        helpers.close()
     t0 = time.perf_counter()
     plan = build_plan_tree(search)
     stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None

@@ -128,6 +128,9 @@ class AnytimeStats:
     seconds: float = 0.0
     stopped_by: str | None = None  # a budget, or "gap" / "exact"
     corners: str = ""  # the corner bound of the upper bound ("fast informed" / "fully observable")
+    workers: int = 1  # processes that ran trials (agr_plan.contingent.parallel)
+    helper_trials: int = 0  # trials the helper processes ran, as of their last exchange
+    helpers_lost: int = 0  # helper processes that failed (the search went on without them)
     #: (seconds, lower, upper) of the root at each improvement
     history: list[tuple[float, float, float]] = field(default_factory=list)
 
@@ -169,6 +172,13 @@ class AnytimeSearch:
         #: a trial stops where the gap is below this share of the root's (scaled by γ^-t)
         self.eps_share = 0.8
         self.stats = AnytimeStats()
+        #: None: a trial descends to the branch of largest weighted excess
+        #: gap; a ``random.Random``: to a branch drawn with probability
+        #: proportional to it (helper processes, for diverse trials)
+        self.rng = None
+        #: called after every trial of :meth:`solve` (the exchange of a
+        #: parallel search); None: nothing
+        self.trial_hook: Callable[["AnytimeSearch"], None] | None = None
         self._next_progress = 1.0
         ids, probs = self.sparse.vector(model.initial_belief())
         self.upper = SawtoothUpperBound(self.sparse, budget, self._corners(ids))
@@ -390,11 +400,7 @@ class AnytimeSearch:
             if not self.expand(n):
                 break
             best = n.actions[self._best_upper(n)]
-            nxt, excess = None, 0.0
-            for o, c in zip(best.outcomes, best.children):
-                e = o.probability * (g * c.gap - threshold)
-                if e > excess:
-                    nxt, excess = c, e
+            nxt = self._descend(best, g, threshold)
             if nxt is None:
                 break
             n = nxt
@@ -402,6 +408,31 @@ class AnytimeSearch:
             self.backup(node)
         self.stats.trials += 1
         return path
+
+    def _descend(self, b: Branch, g: float, threshold: float) -> Node | None:
+        """The child a trial goes on to: the largest weighted excess gap
+        ``P(o) (γ gap - threshold)``, or (with :attr:`rng`) one drawn in
+        proportion to it; None when no branch has excess left."""
+        excess = [o.probability * (g * c.gap - threshold) for o, c in zip(b.outcomes, b.children)]
+        if self.rng is None:
+            k = max(range(len(excess)), key=excess.__getitem__, default=-1)
+            return b.children[k] if k >= 0 and excess[k] > 0.0 else None
+        total = sum(e for e in excess if e > 0.0)
+        if total <= 0.0:
+            return None
+        r = self.rng.random() * total
+        for c, e in zip(b.children, excess):
+            if e > 0.0:
+                r -= e
+                if r <= 0.0:
+                    return c
+        return next(c for c, e in zip(reversed(b.children), reversed(excess)) if e > 0.0)
+
+    def step(self) -> None:
+        """One trial from the root (``ε`` from the root's gap now)."""
+        every = self.full_lower_every
+        self._lower_width = None if every <= 1 or self.stats.trials % every == 0 else 1
+        self._trial(self.eps_share * self.root.gap)
 
     def solve(self) -> AnytimeResult:
         root = self.root
@@ -420,10 +451,10 @@ class AnytimeSearch:
                 self.stats.stopped_by = self.budget.stopped_by
                 break
             before = (root.lb, root.ub)
-            eps = self.eps_share * root.gap
-            every = self.full_lower_every
-            self._lower_width = None if every <= 1 or self.stats.trials % every == 0 else 1
-            self._trial(eps)
+            self.step()
+            if self.trial_hook is not None:
+                self.trial_hook(self)
+                self.refresh(root)
             if (root.lb, root.ub) != before:
                 self._record(start)
             self._report(start)

@@ -1,0 +1,314 @@
+"""Parallel trials: helper processes that share their bounds with the search.
+
+The anytime search (:mod:`~agr_plan.contingent.trials`) runs in the main
+process; ``workers - 1`` helpers are forked from it once its model, corners
+and root exist, and each runs trials of its own from the same root -- with
+the observation branch drawn in proportion to its weighted excess gap
+(seeded by the helper's number) rather than the largest, so the helpers'
+trials spread over the tree instead of repeating the main one's.
+
+Every ``sync_every`` trials each process hands the others what it learned
+since the last exchange: its sawtooth points (upper bounds at beliefs) and
+its alpha vectors (plans, valued at every belief).  Both are valid for any
+search of the same model, so adding them keeps every bound certified: an
+imported point is one more point of the sawtooth, an imported vector one
+more plan of ``Γ_t``, and the main search's root bounds and plan take them
+in at once.  The exchange is a star: helpers talk to the main process,
+which passes each helper's items on to the others.
+
+Hypotheses and observations are numbered by each process in the order it
+meets them, so a message carries the sender's new hypotheses ``(goal,
+state)`` and observations, and the receiver keeps a map from the sender's
+numbers to its own.  Vectors name their children by origin -- ``(process,
+row)`` -- so a plan built on an imported vector resolves back in every
+process.
+
+The exchange happens at fixed trial counts and every process is
+deterministic (the helpers' draws are seeded), so a run without a time
+limit gives the same result every time (a helper takes in the main
+process's answer to its previous message, not to the one it just sent:
+one round of slack, so neither side waits for the other's slowest
+trials); a time limit cuts trials wherever
+it falls, as in one process.  Each process gets an equal share of the node
+and memory limits.  Processes are forked (POSIX); where ``fork`` is not
+available the search runs in one process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+import os
+import queue
+import random
+import traceback
+
+import numpy as np
+
+from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.trials import AnytimeSearch
+
+#: origin of the vectors that existed when the helpers were forked
+SHARED = -1
+
+
+def fork_available() -> bool:
+    """Can helper processes be forked on this platform?"""
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
+class _Peer:
+    """What one process knows of another: how much it has sent it and how
+    to read the other's numbers."""
+
+    def __init__(self, horizon: int) -> None:
+        self.sent_hyps = 0
+        self.sent_obs = 0
+        self.sent_points = [0] * horizon
+        self.sent_vectors = [0] * horizon
+        self.hyp_map = np.zeros(0, dtype=np.int64)  # their hypothesis id -> ours
+        self.obs_map: list[int] = []  # their observation id -> ours
+
+
+class Ledger:
+    """One process's side of the exchange over its :class:`AnytimeSearch`:
+    the origin of each point and vector, what each peer has been sent, and
+    how to turn a peer's message into points and vectors here.  Made where
+    the processes part (at the fork): the points and vectors that exist
+    then are the ones every process has."""
+
+    def __init__(self, search: AnytimeSearch, me: int) -> None:
+        self.search = search
+        self.me = me
+        H = search.horizon
+        self.horizon = H
+        lower = search.lower
+        #: per step, the global reference (origin, row there) of each local vector row
+        self.refs: list[list[tuple[int, int]]] = [[(SHARED, r) for r in range(lower.count(t))] for t in range(H)]
+        self.rows: list[dict[tuple[int, int], int]] = [{ref: r for r, ref in enumerate(refs)} for refs in self.refs]
+        #: per step, the origin of each sawtooth point
+        self.point_origin: list[list[int]] = [[SHARED] * search.upper.points(t) for t in range(H)]
+        self.peers: dict[int, _Peer] = {}
+        self.received = 0
+
+    def peer(self, k: int) -> _Peer:
+        p = self.peers.get(k)
+        if p is None:
+            p = self.peers[k] = _Peer(self.horizon)
+        return p
+
+    def _note_own(self) -> None:
+        """Record this process's own points and vectors added since the last look."""
+        s = self.search
+        for t in range(self.horizon):
+            origin = self.point_origin[t]
+            origin.extend([self.me] * (s.upper.points(t) - len(origin)))
+            refs, rows = self.refs[t], self.rows[t]
+            for r in range(len(refs), s.lower.count(t)):
+                refs.append((self.me, r))
+                rows[(self.me, r)] = r
+
+    # -- sending -------------------------------------------------------------
+    def message(self, to: int) -> dict:
+        """Everything new for peer ``to`` since the last message to it
+        (nothing that came from it)."""
+        self._note_own()
+        s = self.search
+        sp, upper, lower = s.sparse, s.upper, s.lower
+        p = self.peer(to)
+        hyps = sp.hypotheses[p.sent_hyps:]
+        obs = sp.observations[p.sent_obs:]
+        p.sent_hyps, p.sent_obs = sp.size, len(sp.observations)
+        points = []
+        vectors = []
+        for t in range(self.horizon):
+            start, stop = p.sent_points[t], upper.points(t)
+            if stop > start:
+                keep = np.array([o != to for o in self.point_origin[t][start:stop]])
+                if keep.any():
+                    ln, loc, probs, values, q = upper.point_arrays(t, start, stop)
+                    entry = np.repeat(keep, ln)
+                    points.append((t, ln[keep], sp.global_ids(t, loc[entry]), probs[entry], values[keep], q[keep]))
+                p.sent_points[t] = stop
+            start, stop = p.sent_vectors[t], lower.count(t)
+            plans = []
+            for r in range(start, stop):
+                ref = self.refs[t][r]
+                if ref[0] in (to, SHARED):
+                    continue
+                alpha = lower.vector(t, r)
+                nxt = self.refs[t + 1] if t + 1 < self.horizon else None
+                children = [(o, nxt[c.row]) for o, c in sorted(alpha.children.items())]
+                default = None if alpha.default is None else nxt[alpha.default.row]
+                plans.append((ref, alpha.action.index, children, default))
+            if plans:
+                vectors.append((t, plans))
+            p.sent_vectors[t] = stop
+        return {"hyps": hyps, "obs": obs, "points": points, "vectors": vectors,
+                "trials": s.stats.trials}
+
+    # -- receiving -----------------------------------------------------------
+    def absorb(self, sender: int, msg: dict) -> None:
+        """Add peer ``sender``'s points and vectors to this search."""
+        self._note_own()
+        s = self.search
+        sp, upper, lower = s.sparse, s.upper, s.lower
+        p = self.peer(sender)
+        if msg["hyps"]:
+            new = np.fromiter((sp.id(g, st) for g, st in msg["hyps"]), dtype=np.int64, count=len(msg["hyps"]))
+            p.hyp_map = np.concatenate((p.hyp_map, new))
+        p.obs_map.extend(sp.observation_id(o) for o in msg["obs"])
+        for t, ln, gids, probs, values, q in msg["points"]:
+            loc = sp.local(t, p.hyp_map[gids])
+            corners = upper.corners(t, loc)
+            ends = np.cumsum(ln)
+            for k, (a, b) in enumerate(zip((ends - ln).tolist(), ends.tolist())):
+                pl, pp = loc[a:b], probs[a:b]
+                before = upper.points(t)
+                upper.add_point(t, pl, pp, float(values[k]), float(corners[a:b] @ pp), None, q[k])
+                self.point_origin[t].extend([sender] * (upper.points(t) - before))
+        actions = s.model.actions
+        for t, plans in sorted(msg["vectors"], key=lambda x: -x[0]):  # children (t + 1) first
+            rows_next = self.rows[t + 1] if t + 1 < self.horizon else None
+            specs = []
+            for ref, action, children, default in plans:
+                kids = {p.obs_map[o]: lower.vector(t + 1, rows_next[tuple(c)]) for o, c in children}
+                dflt = None if default is None else lower.vector(t + 1, rows_next[tuple(default)])
+                specs.append((actions[action], kids, dflt))
+            for (ref, *_), alpha in zip(plans, lower.add_vectors(t, specs)):
+                ref = tuple(ref)
+                self.refs[t].append(ref)
+                self.rows[t][ref] = alpha.row
+        self.received += 1
+
+
+def _share(limits: SearchLimits, workers: int) -> SearchLimits:
+    """One process's share of the node and memory limits."""
+    nodes = None if limits.max_nodes is None else max(1, limits.max_nodes // workers)
+    memory = None if limits.max_memory_mb is None else limits.max_memory_mb / workers
+    return dataclasses.replace(limits, max_nodes=nodes, max_memory_mb=memory)
+
+
+def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> None:
+    """A helper process: trials, and an exchange with the main process
+    every ``sync_every`` of them, until told to stop (None)."""
+    outbox.cancel_join_thread()  # never hang on exit over an unread message
+    parent = os.getppid()
+    try:
+        search.rng = random.Random(me)
+        search.progress = None
+        ledger = Ledger(search, me)
+        owed = 0  # messages the main process has not answered yet
+        while True:
+            for _ in range(sync_every):
+                search.refresh(search.root)
+                if search.root.gap <= 0.0 or search.budget.spent():
+                    break
+                search.step()
+            outbox.put(ledger.message(0))
+            owed += 1
+            if owed > 1:  # one round of slack: take the answer to the previous message
+                msg = _wait(inbox, parent)
+                if msg is None:
+                    return
+                ledger.absorb(0, msg)
+                owed -= 1
+    except BaseException:  # reported to the main process, which goes on alone
+        outbox.put({"error": traceback.format_exc()})
+
+
+def _wait(inbox, parent: int):
+    """The main process's next message; None (stop) when it says so or when
+    it is gone (a helper never outlives the search)."""
+    while True:
+        try:
+            return inbox.get(timeout=1.0)
+        except queue.Empty:
+            if os.getppid() != parent:
+                return None
+
+
+class ParallelTrials:
+    """The main process's side: forks the helpers, exchanges with them every
+    ``sync_every`` trials (the search's :attr:`~AnytimeSearch.trial_hook`),
+    and stops them (:meth:`close`)."""
+
+    #: trials between two exchanges
+    SYNC_EVERY = 8
+
+    def __init__(self, search: AnytimeSearch, workers: int, sync_every: int | None = None) -> None:
+        self.search = search
+        self.sync_every = self.SYNC_EVERY if sync_every is None else sync_every
+        self.helpers: dict[int, tuple] = {}
+        self.ledger = Ledger(search, 0)
+        self._since = 0
+        if not fork_available():
+            workers = 1
+        if workers <= 1:
+            return
+        search.budget.limits = _share(search.budget.limits, workers)
+        ctx = multiprocessing.get_context("fork")
+        for k in range(1, workers):
+            inbox, outbox = ctx.Queue(), ctx.Queue()
+            proc = ctx.Process(target=_helper, args=(search, k, inbox, outbox, self.sync_every), daemon=True)
+            proc.start()
+            self.helpers[k] = (proc, inbox, outbox)
+        search.stats.workers = 1 + len(self.helpers)
+        search.trial_hook = self.after_trial
+
+    def after_trial(self, search: AnytimeSearch) -> None:
+        self._since += 1
+        if self._since >= self.sync_every and self.helpers:
+            self._since = 0
+            self.exchange()
+
+    def exchange(self) -> None:
+        """Receive each helper's message, pass it on, and answer it."""
+        search = self.search
+        received = {}
+        for k, (proc, inbox, outbox) in list(self.helpers.items()):
+            msg = self._receive(proc, outbox)
+            if msg is None or "error" in msg:
+                self._drop(k)
+                continue
+            received[k] = msg
+        for k in sorted(received):
+            self.ledger.absorb(k, received[k])
+        search.stats.helper_trials = sum(m["trials"] for m in received.values())
+        for k, (proc, inbox, outbox) in self.helpers.items():
+            inbox.put(self.ledger.message(k))
+
+    def _receive(self, proc, outbox) -> dict | None:
+        """The helper's next message, or None if it died or the time limit
+        passed while waiting (then the search stops without it)."""
+        budget = self.search.budget
+        while True:
+            try:
+                return outbox.get(timeout=0.2)
+            except queue.Empty:
+                if not proc.is_alive() or budget.overrun():
+                    return None
+                lim = budget.limits.time_limit
+                if lim is not None and budget.elapsed() >= lim:
+                    return None
+
+    def _drop(self, k: int) -> None:
+        proc, inbox, outbox = self.helpers.pop(k)
+        proc.kill()
+        proc.join(1.0)
+        for q in (inbox, outbox):
+            q.cancel_join_thread()
+            q.close()
+        self.search.stats.helpers_lost += 1
+
+    def close(self) -> None:
+        """Stop the helpers (their last items are not waited for)."""
+        for proc, inbox, outbox in self.helpers.values():
+            proc.kill()
+        for proc, inbox, outbox in self.helpers.values():
+            proc.join(1.0)
+            for q in (inbox, outbox):  # unread messages to or from a stopped helper are dropped
+                q.cancel_join_thread()
+                q.close()
+        self.helpers.clear()
+        self.search.trial_hook = None

@@ -1,0 +1,159 @@
+"""Parallel trials (agr_plan.contingent.parallel): what a helper hands over
+keeps every bound certified, the exchange translates numbers between
+processes, and a parallel run is exact, deterministic and bracketed by
+brute-force values.
+
+References: ``brute_force`` (plain expectimax over beliefs) for the values;
+the searches' own bounds before an exchange for what an exchange must not
+lose.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from agr_plan.contingent import parallel
+from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.informed import InformedCorners
+from agr_plan.contingent.lower import PointBasedLowerBound
+from agr_plan.contingent.parallel import Ledger, ParallelTrials, fork_available
+from agr_plan.contingent.solver import solve_model
+from agr_plan.contingent.sparse import SparseModel
+from agr_plan.contingent.trials import AnytimeSearch
+from agr_plan.cli import main
+from tests.helpers import brute_force, bundled_paths, compile_corridor
+
+needs_fork = pytest.mark.skipif(not fork_available(), reason="helper processes are forked (POSIX only)")
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """A Boltzmann corridor small enough for brute force."""
+    model = compile_corridor(tmp_path_factory.mktemp("par"), 2, horizon=6, target_model="boltzmann", beta=1.0)
+    return model, brute_force(model)
+
+
+def reversed_search(model) -> AnytimeSearch:
+    """A search whose hypotheses are numbered in the reverse of the usual
+    order (as another process may number them)."""
+    first = SparseModel(model)
+    first.vector(model.initial_belief())
+    InformedCorners.build(first, first.vector(model.initial_belief())[0], Budget())  # numbers the reachable ones
+    sp = SparseModel(model)
+    for g, s in reversed(first.hypotheses):
+        sp.id(g, s)
+    return AnytimeSearch(model, Budget(), lower=PointBasedLowerBound(sp))
+
+
+def run_trials(search: AnytimeSearch, n: int) -> None:
+    for _ in range(n):
+        search.refresh(search.root)
+        if search.root.gap <= 0.0:
+            break
+        search.step()
+
+
+def test_absorbed_points_and_vectors_keep_bounds_and_transfer_the_root(small):
+    model, value = small
+    # ledgers start where the processes part: what exists then is shared
+    a, b = AnytimeSearch(model, Budget()), reversed_search(model)
+    assert b.sparse.hypotheses != a.sparse.hypotheses  # the message must be translated
+    la, lb = Ledger(a, 1), Ledger(b, 0)
+    run_trials(a, 25)
+    a.refresh(a.root)
+    lb.absorb(1, la.message(0))
+    b.refresh(b.root)
+    assert b.root.ub <= a.root.ub + 1e-9  # a's root point is a point at b's root
+    assert b.root.lb >= a.root.lb - 1e-9  # a's root plan is a vector of b's Γ_0
+    assert b.root.lb - 1e-9 <= value <= b.root.ub + 1e-9
+    # b goes on from there, hands back, and a takes in only b's own items
+    run_trials(b, 10)
+    before = [a.lower.count(t) for t in range(model.horizon)]
+    msg = lb.message(1)
+    assert all(ref[0] == 0 for _, plans in msg["vectors"] for ref, *_ in plans)
+    la.absorb(0, msg)
+    a.refresh(a.root)
+    assert sum(a.lower.count(t) for t in range(model.horizon)) >= sum(before)
+    assert a.root.lb - 1e-9 <= value <= a.root.ub + 1e-9
+    # every node of either search still brackets its brute-force value
+    for s in (a, b):
+        for n in list(s.memo.values())[:25]:
+            s.refresh(n)
+            if n.t < model.horizon:
+                v = brute_force(model, n.t, s.sparse.belief(n.ids, n.probs))
+                assert n.lb - 1e-7 <= v <= n.ub + 1e-7
+
+
+def test_a_vector_built_on_an_imported_one_resolves_back(small):
+    """Plans name their children by origin: a's vector whose child came
+    from b must map back to b's own row when b receives it."""
+    model, value = small
+    a, b = AnytimeSearch(model, Budget()), reversed_search(model)
+    la, lb = Ledger(a, 1), Ledger(b, 0)
+    run_trials(b, 15)
+    la.absorb(0, lb.message(1))
+    run_trials(a, 15)
+    lb.absorb(1, la.message(0))  # may name b's rows as children: resolved, not a KeyError
+    b.refresh(b.root)
+    assert b.root.lb - 1e-9 <= value <= b.root.ub + 1e-9
+    for t in range(model.horizon):
+        refs = lb.refs[t]
+        assert len(refs) == b.lower.count(t) and len(set(refs)) == len(refs)
+
+
+@needs_fork
+def test_parallel_run_is_exact(small):
+    model, value = small
+    r = solve_model(model, SearchLimits(), "anytime", workers=2)
+    assert r.exact and r.value == pytest.approx(value, abs=1e-7)
+    assert r.stats.workers == 2 and r.stats.helpers_lost == 0
+
+
+@needs_fork
+def test_parallel_budgeted_runs_bracket_and_repeat(small, monkeypatch):
+    model, value = small
+    monkeypatch.setattr(ParallelTrials, "SYNC_EVERY", 2)
+    results = [solve_model(model, SearchLimits(max_nodes=30), "anytime", workers=2) for _ in range(2)]
+    for r in results:
+        assert not r.exact and r.stopped_by == "max-nodes"
+        assert r.lower - 1e-9 <= value <= r.upper + 1e-9
+        assert r.stats.helper_trials > 0
+    # no time limit: the exchange happens at fixed trial counts
+    assert (results[0].lower, results[0].upper) == (results[1].lower, results[1].upper)
+
+
+@needs_fork
+def test_a_failing_helper_is_dropped_and_the_search_goes_on(small, monkeypatch):
+    model, value = small
+    main_pid = os.getpid()
+    step = AnytimeSearch.step
+
+    def broken(self):
+        if os.getpid() != main_pid:
+            raise RuntimeError("helper fails")
+        step(self)
+
+    monkeypatch.setattr(AnytimeSearch, "step", broken)
+    monkeypatch.setattr(ParallelTrials, "SYNC_EVERY", 1)
+    r = solve_model(model, SearchLimits(), "anytime", workers=2)
+    assert r.stats.helpers_lost == 1
+    assert r.exact and r.value == pytest.approx(value, abs=1e-7)
+
+
+def test_without_fork_the_search_runs_alone(small, monkeypatch):
+    model, value = small
+    monkeypatch.setattr(parallel, "fork_available", lambda: False)
+    r = solve_model(model, SearchLimits(max_nodes=50), "anytime", workers=3)
+    assert r.stats.workers == 1
+    assert r.search.budget.limits.max_nodes == 50  # no share taken for helpers that do not run
+    assert r.lower - 1e-9 <= value <= r.upper + 1e-9
+
+
+@pytest.mark.parametrize("bad", ["0", "-2", "65", "1.5"])
+def test_bad_workers_are_refused(bad, capsys):
+    domain, observer, goals = bundled_paths("corridor")
+    code = main([str(domain), str(observer), "--goals", str(goals), "--workers", bad])
+    assert code == 2
+    assert "--workers" in capsys.readouterr().err
