@@ -187,7 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(0 < G < 1)")
     s.add_argument("--workers", type=int, default=1, metavar="K",
                    help="processes of the anytime search: K - 1 forked helpers run trials of their own and share "
-                        "their bounds (default 1; each process gets 1/K of the node and memory limits; "
+                        "their bounds (default 1; each process gets 1/K of the node limit and of the memory it does not "
+                        "share with the others; "
                         "the exact search runs in one)")
     s.add_argument("--max-nodes", type=int, help="stop after expanding this many OR nodes")
     s.add_argument("--time-limit", type=float, help="stop after S seconds, counted from the start of the run")
@@ -388,6 +389,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(f"  variant  {options.variant}, horizon {options.horizon}, discount {options.discount}, "
               f"target {options.target_model}{shown_params}")
         print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
+        for why in getattr(sol.stats, "helper_errors", ()):
+            print(f"agr-plan: warning: the search went on without a helper process ({why})", file=sys.stderr)
         workers = getattr(sol.stats, "workers", 1)
         helpers = (f" (+ {workers - 1} helper process{'es' if workers > 2 else ''}, "
                    f"{sol.stats.helper_trials} trials)" if workers > 1 else "")

@@ -30,10 +30,19 @@ def write(tmp_path: Path, files: dict[str, str]) -> list[str]:
     return [str(tmp_path / "domain.pddl"), str(tmp_path / "observer.pddl"), "--goals", str(tmp_path / "goals.txt")]
 
 
-def run_until_progress_then(sig: int) -> tuple[int, str]:
+def children(pid: int) -> set[int]:
+    """The live child processes of ``pid`` (Linux /proc; empty elsewhere)."""
+    out: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").glob("*/children"):
+        out |= {int(c) for c in task.read_text().split()}
+    return out
+
+
+def run_until_progress_then(sig: int, extra: tuple[str, ...] = (), seen: set | None = None) -> tuple[int, str]:
     """Start a search that takes minutes (the Boltzmann corridor at horizon
-    30), wait for its progress line, send ``sig``."""
-    proc = subprocess.Popen(COMMAND + CORRIDOR + ["--target-model", "boltzmann", "--time-limit", "120"],
+    30), wait for its progress line, send ``sig``; ``seen`` collects the
+    command's child processes at that moment."""
+    proc = subprocess.Popen(COMMAND + CORRIDOR + ["--target-model", "boltzmann", "--time-limit", "120", *extra],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     os.set_blocking(proc.stderr.fileno(), False)  # type: ignore[union-attr]
     err = b""
@@ -41,6 +50,8 @@ def run_until_progress_then(sig: int) -> tuple[int, str]:
     while b"searching" not in err and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
         err += proc.stderr.read() or b""  # type: ignore[union-attr]
+    if seen is not None:
+        seen |= children(proc.pid)
     proc.send_signal(sig)
     _, rest = proc.communicate(timeout=60)
     return proc.returncode, (err + rest).decode()
@@ -54,6 +65,47 @@ def test_a_signal_mid_search_ends_with_one_line_of_its_own(sig, code, word):
     assert "searching (" in err and "Traceback" not in err
     # the progress line ('\r  searching: ...') is ended before the message
     assert err.endswith(f"MB\nagr-plan: {word}\n"), repr(err[-200:])
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads child processes from /proc")
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_ends_the_helper_processes_too(sig, code):
+    helpers: set[int] = set()
+    rc, err = run_until_progress_then(sig, ("--workers", "2"), helpers)
+    assert rc == code and "Traceback" not in err, err
+    assert helpers, "the search forked no helper"
+    # killed before the command exits (a helper left alone would notice its
+    # parent is gone only at its next exchange, a second or more later)
+    deadline = time.monotonic() + 0.5
+    alive = set(helpers)
+    while alive and time.monotonic() < deadline:
+        alive = {p for p in alive if Path(f"/proc/{p}").exists() and "Z" not in _state(p)}
+        time.sleep(0.05)
+    assert not alive, f"helpers outlived the command: {alive}"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads child processes from /proc")
+def test_helpers_do_not_outlive_a_killed_command():
+    """SIGKILL leaves no clean-up to the command: each helper notices at its
+    next exchange that its parent is gone and exits."""
+    helpers: set[int] = set()
+    rc, _ = run_until_progress_then(signal.SIGKILL, ("--workers", "2"), helpers)
+    assert rc == -signal.SIGKILL and helpers
+    deadline = time.monotonic() + 10
+    alive = set(helpers)
+    while alive and time.monotonic() < deadline:
+        alive = {p for p in alive if Path(f"/proc/{p}").exists() and "Z" not in _state(p)}
+        time.sleep(0.1)
+    assert not alive, f"helpers outlived the killed command: {alive}"
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return "Z"
 
 
 def test_a_closed_stdout_exits_quietly():

@@ -30,7 +30,7 @@ process's answer to its previous message, not to the one it just sent:
 one round of slack, so neither side waits for the other's slowest
 trials); a time limit cuts trials wherever
 it falls, as in one process.  Each process gets an equal share of the node
-and memory limits.  Processes are forked (POSIX); where ``fork`` is not
+limit and of the memory it did not hold when the processes parted.  Processes are forked (POSIX); where ``fork`` is not
 available the search runs in one process.
 """
 
@@ -45,11 +45,13 @@ import traceback
 
 import numpy as np
 
-from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.budget import SearchLimits, peak_memory_mb
 from agr_plan.contingent.trials import AnytimeSearch
 
 #: origin of the vectors that existed when the helpers were forked
 SHARED = -1
+#: what the main process gets when the time limit passes while it waits
+_LATE = object()
 
 
 def fork_available() -> bool:
@@ -86,7 +88,9 @@ class Ledger:
         #: per step, the global reference (origin, row there) of each local vector row
         self.refs: list[list[tuple[int, int]]] = [[(SHARED, r) for r in range(lower.count(t))] for t in range(H)]
         self.rows: list[dict[tuple[int, int], int]] = [{ref: r for r, ref in enumerate(refs)} for refs in self.refs]
-        #: per step, the origin of each sawtooth point
+        #: per step, the process each vector row came from (this one, a peer, or SHARED)
+        self.vector_from: list[list[int]] = [[SHARED] * lower.count(t) for t in range(H)]
+        #: per step, the process each sawtooth point came from
         self.point_origin: list[list[int]] = [[SHARED] * search.upper.points(t) for t in range(H)]
         self.peers: dict[int, _Peer] = {}
         self.received = 0
@@ -107,6 +111,15 @@ class Ledger:
             for r in range(len(refs), s.lower.count(t)):
                 refs.append((self.me, r))
                 rows[(self.me, r)] = r
+                self.vector_from[t].append(self.me)
+
+    def _forward(self, came_from: int, to: int) -> bool:
+        """Does an item that came from ``came_from`` go to peer ``to``?  The
+        main process (0) passes on everything but the peer's own; a helper
+        sends only its own (the main process has the rest)."""
+        if came_from in (to, SHARED):
+            return False
+        return self.me == 0 or came_from == self.me
 
     # -- sending -------------------------------------------------------------
     def message(self, to: int) -> dict:
@@ -124,18 +137,18 @@ class Ledger:
         for t in range(self.horizon):
             start, stop = p.sent_points[t], upper.points(t)
             if stop > start:
-                keep = np.array([o != to for o in self.point_origin[t][start:stop]])
+                keep = np.array([self._forward(o, to) for o in self.point_origin[t][start:stop]])
                 if keep.any():
-                    ln, loc, probs, values, q = upper.point_arrays(t, start, stop)
+                    ln, loc, probs, values = upper.point_arrays(t, start, stop)
                     entry = np.repeat(keep, ln)
-                    points.append((t, ln[keep], sp.global_ids(t, loc[entry]), probs[entry], values[keep], q[keep]))
+                    points.append((t, ln[keep], sp.global_ids(t, loc[entry]), probs[entry], values[keep]))
                 p.sent_points[t] = stop
             start, stop = p.sent_vectors[t], lower.count(t)
             plans = []
             for r in range(start, stop):
-                ref = self.refs[t][r]
-                if ref[0] in (to, SHARED):
+                if not self._forward(self.vector_from[t][r], to):
                     continue
+                ref = self.refs[t][r]
                 alpha = lower.vector(t, r)
                 nxt = self.refs[t + 1] if t + 1 < self.horizon else None
                 children = [(o, nxt[c.row]) for o, c in sorted(alpha.children.items())]
@@ -145,7 +158,7 @@ class Ledger:
                 vectors.append((t, plans))
             p.sent_vectors[t] = stop
         return {"hyps": hyps, "obs": obs, "points": points, "vectors": vectors,
-                "trials": s.stats.trials}
+                "trials": s.stats.trials, "expanded": s.stats.expanded}
 
     # -- receiving -----------------------------------------------------------
     def absorb(self, sender: int, msg: dict) -> None:
@@ -158,19 +171,23 @@ class Ledger:
             new = np.fromiter((sp.id(g, st) for g, st in msg["hyps"]), dtype=np.int64, count=len(msg["hyps"]))
             p.hyp_map = np.concatenate((p.hyp_map, new))
         p.obs_map.extend(sp.observation_id(o) for o in msg["obs"])
-        for t, ln, gids, probs, values, q in msg["points"]:
+        for t, ln, gids, probs, values in msg["points"]:
             loc = sp.local(t, p.hyp_map[gids])
             corners = upper.corners(t, loc)
             ends = np.cumsum(ln)
             for k, (a, b) in enumerate(zip((ends - ln).tolist(), ends.tolist())):
                 pl, pp = loc[a:b], probs[a:b]
                 before = upper.points(t)
-                upper.add_point(t, pl, pp, float(values[k]), float(corners[a:b] @ pp), None, q[k])
+                # corners and q_b from this process's own tables: the sawtooth
+                # terms of a point must come from the bound that reads them
+                upper.add_point(t, pl, pp, float(values[k]), float(corners[a:b] @ pp), None,
+                                upper.action_values(t, pl, pp))
                 self.point_origin[t].extend([sender] * (upper.points(t) - before))
         actions = s.model.actions
         for t, plans in sorted(msg["vectors"], key=lambda x: -x[0]):  # children (t + 1) first
             rows_next = self.rows[t + 1] if t + 1 < self.horizon else None
             specs = []
+            plans = [plan for plan in plans if tuple(plan[0]) not in self.rows[t]]  # known here already
             for ref, action, children, default in plans:
                 kids = {p.obs_map[o]: lower.vector(t + 1, rows_next[tuple(c)]) for o, c in children}
                 dflt = None if default is None else lower.vector(t + 1, rows_next[tuple(default)])
@@ -179,20 +196,27 @@ class Ledger:
                 ref = tuple(ref)
                 self.refs[t].append(ref)
                 self.rows[t][ref] = alpha.row
+                self.vector_from[t].append(sender)
         self.received += 1
 
 
-def _share(limits: SearchLimits, workers: int) -> SearchLimits:
-    """One process's share of the node and memory limits."""
-    nodes = None if limits.max_nodes is None else max(1, limits.max_nodes // workers)
-    memory = None if limits.max_memory_mb is None else limits.max_memory_mb / workers
+def _share(limits: SearchLimits, workers: int, main: bool, forked_mb: float) -> SearchLimits:
+    """One process's share of the node limit (the main process takes the
+    remainder) and of the memory limit: what every process held when they
+    parted (``forked_mb``, counted in each one's resident memory) plus an
+    equal share of the rest."""
+    nodes = limits.max_nodes
+    if nodes is not None:
+        nodes = nodes // workers + (nodes % workers if main else 0)
+    memory = limits.max_memory_mb
+    if memory is not None and memory > forked_mb:
+        memory = forked_mb + (memory - forked_mb) / workers
     return dataclasses.replace(limits, max_nodes=nodes, max_memory_mb=memory)
 
 
 def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> None:
     """A helper process: trials, and an exchange with the main process
     every ``sync_every`` of them, until told to stop (None)."""
-    outbox.cancel_join_thread()  # never hang on exit over an unread message
     parent = os.getppid()
     try:
         search.rng = random.Random(me)
@@ -210,11 +234,15 @@ def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> N
             if owed > 1:  # one round of slack: take the answer to the previous message
                 msg = _wait(inbox, parent)
                 if msg is None:
+                    outbox.cancel_join_thread()  # never hang on exit over an unread message
                     return
                 ledger.absorb(0, msg)
                 owed -= 1
     except BaseException:  # reported to the main process, which goes on alone
         outbox.put({"error": traceback.format_exc()})
+        outbox.close()
+        outbox.join_thread()  # the report is written before the process ends
+        raise SystemExit(1)
 
 
 def _wait(inbox, parent: int):
@@ -240,21 +268,35 @@ class ParallelTrials:
         self.search = search
         self.sync_every = self.SYNC_EVERY if sync_every is None else sync_every
         self.helpers: dict[int, tuple] = {}
+        #: what each dropped helper reported (its traceback) or how it ended
+        self.errors: list[str] = []
         self.ledger = Ledger(search, 0)
         self._since = 0
+        self._trials: dict[int, tuple[int, int]] = {}  # per helper: (trials, expanded) at its last message
+        budget = search.budget
+        self._limits = budget.limits
         if not fork_available():
             workers = 1
+        if budget.limits.max_nodes is not None:
+            workers = min(workers, max(1, budget.limits.max_nodes))  # no helper with a share of 0 nodes
         if workers <= 1:
             return
-        search.budget.limits = _share(search.budget.limits, workers)
+        forked = peak_memory_mb()
+        helper_limits = _share(self._limits, workers, False, forked)
+        budget.limits = helper_limits  # what the forked helpers inherit
         ctx = multiprocessing.get_context("fork")
-        for k in range(1, workers):
-            inbox, outbox = ctx.Queue(), ctx.Queue()
-            proc = ctx.Process(target=_helper, args=(search, k, inbox, outbox, self.sync_every), daemon=True)
-            proc.start()
-            self.helpers[k] = (proc, inbox, outbox)
+        try:
+            for k in range(1, workers):
+                inbox, outbox = ctx.Queue(), ctx.Queue()
+                proc = ctx.Process(target=_helper, args=(search, k, inbox, outbox, self.sync_every), daemon=True)
+                proc.start()
+                self.helpers[k] = (proc, inbox, outbox)
+        except OSError as e:  # e.g. no more processes allowed: go on with those that started
+            search.stats.helper_errors.append(f"helper {len(self.helpers) + 1} did not start: {e}")
+        budget.limits = _share(self._limits, 1 + len(self.helpers), True, forked) if self.helpers else self._limits
         search.stats.workers = 1 + len(self.helpers)
-        search.trial_hook = self.after_trial
+        if self.helpers:
+            search.trial_hook = self.after_trial
 
     def after_trial(self, search: AnytimeSearch) -> None:
         self._since += 1
@@ -268,32 +310,40 @@ class ParallelTrials:
         received = {}
         for k, (proc, inbox, outbox) in list(self.helpers.items()):
             msg = self._receive(proc, outbox)
+            if msg is _LATE:  # the time is up: the search stops now, with what it has
+                return
             if msg is None or "error" in msg:
-                self._drop(k)
+                self._drop(k, None if msg is None else msg["error"])
                 continue
             received[k] = msg
         for k in sorted(received):
             self.ledger.absorb(k, received[k])
-        search.stats.helper_trials = sum(m["trials"] for m in received.values())
+            self._trials[k] = (received[k]["trials"], received[k]["expanded"])
+        search.stats.helper_trials = sum(n for n, _ in self._trials.values())
+        search.stats.helper_expanded = sum(e for _, e in self._trials.values())
         for k, (proc, inbox, outbox) in self.helpers.items():
             inbox.put(self.ledger.message(k))
 
-    def _receive(self, proc, outbox) -> dict | None:
-        """The helper's next message, or None if it died or the time limit
-        passed while waiting (then the search stops without it)."""
+    def _receive(self, proc, outbox):
+        """The helper's next message; None if it died; ``_LATE`` if the
+        time limit passed while waiting."""
         budget = self.search.budget
+        lim = budget.limits.time_limit
         while True:
             try:
                 return outbox.get(timeout=0.2)
             except queue.Empty:
-                if not proc.is_alive() or budget.overrun():
+                if not proc.is_alive():
                     return None
-                lim = budget.limits.time_limit
                 if lim is not None and budget.elapsed() >= lim:
-                    return None
+                    return _LATE
 
-    def _drop(self, k: int) -> None:
+    def _drop(self, k: int, error: str | None) -> None:
+        """Go on without helper ``k`` (it died, or failed with ``error``)."""
         proc, inbox, outbox = self.helpers.pop(k)
+        why = (error.strip().splitlines() or ["?"])[-1] if error else f"exited with code {proc.exitcode}"
+        self.errors.append(error or why)
+        self.search.stats.helper_errors.append(f"helper {k}: {why}")
         proc.kill()
         proc.join(1.0)
         for q in (inbox, outbox):
@@ -302,13 +352,27 @@ class ParallelTrials:
         self.search.stats.helpers_lost += 1
 
     def close(self) -> None:
-        """Stop the helpers (their last items are not waited for)."""
+        """Stop the helpers (their last items are not waited for) and give
+        the budget its own limits back."""
         for proc, inbox, outbox in self.helpers.values():
             proc.kill()
         for proc, inbox, outbox in self.helpers.values():
             proc.join(1.0)
-            for q in (inbox, outbox):  # unread messages to or from a stopped helper are dropped
-                q.cancel_join_thread()
-                q.close()
+            _discard(inbox)
+            outbox.close()
         self.helpers.clear()
         self.search.trial_hook = None
+        self.search.budget.limits = self._limits
+
+
+def _discard(q) -> None:
+    """Close a queue whose reader is gone: read back what it still holds
+    (its feeder thread may be blocked writing a message larger than the
+    pipe) so that the thread can end, and never wait for it at exit."""
+    try:
+        while True:
+            q.get(timeout=0.05)
+    except (queue.Empty, OSError, EOFError, ValueError):
+        pass
+    q.cancel_join_thread()
+    q.close()

@@ -148,5 +148,6 @@ def _anytime(model: AgrModel, budget: Budget, progress, workers: int = 1) -> Sol
     plan = build_plan_tree(search)
     stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None
     return SolveResult(r.value, r.lower, r.upper, r.exact, "anytime", stopped,
-                       r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
+                       r.stats.expanded + r.stats.helper_expanded, budget.elapsed(), plan, r.stats, search,
+                       time.perf_counter() - t0)
 

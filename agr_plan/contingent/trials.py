@@ -29,6 +29,11 @@ has made anyway (any action gives a valid alpha vector, so this trades
 lower-bound progress for trials: on the corridor with beta 1, 30 s, the
 gap falls from 1.5 % to 1.35 %, on the kitchen, 10 s, from 2.1 % to 1.8 %).
 
+Helper processes (:mod:`~agr_plan.contingent.parallel`) run these trials
+too, descending to a branch drawn in proportion to its weighted excess gap
+(:attr:`AnytimeSearch.rng`), and exchange points and vectors with the
+main search through :attr:`AnytimeSearch.trial_hook`.
+
 Both bounds are certified at every moment: ``U`` is a Bellman backup of
 valid upper bounds, ``L`` is what the alpha-vector policy earns.  The search
 stops when the relative gap ``(U - L) / max(|L|, |U|)`` at the root is at
@@ -130,7 +135,9 @@ class AnytimeStats:
     corners: str = ""  # the corner bound of the upper bound ("fast informed" / "fully observable")
     workers: int = 1  # processes that ran trials (agr_plan.contingent.parallel)
     helper_trials: int = 0  # trials the helper processes ran, as of their last exchange
+    helper_expanded: int = 0  # nodes they expanded, as of then
     helpers_lost: int = 0  # helper processes that failed (the search went on without them)
+    helper_errors: list[str] = field(default_factory=list)  # one line per lost helper
     #: (seconds, lower, upper) of the root at each improvement
     history: list[tuple[float, float, float]] = field(default_factory=list)
 

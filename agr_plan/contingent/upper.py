@@ -382,14 +382,12 @@ class SawtoothUpperBound:
 
     def point_arrays(self, t: int, start: int, stop: int):
         """Points ``start..stop`` of step ``t``, concatenated: (lengths, local
-        ids, probabilities, values, ``q_{b_i}`` rows) -- to hand to another
-        search (:mod:`~agr_plan.contingent.parallel`)."""
+        ids, probabilities, values) -- to hand to another search
+        (:mod:`~agr_plan.contingent.parallel`)."""
         st = self._starts[t].data[start:stop]
         ln = self._lengths[t].data[start:stop]
         at = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
-        w = self._width
-        return (ln.copy(), self._pid[t].data[at], self._pp[t].data[at], self._value[t].data[start:stop].copy(),
-                self._qpoint[t].data[start * w:stop * w].reshape(stop - start, w).copy())
+        return ln.copy(), self._pid[t].data[at], self._pp[t].data[at], self._value[t].data[start:stop].copy()
 
     def refine(self, t: int, loc: np.ndarray, probs: np.ndarray, corner: float, current: float,
                seen: int, sig: np.uint64 | None = None, q: np.ndarray | None = None) -> tuple[float, int]:

@@ -139,6 +139,7 @@ def test_a_failing_helper_is_dropped_and_the_search_goes_on(small, monkeypatch):
     monkeypatch.setattr(ParallelTrials, "SYNC_EVERY", 1)
     r = solve_model(model, SearchLimits(), "anytime", workers=2)
     assert r.stats.helpers_lost == 1
+    assert r.stats.helper_errors == ["helper 1: RuntimeError: helper fails"]
     assert r.exact and r.value == pytest.approx(value, abs=1e-7)
 
 
@@ -157,3 +158,36 @@ def test_bad_workers_are_refused(bad, capsys):
     code = main([str(domain), str(observer), "--goals", str(goals), "--workers", bad])
     assert code == 2
     assert "--workers" in capsys.readouterr().err
+
+
+def test_three_processes_pass_items_on_once(small):
+    """The main process passes a helper's vectors to the other helpers; a
+    helper sends back only its own, so nothing circulates (rounds with no
+    new trials add nothing)."""
+    model, value = small
+    searches = [AnytimeSearch(model, Budget()) for _ in range(3)]
+    ledgers = [Ledger(s, k) for k, s in enumerate(searches)]
+    for s in searches[1:]:
+        run_trials(s, 8)
+    counts = []
+    for _ in range(4):
+        for k in (1, 2):
+            ledgers[0].absorb(k, ledgers[k].message(0))
+        for k in (1, 2):
+            ledgers[k].absorb(0, ledgers[0].message(k))
+        counts.append([sum(s.lower.count(t) for t in range(model.horizon)) for s in searches])
+    assert counts[1] == counts[2] == counts[3]  # after one round everyone has everything, once
+    for led in ledgers:
+        for t in range(model.horizon):
+            assert len(set(led.refs[t])) == len(led.refs[t])
+    for s in searches:
+        s.refresh(s.root)
+        assert s.root.lb - 1e-9 <= value <= s.root.ub + 1e-9
+
+
+def test_shares_of_the_limits():
+    limits = SearchLimits(max_nodes=10, max_memory_mb=1000.0)
+    main_share = parallel._share(limits, 3, True, 100.0)
+    helper_share = parallel._share(limits, 3, False, 100.0)
+    assert main_share.max_nodes + 2 * helper_share.max_nodes == 10
+    assert helper_share.max_memory_mb == pytest.approx(100.0 + 900.0 / 3)
