@@ -52,6 +52,8 @@ from agr_plan.contingent.trials import AnytimeSearch
 SHARED = -1
 #: what the main process gets when the time limit passes while it waits
 _LATE = object()
+#: rounds a helper may run ahead of the main process's answers
+SLACK = 1
 
 
 def fork_available() -> bool:
@@ -231,7 +233,7 @@ def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> N
                 search.step()
             outbox.put(ledger.message(0))
             owed += 1
-            if owed > 1:  # one round of slack: take the answer to the previous message
+            if owed > SLACK:  # take the answer to the message before the last
                 msg = _wait(inbox, parent)
                 if msg is None:
                     outbox.cancel_join_thread()  # never hang on exit over an unread message
