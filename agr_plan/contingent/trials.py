@@ -7,11 +7,15 @@ bound ``U`` (:mod:`~agr_plan.contingent.upper`: corners + sawtooth points)
 and a lower bound ``L`` (:mod:`~agr_plan.contingent.lower`: alpha vectors).
 
 A *trial* walks down from the root: at each node it takes the action with
-the highest upper bound (optimism in the face of uncertainty) and the
-observation branch with the largest *weighted excess gap*
-``P(o) (γ (U(b_o) - L(b_o)) - ε γ^{-t})``, and stops at a node whose gap is
-below ``ε γ^{-t}`` or where no branch has excess left; walking back up it
-*backs up* every node of the path: the upper bound by a Bellman backup over
+the highest upper bound (optimism in the face of uncertainty) and an
+observation branch drawn with probability proportional to its *weighted
+excess gap* ``P(o) (γ (U(b_o) - L(b_o)) - ε γ^{-t})`` (HSVI takes the
+largest; drawing, from a seeded generator, spreads the trials over the
+branches whose bounds move slowly: to a certified 1 % the corridor with
+beta 1 took 1449 -- 1465 trials over three seeds against 1753, the kitchen
+847 -- 898 over four against 1161, 11 -- 12 % less time with seed 0), and
+stops at a node whose gap is below ``ε γ^{-t}`` or where no branch has
+excess left; walking back up it *backs up* every node of the path: the upper bound by a Bellman backup over
 the children's upper bounds (recorded as a new sawtooth point), the lower
 bound by a point-based backup (a new alpha vector).  ``ε`` is a share
 (``eps_share``, 0.8) of the current root gap, so trials go where the gap is
@@ -30,8 +34,8 @@ lower-bound progress for trials: on the corridor with beta 1, 30 s, the
 gap falls from 1.5 % to 1.35 %, on the kitchen, 10 s, from 2.1 % to 1.8 %).
 
 Helper processes (:mod:`~agr_plan.contingent.parallel`) run these trials
-too, descending to a branch drawn in proportion to its weighted excess gap
-(:attr:`AnytimeSearch.rng`), and exchange points and vectors with the
+too, each with a generator of its own seed (:attr:`AnytimeSearch.rng`),
+and exchange points and vectors with the
 main search through :attr:`AnytimeSearch.trial_hook`.
 
 Both bounds are certified at every moment: ``U`` is a Bellman backup of
@@ -43,6 +47,7 @@ most the requested ``gap`` (or the bounds meet), or when a budget is spent.
 from __future__ import annotations
 
 import math
+import random
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -159,7 +164,7 @@ class AnytimeSearch:
 
     def __init__(self, model: AgrModel, budget: Budget, gap: float | None = None,
                  progress: Callable[[AnytimeStats], None] | None = None,
-                 lower: PointBasedLowerBound | None = None) -> None:
+                 lower: PointBasedLowerBound | None = None, seed: int = 0) -> None:
         self.model = model
         self.budget = budget
         self.gap = gap
@@ -179,10 +184,11 @@ class AnytimeSearch:
         #: a trial stops where the gap is below this share of the root's (scaled by γ^-t)
         self.eps_share = 0.8
         self.stats = AnytimeStats()
-        #: None: a trial descends to the branch of largest weighted excess
-        #: gap; a ``random.Random``: to a branch drawn with probability
-        #: proportional to it (helper processes, for diverse trials)
-        self.rng = None
+        #: a trial descends to a branch drawn with probability proportional
+        #: to its weighted excess gap from this generator (seeded: the same
+        #: trials every run; helper processes get seeds of their own); None:
+        #: to the branch of largest weighted excess gap (HSVI's rule)
+        self.rng: random.Random | None = random.Random(seed)
         #: called after every trial of :meth:`solve` (the exchange of a
         #: parallel search); None: nothing
         self.trial_hook: Callable[["AnytimeSearch"], None] | None = None
