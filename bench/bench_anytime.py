@@ -84,7 +84,9 @@ print(json.dumps(out))
 
 
 def instances(quick: bool):
-    """(name, files, horizon, discount, target, beta, time limit, with SARSOP, workers)."""
+    """(name, build) per row; ``build()`` gives (files, horizon, discount,
+    target, beta, time limit, with SARSOP, workers) -- generated only for
+    the rows that run (the largest maps take minutes to generate)."""
     sys.path.insert(0, str(ROOT))
     from agr_plan.generators.corridor import corridor_files
     from agr_plan.generators.scale import scaled_corridor, scaled_map
@@ -93,27 +95,44 @@ def instances(quick: bool):
         d = ROOT / "domains" / name
         return {k: (d / k).read_text() for k in ("domain.pddl", "observer.pddl", "goals.txt")}
 
-    rows = [("corridor, beta 1", bundled("corridor"), 30, 0.95, "boltzmann", 1.0, 30.0, True, 1),
-            ("corridor, beta 1, 2 processes", bundled("corridor"), 30, 0.95, "boltzmann", 1.0, 30.0, False, 2),
-            ("corridor, beta 5", bundled("corridor"), 30, 0.95, "boltzmann", 5.0, 30.0, True, 1),
-            ("kitchen, beta 1", bundled("kitchen"), 30, 0.95, "boltzmann", 1.0, 10.0, True, 1),
-            ("kitchen, beta 1, 2 processes", bundled("kitchen"), 30, 0.95, "boltzmann", 1.0, 10.0, False, 2),
-            ("corridor-80, optimal", corridor_files(80), 30, 0.95, "optimal", None, 60.0, False, 1)]
-    scaled = [("optimal", None, scaled_map(12, 12, 4, 0), 60.0), ("optimal", None, scaled_map(20, 20, 4, 0), 60.0),
-              ("boltzmann", 1.0, scaled_corridor(10), 30.0), ("boltzmann", 1.0, scaled_map(8, 8, 4, 0), 60.0)]
+    def fixed(files, *rest):
+        return lambda: (files(), *rest)
+
+    rows = [("corridor, beta 1", fixed(lambda: bundled("corridor"), 30, 0.95, "boltzmann", 1.0, 30.0, True, 1)),
+            ("corridor, beta 1, 2 processes",
+             fixed(lambda: bundled("corridor"), 30, 0.95, "boltzmann", 1.0, 30.0, False, 2)),
+            ("corridor, beta 5", fixed(lambda: bundled("corridor"), 30, 0.95, "boltzmann", 5.0, 30.0, True, 1)),
+            ("kitchen, beta 1", fixed(lambda: bundled("kitchen"), 30, 0.95, "boltzmann", 1.0, 10.0, True, 1)),
+            ("kitchen, beta 1, 2 processes",
+             fixed(lambda: bundled("kitchen"), 30, 0.95, "boltzmann", 1.0, 10.0, False, 2)),
+            ("corridor-80, optimal", fixed(lambda: corridor_files(80), 30, 0.95, "optimal", None, 60.0, False, 1))]
+    maps = [("optimal", None, (12, 12, 4), 60.0), ("optimal", None, (20, 20, 4), 60.0),
+            ("boltzmann", 1.0, 10, 30.0), ("boltzmann", 1.0, (8, 8, 4), 60.0)]
     if not quick:
-        scaled += [("optimal", None, scaled_map(24, 24, 4, 0), 60.0),   # 2 x 10^5 hypotheses
-                   ("optimal", None, scaled_map(26, 26, 4, 0), 60.0),   # 2.8 x 10^5
-                   ("optimal", None, scaled_map(30, 30, 4, 0), 600.0),
-                   ("optimal", None, scaled_map(50, 50, 4, 0), 600.0),  # 6.2 x 10^5, H = 190
-                   ("optimal", None, scaled_map(40, 40, 6, 0), 600.0),  # 7.4 x 10^5, H = 145
-                   ("optimal", None, scaled_map(40, 40, 7, 0), 600.0),  # 10^6, H = 190
-                   ("boltzmann", 1.0, scaled_map(12, 12, 4, 0), 120.0)]
-    for target, beta, inst, limit in scaled:
-        rows.append((f"{inst.name} (scaled), {target}" + (f" beta {beta:g}" if beta else ""), inst.files,
-                     inst.horizon, inst.discount, target, beta, limit, False, 1))
+        maps += [("optimal", None, (24, 24, 4), 60.0),   # 2 x 10^5 hypotheses
+                 ("optimal", None, (26, 26, 4), 60.0),   # 2.8 x 10^5
+                 ("optimal", None, (30, 30, 4), 600.0),
+                 ("optimal", None, (50, 50, 4), 600.0),  # 6.2 x 10^5, H = 190
+                 ("optimal", None, (40, 40, 6), 600.0),  # 7.4 x 10^5, H = 145
+                 ("optimal", None, (40, 40, 7), 600.0),  # 10^6, H = 190
+                 ("boltzmann", 1.0, (12, 12, 4), 120.0)]
+    for target, beta, size, limit in maps:
+        if isinstance(size, int):
+            name, make = f"corridor-{size}", (lambda n=size: scaled_corridor(n))
+        else:
+            name, make = f"map-{size[0]}x{size[1]}-k{size[2]}-seed0", (lambda w=size: scaled_map(*w, 0))
+
+        def build(make=make, target=target, beta=beta, limit=limit):
+            inst = make()
+            return inst.files, inst.horizon, inst.discount, target, beta, limit, False, 1
+        rows.append((f"{name} (scaled), {target}" + (f" beta {beta:g}" if beta else ""), build))
     if quick:
-        rows = [(n, f, h, d, t, b, min(lim, 10.0), s, w) for n, f, h, d, t, b, lim, s, w in rows]
+        def capped(build):
+            def b():
+                *head, limit, sarsop, workers = build()
+                return (*head, min(limit, 10.0), sarsop, workers)
+            return b
+        rows = [(n, capped(b)) for n, b in rows]
     return rows
 
 
@@ -141,9 +160,10 @@ def main() -> int:
     header = ["instance", "hypotheses", "method", "lower", "upper", "gap", "seconds", "to 1 %", "peak MB",
               "SARSOP lower", "SARSOP upper", "SARSOP s (+load)", "SARSOP to 1 %", "SARSOP MB"]
     rows = []
-    for name, files, horizon, discount, target, beta, limit, with_sarsop, workers in instances(args.quick):
+    for name, build in instances(args.quick):
         if args.only and args.only not in name:
             continue
+        files, horizon, discount, target, beta, limit, with_sarsop, workers = build()
         spec = {"files": files, "horizon": horizon, "discount": discount, "target": target, "beta": beta,
                 "time_limit": limit, "workers": workers, "sarsop": sarsop and with_sarsop, "sarsop_timeout": args.sarsop_timeout,
                 "sarsop_max_states": args.sarsop_max_states}
