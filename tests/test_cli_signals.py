@@ -75,30 +75,33 @@ def test_a_signal_ends_the_helper_processes_too(sig, code):
     rc, err = run_until_progress_then(sig, ("--workers", "2"), helpers)
     assert rc == code and "Traceback" not in err, err
     assert helpers, "the search forked no helper"
-    # killed before the command exits (a helper left alone would notice its
-    # parent is gone only at its next exchange, a second or more later)
-    deadline = time.monotonic() + 0.5
-    alive = set(helpers)
-    while alive and time.monotonic() < deadline:
-        alive = {p for p in alive if Path(f"/proc/{p}").exists() and "Z" not in _state(p)}
-        time.sleep(0.05)
+    # ended with the command, not left to notice it later
+    alive = _still_alive(helpers, 0.5)
     assert not alive, f"helpers outlived the command: {alive}"
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads child processes from /proc")
 def test_helpers_do_not_outlive_a_killed_command():
-    """SIGKILL leaves no clean-up to the command: each helper notices at its
-    next exchange that its parent is gone and exits."""
+    """SIGKILL leaves no clean-up to the command: each helper's watchdog
+    notices that its parent is gone and ends it, even when the helper is
+    blocked reading a message the parent died writing."""
     helpers: set[int] = set()
     rc, _ = run_until_progress_then(signal.SIGKILL, ("--workers", "2"), helpers)
     assert rc == -signal.SIGKILL and helpers
-    deadline = time.monotonic() + 10
-    alive = set(helpers)
+    alive = _still_alive(helpers, 10.0)
+    assert not alive, f"helpers outlived the killed command: {alive}"
+
+
+def _still_alive(pids: set[int], seconds: float) -> set[int]:
+    """The processes of ``pids`` still running (not zombies) after waiting
+    up to ``seconds`` for them to end."""
+    deadline = time.monotonic() + seconds
+    alive = set(pids)
     while alive and time.monotonic() < deadline:
         alive = {p for p in alive if Path(f"/proc/{p}").exists() and "Z" not in _state(p)}
-        time.sleep(0.1)
-    assert not alive, f"helpers outlived the killed command: {alive}"
+        time.sleep(0.05)
+    return alive
 
 
 def _state(pid: int) -> str:

@@ -41,6 +41,8 @@ import multiprocessing
 import os
 import queue
 import random
+import threading
+import time
 import traceback
 
 import numpy as np
@@ -219,7 +221,7 @@ def _share(limits: SearchLimits, workers: int, main: bool, forked_mb: float) -> 
 def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> None:
     """A helper process: trials, and an exchange with the main process
     every ``sync_every`` of them, until told to stop (None)."""
-    parent = os.getppid()
+    threading.Thread(target=_watch, args=(os.getppid(),), daemon=True).start()
     try:
         search.rng = random.Random(me)
         search.progress = None
@@ -234,7 +236,7 @@ def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> N
             outbox.put(ledger.message(0))
             owed += 1
             if owed > SLACK:  # take the answer to the message before the last
-                msg = _wait(inbox, parent)
+                msg = inbox.get()
                 if msg is None:
                     outbox.cancel_join_thread()  # never hang on exit over an unread message
                     return
@@ -247,15 +249,14 @@ def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> N
         raise SystemExit(1)
 
 
-def _wait(inbox, parent: int):
-    """The main process's next message; None (stop) when it says so or when
-    it is gone (a helper never outlives the search)."""
+def _watch(parent: int) -> None:
+    """End this helper as soon as its parent is gone (killed outright):
+    whatever the helper is doing, even blocked reading a message the
+    parent died writing, it never outlives the search."""
     while True:
-        try:
-            return inbox.get(timeout=1.0)
-        except queue.Empty:
-            if os.getppid() != parent:
-                return None
+        time.sleep(0.25)
+        if os.getppid() != parent:
+            os._exit(0)
 
 
 class ParallelTrials:
