@@ -9,11 +9,13 @@ and a lower bound ``L`` (:mod:`~agr_plan.contingent.lower`: alpha vectors).
 A *trial* walks down from the root: at each node it takes the action with
 the highest upper bound (optimism in the face of uncertainty) and an
 observation branch drawn with probability proportional to its *weighted
-excess gap* ``P(o) (γ (U(b_o) - L(b_o)) - ε γ^{-t})`` (HSVI takes the
-largest; drawing, from a seeded generator, spreads the trials over the
-branches whose bounds move slowly: to a certified 1 % the corridor with
-beta 1 took 1449 -- 1465 trials over three seeds against 1753, the kitchen
-847 -- 898 over four against 1161, 11 -- 12 % less time with seed 0), and
+excess gap* ``P(o) (γ (U(b_o) - L(b_o)) - ε γ^{-t})`` among those with at
+least a tenth of the largest (HSVI takes the largest; drawing, from a
+seeded generator, spreads the trials over the branches whose bounds move
+slowly: to a certified 1 % the corridor with beta 1 took 1486 trials
+against 1753, the kitchen 861 against 1161; drawing among all branches
+took 1449 -- 1465 and 847 -- 898 over three and four seeds, but fell behind
+on the larger 8x8 scaled map), and
 stops at a node whose gap is below ``ε γ^{-t}`` or where no branch has
 excess left; walking back up it *backs up* every node of the path: the upper bound by a Bellman backup over
 the children's upper bounds (recorded as a new sawtooth point), the lower
@@ -189,6 +191,10 @@ class AnytimeSearch:
         #: trials every run; helper processes get seeds of their own); None:
         #: to the branch of largest weighted excess gap (HSVI's rule)
         self.rng: random.Random | None = random.Random(seed)
+        #: branches below this share of the largest excess are not drawn
+        #: (on the 8x8 scaled map with a Boltzmann target, 60 s: 16.9 %
+        #: against 19.4 % drawing among all and 17.2 % taking the largest)
+        self.draw_floor = 0.1
         #: called after every trial of :meth:`solve` (the exchange of a
         #: parallel search); None: nothing
         self.trial_hook: Callable[["AnytimeSearch"], None] | None = None
@@ -423,23 +429,25 @@ class AnytimeSearch:
         return path
 
     def _descend(self, b: Branch, g: float, threshold: float) -> Node | None:
-        """The child a trial goes on to: the largest weighted excess gap
-        ``P(o) (γ gap - threshold)``, or (with :attr:`rng`) one drawn in
-        proportion to it; None when no branch has excess left."""
+        """The child a trial goes on to: one drawn with :attr:`rng` in
+        proportion to its weighted excess gap ``P(o) (γ gap - threshold)``
+        among the branches with at least :attr:`draw_floor` of the largest
+        (without ``rng``: the largest); None when no branch has excess left."""
         excess = [o.probability * (g * c.gap - threshold) for o, c in zip(b.outcomes, b.children)]
-        if self.rng is None:
-            k = max(range(len(excess)), key=excess.__getitem__, default=-1)
-            return b.children[k] if k >= 0 and excess[k] > 0.0 else None
-        total = sum(e for e in excess if e > 0.0)
-        if total <= 0.0:
+        top = max(excess, default=0.0)
+        if top <= 0.0:
             return None
-        r = self.rng.random() * total
-        for c, e in zip(b.children, excess):
-            if e > 0.0:
-                r -= e
+        if self.rng is None:
+            return b.children[excess.index(top)]
+        floor = self.draw_floor * top
+        weights = [e if e >= floor else 0.0 for e in excess]
+        r = self.rng.random() * sum(weights)
+        for c, w in zip(b.children, weights):
+            if w > 0.0:
+                r -= w
                 if r <= 0.0:
                     return c
-        return next(c for c, e in zip(reversed(b.children), reversed(excess)) if e > 0.0)
+        return b.children[excess.index(top)]  # rounding left r > 0: the largest
 
     def step(self) -> None:
         """One trial from the root (``ε`` from the root's gap now)."""
