@@ -97,7 +97,6 @@ class Ledger:
         #: per step, the process each sawtooth point came from
         self.point_origin: list[list[int]] = [[SHARED] * search.upper.points(t) for t in range(H)]
         self.peers: dict[int, _Peer] = {}
-        self.received = 0
 
     def peer(self, k: int) -> _Peer:
         p = self.peers.get(k)
@@ -148,13 +147,13 @@ class Ledger:
                     points.append((t, ln[keep], sp.global_ids(t, loc[entry]), probs[entry], values[keep]))
                 p.sent_points[t] = stop
             start, stop = p.sent_vectors[t], lower.count(t)
+            nxt = self.refs[t + 1] if t + 1 < self.horizon else None
             plans = []
             for r in range(start, stop):
                 if not self._forward(self.vector_from[t][r], to):
                     continue
                 ref = self.refs[t][r]
                 alpha = lower.vector(t, r)
-                nxt = self.refs[t + 1] if t + 1 < self.horizon else None
                 children = [(o, nxt[c.row]) for o, c in sorted(alpha.children.items())]
                 default = None if alpha.default is None else nxt[alpha.default.row]
                 plans.append((ref, alpha.action.index, children, default))
@@ -191,17 +190,15 @@ class Ledger:
         for t, plans in sorted(msg["vectors"], key=lambda x: -x[0]):  # children (t + 1) first
             rows_next = self.rows[t + 1] if t + 1 < self.horizon else None
             specs = []
-            plans = [plan for plan in plans if tuple(plan[0]) not in self.rows[t]]  # known here already
+            plans = [plan for plan in plans if plan[0] not in self.rows[t]]  # known here already
             for ref, action, children, default in plans:
-                kids = {p.obs_map[o]: lower.vector(t + 1, rows_next[tuple(c)]) for o, c in children}
-                dflt = None if default is None else lower.vector(t + 1, rows_next[tuple(default)])
+                kids = {p.obs_map[o]: lower.vector(t + 1, rows_next[c]) for o, c in children}
+                dflt = None if default is None else lower.vector(t + 1, rows_next[default])
                 specs.append((actions[action], kids, dflt))
             for (ref, *_), alpha in zip(plans, lower.add_vectors(t, specs)):
-                ref = tuple(ref)
                 self.refs[t].append(ref)
                 self.rows[t][ref] = alpha.row
                 self.vector_from[t].append(sender)
-        self.received += 1
 
 
 def _share(limits: SearchLimits, workers: int, main: bool, forked_mb: float) -> SearchLimits:
@@ -220,7 +217,7 @@ def _share(limits: SearchLimits, workers: int, main: bool, forked_mb: float) -> 
 
 def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> None:
     """A helper process: trials, and an exchange with the main process
-    every ``sync_every`` of them, until told to stop (None)."""
+    every ``sync_every`` of them, until the main process kills it."""
     threading.Thread(target=_watch, args=(os.getppid(),), daemon=True).start()
     try:
         search.rng = random.Random(me)
@@ -236,11 +233,7 @@ def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> N
             outbox.put(ledger.message(0))
             owed += 1
             if owed > SLACK:  # take the answer to the message before the last
-                msg = inbox.get()
-                if msg is None:
-                    outbox.cancel_join_thread()  # never hang on exit over an unread message
-                    return
-                ledger.absorb(0, msg)
+                ledger.absorb(0, inbox.get())
                 owed -= 1
     except BaseException:  # reported to the main process, which goes on alone
         outbox.put({"error": traceback.format_exc()})
@@ -271,8 +264,6 @@ class ParallelTrials:
         self.search = search
         self.sync_every = self.SYNC_EVERY if sync_every is None else sync_every
         self.helpers: dict[int, tuple] = {}
-        #: what each dropped helper reported (its traceback) or how it ended
-        self.errors: list[str] = []
         self.ledger = Ledger(search, 0)
         self._since = 0
         self._trials: dict[int, tuple[int, int]] = {}  # per helper: (trials, expanded) at its last message
@@ -343,39 +334,36 @@ class ParallelTrials:
 
     def _drop(self, k: int, error: str | None) -> None:
         """Go on without helper ``k`` (it died, or failed with ``error``)."""
-        proc, inbox, outbox = self.helpers.pop(k)
-        why = (error.strip().splitlines() or ["?"])[-1] if error else f"exited with code {proc.exitcode}"
-        self.errors.append(error or why)
+        helper = self.helpers.pop(k)
+        why = (error.strip().splitlines() or ["?"])[-1] if error else f"exited with code {helper[0].exitcode}"
         self.search.stats.helper_errors.append(f"helper {k}: {why}")
-        proc.kill()
-        proc.join(1.0)
-        for q in (inbox, outbox):
-            q.cancel_join_thread()
-            q.close()
+        _stop(*helper)
         self.search.stats.helpers_lost += 1
 
     def close(self) -> None:
         """Stop the helpers (their last items are not waited for) and give
         the budget its own limits back."""
         for proc, inbox, outbox in self.helpers.values():
-            proc.kill()
-        for proc, inbox, outbox in self.helpers.values():
-            proc.join(1.0)
-            _discard(inbox)
-            outbox.close()
+            proc.kill()  # all at once, then wait for each
+        for helper in self.helpers.values():
+            _stop(*helper)
         self.helpers.clear()
         self.search.trial_hook = None
         self.search.budget.limits = self._limits
 
 
-def _discard(q) -> None:
-    """Close a queue whose reader is gone: read back what it still holds
-    (its feeder thread may be blocked writing a message larger than the
-    pipe) so that the thread can end, and never wait for it at exit."""
+def _stop(proc, inbox, outbox) -> None:
+    """Kill a helper and close its queues.  The queue to it may hold a
+    message nobody will read (its feeder thread blocked writing one larger
+    than the pipe): read it back so that the thread can end, and never wait
+    for it at exit."""
+    proc.kill()
+    proc.join(1.0)
     try:
         while True:
-            q.get(timeout=0.05)
+            inbox.get(timeout=0.05)
     except (queue.Empty, OSError, EOFError, ValueError):
         pass
-    q.cancel_join_thread()
-    q.close()
+    inbox.cancel_join_thread()
+    inbox.close()
+    outbox.close()

@@ -22,6 +22,11 @@ from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Observation
 ROUND = 12  # digits of the canonical belief key, as Belief uses
 
 
+def ragged(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Positions of the concatenated slices ``[starts[i], starts[i] + lengths[i])``."""
+    return np.repeat(starts - np.cumsum(lengths) + lengths, lengths) + np.arange(int(lengths.sum()))
+
+
 class Grow:
     """A growable 1-D numpy array with a fill value."""
 
@@ -302,6 +307,6 @@ class SparseModel:
         probabilities, rewards, observation ids)."""
         rows = self._fill(action, ids)
         st, ln = rows.start.a[ids], rows.length.a[ids]
-        at = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
+        at = ragged(st, ln)
         return (np.repeat(np.arange(len(ids)), ln), rows.succ.a[at], rows.prob.a[at], rows.reward.a[at],
                 rows.obs.a[at])

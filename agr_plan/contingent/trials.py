@@ -15,10 +15,10 @@ seeded generator, spreads the trials over the branches whose bounds move
 slowly: to a certified 1 % the corridor with beta 1 took 1486 trials
 against 1753, the kitchen 861 against 1161; drawing among all branches
 took 1449 -- 1465 and 847 -- 898 over three and four seeds, but fell behind
-on the larger 8x8 scaled map), and
-stops at a node whose gap is below ``ε γ^{-t}`` or where no branch has
-excess left; walking back up it *backs up* every node of the path: the upper bound by a Bellman backup over
-the children's upper bounds (recorded as a new sawtooth point), the lower
+on the larger 8x8 scaled map), and stops at a node whose gap is below
+``ε γ^{-t}`` or where no branch has excess left; walking back up it *backs
+up* every node of the path: the upper bound by a Bellman backup over the
+children's upper bounds (recorded as a new sawtooth point), the lower
 bound by a point-based backup (a new alpha vector).  ``ε`` is a share
 (``eps_share``, 0.8) of the current root gap, so trials go where the gap is
 largest.
@@ -37,8 +37,8 @@ gap falls from 1.5 % to 1.35 %, on the kitchen, 10 s, from 2.1 % to 1.8 %).
 
 Helper processes (:mod:`~agr_plan.contingent.parallel`) run these trials
 too, each with a generator of its own seed (:attr:`AnytimeSearch.rng`),
-and exchange points and vectors with the
-main search through :attr:`AnytimeSearch.trial_hook`.
+and exchange points and vectors with the main search through
+:attr:`AnytimeSearch.trial_hook`.
 
 Both bounds are certified at every moment: ``U`` is a Bellman backup of
 valid upper bounds, ``L`` is what the alpha-vector policy earns.  The search
@@ -188,9 +188,8 @@ class AnytimeSearch:
         self.stats = AnytimeStats()
         #: a trial descends to a branch drawn with probability proportional
         #: to its weighted excess gap from this generator (seeded: the same
-        #: trials every run; helper processes get seeds of their own); None:
-        #: to the branch of largest weighted excess gap (HSVI's rule)
-        self.rng: random.Random | None = random.Random(seed)
+        #: trials every run; helper processes get seeds of their own)
+        self.rng = random.Random(seed)
         #: branches below this share of the largest excess are not drawn
         #: (on the 8x8 scaled map with a Boltzmann target, 60 s: 16.9 %
         #: against 19.4 % drawing among all and 17.2 % taking the largest)
@@ -431,14 +430,12 @@ class AnytimeSearch:
     def _descend(self, b: Branch, g: float, threshold: float) -> Node | None:
         """The child a trial goes on to: one drawn with :attr:`rng` in
         proportion to its weighted excess gap ``P(o) (γ gap - threshold)``
-        among the branches with at least :attr:`draw_floor` of the largest
-        (without ``rng``: the largest); None when no branch has excess left."""
+        among the branches with at least :attr:`draw_floor` of the largest;
+        None when no branch has excess left."""
         excess = [o.probability * (g * c.gap - threshold) for o, c in zip(b.outcomes, b.children)]
         top = max(excess, default=0.0)
         if top <= 0.0:
             return None
-        if self.rng is None:
-            return b.children[excess.index(top)]
         floor = self.draw_floor * top
         weights = [e if e >= floor else 0.0 for e in excess]
         r = self.rng.random() * sum(weights)

@@ -30,7 +30,7 @@ import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.budget import Budget
-from agr_plan.contingent.sparse import Grow, SparseModel
+from agr_plan.contingent.sparse import Grow, SparseModel, ragged
 
 
 class _Buffer:
@@ -386,7 +386,7 @@ class SawtoothUpperBound:
         (:mod:`~agr_plan.contingent.parallel`)."""
         st = self._starts[t].data[start:stop]
         ln = self._lengths[t].data[start:stop]
-        at = np.repeat(st - np.cumsum(ln) + ln, ln) + np.arange(int(ln.sum()))
+        at = ragged(st, ln)
         return ln.copy(), self._pid[t].data[at], self._pp[t].data[at], self._value[t].data[start:stop].copy()
 
     def refine(self, t: int, loc: np.ndarray, probs: np.ndarray, corner: float, current: float,
