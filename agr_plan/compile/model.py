@@ -35,7 +35,7 @@ from typing import NamedTuple
 from agr_plan.compile.target import TargetModel
 from agr_plan.compile.variants import VARIANTS
 from agr_plan.errors import OptionError
-from agr_plan.task.task import GroundTask, Operator, bits
+from agr_plan.task.task import Anchored, GroundTask, Operator, bits
 
 KIND_NAMES = {"P": "A_P (own task)", "O": "A_O (observation)", "D": "A_D (decision)"}
 
@@ -189,7 +189,10 @@ class AgrModel:
         for sensor in task.sensors:
             support |= sensor.condition.support
         self._sensor_support = support
+        self._sensor_index = Anchored.of(task.sensors)
         self._sensed_cache: dict[int, int] = {}
+        #: (action index, state & op.read) -> (add, delete, reward with penalty)
+        self._own_steps: dict[tuple[int, int], tuple[int, int, float]] = {}
         self._keep = self._relevance()
         self._trans: dict[tuple[int, int, int], tuple[Transition, ...]] = {}
         # what the step function has produced so far (for explored(); kept as
@@ -341,6 +344,7 @@ class AgrModel:
             if og is not None and og.holds(s):
                 s |= self.observer_goal_flag
             weights[(g, s & self._keep[g])] = p
+        self._met_states.update(weights)
         return Belief.from_weights(weights)
 
     def applicable(self, belief: Belief) -> tuple[ObserverAction, ...]:
@@ -358,7 +362,7 @@ class AgrModel:
         m = self._sensed_cache.get(key)
         if m is None:
             m = 0
-            for s in self.task.sensors:
+            for s in self._sensor_index.candidates(state):
                 if s.condition.holds(state):
                     m |= 1 << s.atom
             self._sensed_cache[key] = m
@@ -372,14 +376,25 @@ class AgrModel:
         return Observation(state & self.own_mask, sensed, state & sensed)
 
     def transitions(self, state: int, goal: int, action: ObserverAction) -> tuple[Transition, ...]:
-        """Every outcome of one step from hypothesis (state, goal)."""
+        """Every outcome of one step from hypothesis (state, goal), cached."""
         key = (state, goal, action.index)
         cached = self._trans.get(key)
-        if cached is not None:
-            return cached
+        if cached is None:
+            cached = self._trans[key] = self.step(state, goal, action)
+        return cached
+
+    def step(self, state: int, goal: int, action: ObserverAction, record: bool = True) -> tuple[Transition, ...]:
+        """As :meth:`transitions`, computed afresh, for callers that keep
+        the rows themselves (:class:`~agr_plan.contingent.sparse.SparseModel`).
+        ``record=False`` leaves the successors and observations out of
+        :meth:`explored`; such a caller reports them with :meth:`note_met`."""
         op = action.operator
-        reward = op.reward(state) + action.penalty
-        s1 = op.apply(state)
+        k = (action.index, state & op.read)
+        own = self._own_steps.get(k)
+        if own is None:  # effects and reward terms read only op.read
+            own = self._own_steps[k] = (*op.effect_masks(state), op.reward(state) + action.penalty)
+        add, delete, reward = own
+        s1 = (state & ~delete) | add
         g = self.task.goals[goal]
         moves = [(1.0, s1)] if g.holds(s1) else self.target.policy(s1, goal)
         og = self.task.observer_goal
@@ -396,11 +411,18 @@ class AgrModel:
             s2 &= keep
             obs = self.observe(action, s2)
             out.append(Transition(q, s2, r, obs))
-            self._met_states.add((goal, s2))
-            self._met_observations.add(obs)
-        result = tuple(out)
-        self._trans[key] = result
-        return result
+            if record:
+                self._met_states.add((goal, s2))
+                self._met_observations.add(obs)
+        return tuple(out)
+
+    def note_met(self, goal: int | None = None, state: int = 0, observation: Observation | None = None) -> None:
+        """Count hypothesis ``(goal, state)`` and/or ``observation`` as met
+        (:meth:`explored`) by a caller of ``step(..., record=False)``."""
+        if goal is not None:
+            self._met_states.add((goal, state))
+        if observation is not None:
+            self._met_observations.add(observation)
 
     def outcomes(self, belief: Belief, action: ObserverAction) -> tuple[Outcome, ...]:
         """The AND branches of (belief, action), one per observation class,
@@ -439,8 +461,9 @@ class AgrModel:
         return " ".join(self.task.atoms[i] for i in bits(state) if i < len(self.task.atoms))
 
     def explored(self) -> tuple[int, int]:
-        """(hypothesis states, observation classes) met by the step function
-        so far -- the part of the joint space a solver actually touched."""
+        """(hypotheses, observation classes) met so far -- the initial
+        belief's and every outcome of the step function: the part of the
+        joint space a solver actually touched."""
         return len(self._met_states), len(self._met_observations)
 
     def counts(self) -> dict[str, int]:

@@ -97,6 +97,10 @@ class TargetModel:
         self._edges = (np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0, np.int64))
         self._holds = np.zeros((0, len(self.goals)), dtype=bool)
         self._policy: dict[tuple[int, int], tuple[tuple[float, int], ...]] = {}
+        #: the atoms a target move reads or writes: its successors' part
+        #: within them is a function of the state's, the rest is copied
+        self._move_mask = self.mask | self.provided
+        self._moves: dict[tuple[int, int], tuple[tuple[float, int], ...]] = {}
 
     # -- the explored space ------------------------------------------------
     def applicable(self, x: int) -> list[int]:
@@ -162,6 +166,7 @@ class TargetModel:
         self._edges = (np.asarray(src, dtype=np.int64), np.asarray(ops, dtype=np.int64),
                        np.asarray(dst, dtype=np.int64))
         self._policy.clear()
+        self._moves.clear()
 
     def _row(self, x: int) -> int:
         k = self._index.get(x)
@@ -202,15 +207,22 @@ class TargetModel:
     def policy(self, state: int, g: int) -> list[tuple[float, int]]:
         """Distribution over the full successor state after the target's move:
         it takes its drawn action if really applicable, else waits."""
-        dist = self.action_distribution(state, g)
-        if not dist:
-            return [(1.0, state)]
-        out: dict[int, float] = {}
-        for p, i in dist:
-            op = self.relaxed[i].op
-            nxt = op.apply(state) if op.precondition.holds(state) else state
-            out[nxt] = out.get(nxt, 0.0) + p
-        return sorted(((p, s) for s, p in out.items()), key=lambda t: t[1])
+        mask = self._move_mask
+        x = state & mask
+        key = (x, g)
+        moves = self._moves.get(key)
+        if moves is None:
+            # computed on x alone: preconditions, effect conditions and goals
+            # read only ``mask``, and moves write only the target's atoms
+            out: dict[int, float] = {}
+            for p, i in self.action_distribution(x, g):
+                op = self.relaxed[i].op
+                nxt = op.apply(x) if op.precondition.holds(x) else x
+                out[nxt] = out.get(nxt, 0.0) + p
+            moves = tuple(sorted(((p, y) for y, p in out.items()), key=lambda t: t[1])) or ((1.0, x),)
+            self._moves[key] = moves
+        rest = state & ~mask  # disjoint from every y: the order by state is kept
+        return [(p, rest | y) for p, y in moves]
 
     def chosen_operators(self, g: int) -> set[int]:
         """Indices of target operators that can lead to goal g from some

@@ -98,6 +98,7 @@ class SparseModel:
         self._obs_ids: dict[Observation, int] = {}
         self._rows = [_Rows() for _ in model.actions]
         self._applicable: dict[int, tuple[ObserverAction, ...]] = {}
+        self._applicable_at = [Grow(np.int8, -1) for _ in model.actions]  # per action, by own-state id
         # per-step local numbering for the bounds
         self._g2l = [Grow(np.int64, -1) for _ in range(model.horizon + 1)]
         self._l2g = [Grow(np.int64, -1) for _ in range(model.horizon + 1)]
@@ -114,6 +115,7 @@ class SparseModel:
         if i is None:
             i = self._ids[key] = len(self.hypotheses)
             self.hypotheses.append(key)
+            self.model.note_met(goal, state)
             self._goal.ensure(i + 1)[i] = goal
             own = state & self.own_mask
             k = self._own_ids.get(own)
@@ -128,6 +130,7 @@ class SparseModel:
         if i is None:
             i = self._obs_ids[obs] = len(self.observations)
             self.observations.append(obs)
+            self.model.note_met(observation=obs)
         return i
 
     def vector(self, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
@@ -184,25 +187,27 @@ class SparseModel:
         start = rows.start.ensure(self.size)
         todo = ids[start[ids] < 0]
         if len(todo):
-            m = self.model
+            step, hyps, ident, oid = self.model.step, self.hypotheses, self.id, self.observation_id
+            todo = np.unique(todo)
+            lengths, succ, prob, rew, obs = [], [], [], [], []
             for i in todo.tolist():
-                g, s = self.hypotheses[i]
-                trs = m.transitions(s, g, action)
-                k = len(trs)
-                n = rows.n
-                succ = rows.succ.ensure(n + k)
-                prob = rows.prob.ensure(n + k)
-                rew = rows.reward.ensure(n + k)
-                obs = rows.obs.ensure(n + k)
-                for j, tr in enumerate(trs):
-                    succ[n + j] = self.id(g, tr.state)
-                    prob[n + j] = tr.probability
-                    rew[n + j] = tr.reward
-                    obs[n + j] = self.observation_id(tr.observation)
-                start = rows.start.ensure(self.size)
-                start[i] = n
-                rows.length.ensure(self.size)[i] = k
-                rows.n = n + k
+                g, s = hyps[i]
+                trs = step(s, g, action, False)  # the rows are the cache; ids count as met
+                lengths.append(len(trs))
+                for tr in trs:
+                    succ.append(ident(g, tr.state))
+                    prob.append(tr.probability)
+                    rew.append(tr.reward)
+                    obs.append(oid(tr.observation))
+            n, k = rows.n, len(succ)
+            rows.succ.ensure(n + k)[n:n + k] = succ
+            rows.prob.ensure(n + k)[n:n + k] = prob
+            rows.reward.ensure(n + k)[n:n + k] = rew
+            rows.obs.ensure(n + k)[n:n + k] = obs
+            ln = np.array(lengths, dtype=np.int64)
+            rows.start.ensure(self.size)[todo] = n + np.cumsum(ln) - ln
+            rows.length.ensure(self.size)[todo] = ln
+            rows.n = n + k
         return rows
 
     def _flags(self, action: ObserverAction, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -219,6 +224,19 @@ class SparseModel:
                 ch[i] = 1 if apply(s) != s else 0
                 imm[i] = m.reward_of(s, action)
         return ch[ids], imm[ids]
+
+    def applicable_at(self, action: ObserverAction, own_ids: np.ndarray) -> np.ndarray:
+        """Is ``action`` applicable at each interned own state (ids as
+        :meth:`own_ids` gives them)?"""
+        tab = self._applicable_at[action.index].ensure(len(self.owns))
+        out = tab[own_ids]
+        unknown = out < 0
+        if unknown.any():
+            holds = action.operator.precondition.holds
+            for k in np.unique(own_ids[unknown]).tolist():
+                tab[k] = 1 if holds(self.owns[k]) else 0
+            out = tab[own_ids]
+        return out == 1
 
     def applicable(self, own: int) -> tuple[ObserverAction, ...]:
         acts = self._applicable.get(own)

@@ -122,20 +122,21 @@ class FullyObservableCorners:
         self._v = [Grow(np.float64, np.nan) for _ in range(H)] + [Grow(np.float64, 0.0)]
         self._cont = [Grow(np.float64, 0.0) for _ in range(H)]
         self._crude_at: list[set[int]] = [set() for _ in range(H)]  # local ids valued by the crude bound
-        self._active: list[dict[int, dict[int, float]]] = [{} for _ in range(H)]
-        self._plans: dict[int, tuple[tuple[ObserverAction, ...], ObserverAction | None]] = {}
-        self._best_reward: dict[tuple[int, int], float] = {}
-        support = 0
-        for a in self.model.actions:
-            for r in a.operator.rewards:
-                support |= r.condition.support
-        self._reward_support = support
+        #: per step and action index: Q_FO at the local ids where the action
+        #: changes the state (NaN elsewhere)
+        self._active: list[dict[int, Grow]] = [{} for _ in range(H)]
 
     def _array(self, t: int) -> np.ndarray:
         return self._v[t].ensure(self.sparse.local_size(t))
 
     def _cont_array(self, t: int) -> np.ndarray:
         return self._cont[t].ensure(self.sparse.local_size(t))
+
+    def _active_array(self, t: int, action: ObserverAction) -> np.ndarray:
+        g = self._active[t].get(action.index)
+        if g is None:
+            g = self._active[t][action.index] = Grow(np.float64, np.nan)
+        return g.ensure(self.sparse.local_size(t))
 
     def values(self, t: int, loc: np.ndarray) -> np.ndarray:
         """``V_FO`` at step ``t``'s local ids (computed on demand)."""
@@ -146,49 +147,25 @@ class FullyObservableCorners:
             out = self._v[t].a[loc]
         return out
 
-    def _plan(self, gid: int) -> tuple[tuple[ObserverAction, ...], ObserverAction | None]:
-        """(actions that change hypothesis ``gid``'s state, an applicable
-        action that does not, or None)."""
-        p = self._plans.get(gid)
-        if p is None:
-            sp = self.sparse
-            s = sp.hypotheses[gid][1]
-            maybe = self.model.may_change(s)
-            active, inert = [], None
-            for a in sp.applicable(s & sp.own_mask):
-                if a.index in maybe and a.operator.apply(s) != s:
-                    active.append(a)
-                elif inert is None:
-                    inert = a
-            p = self._plans[gid] = (tuple(active), inert)
-        return p
-
-    def _max_reward(self, gid: int) -> float:
-        """The best immediate reward of any applicable action (an upper
-        bound on the best inert one), cached on the atoms rewards read."""
+    def _plan(self, gids: np.ndarray) -> list[tuple[ObserverAction, np.ndarray, np.ndarray, np.ndarray]]:
+        """Per applicable action, in index order: the positions in ``gids``
+        where it is applicable, which of them to expand, and which are inert
+        (the action changes nothing).  An action that changes the state is
+        expanded; of the inert ones only the first per hypothesis (its
+        *representative*: the others share its continuation)."""
         sp = self.sparse
-        s = sp.hypotheses[gid][1]
-        key = (s & sp.own_mask, s & self._reward_support)
-        r = self._best_reward.get(key)
-        if r is None:
-            m = self.model
-            r = self._best_reward[key] = max((m.reward_of(s, a) for a in sp.applicable(s & sp.own_mask)),
-                                             default=-math.inf)
-        return r
-
-    def _by_action(self, gids: np.ndarray) -> dict[int, tuple[ObserverAction, list[int]]]:
-        """Positions of ``gids`` per action to expand (active ones and the
-        inert representative)."""
-        groups: dict[int, tuple[ObserverAction, list[int]]] = {}
-        for k, g in enumerate(gids.tolist()):
-            active, inert = self._plan(g)
-            for a in active + ((inert,) if inert is not None else ()):
-                entry = groups.get(a.index)
-                if entry is None:
-                    groups[a.index] = (a, [k])
-                else:
-                    entry[1].append(k)
-        return groups
+        own = sp.own_ids(gids)
+        seen = np.zeros(len(gids), dtype=bool)
+        out = []
+        for a in self.model.actions:
+            pos = np.flatnonzero(sp.applicable_at(a, own))
+            if not len(pos):
+                continue
+            inert = ~sp.changes(a, gids[pos])
+            expand = ~inert | ~seen[pos]
+            seen[pos[inert]] = True
+            out.append((a, pos, expand, inert))
+        return out
 
     def _compute(self, t: int, loc: np.ndarray) -> None:
         sp = self.sparse
@@ -204,11 +181,12 @@ class FullyObservableCorners:
                 break
             gids = sp.global_ids(k, layers[-1])
             succ = []
-            for a, ks in self._by_action(gids).values():
+            for a, pos, expand, _ in self._plan(gids):
                 if self.budget.soft_spent():
                     cut = len(layers) - 1
                     break
-                succ.append(sp.gather(a, gids[ks])[1])
+                if expand.any():
+                    succ.append(sp.gather(a, gids[pos[expand]])[1])
             if cut is not None:
                 break
             nxt = sp.local(k + 1, np.unique(np.concatenate(succ))) if succ else np.empty(0, np.int64)
@@ -234,21 +212,21 @@ class FullyObservableCorners:
             gids = sp.global_ids(kk, lay)
             best = np.full(len(lay), -math.inf)
             cont = np.zeros(len(lay))
-            active = self._active[kk]
-            m = self.model
-            for a, ks in self._by_action(gids).values():
-                ks = np.asarray(ks, dtype=np.int64)
-                q = self._q(kk, a, gids[ks])
-                best[ks] = np.maximum(best[ks], q)
-                for pos, g, qv in zip(ks.tolist(), gids[ks].tolist(), q.tolist()):
-                    acts, inert = self._plan(g)
-                    if inert is not None and a.index == inert.index:
-                        cont[pos] = qv - m.reward_of(sp.hypotheses[g][1], a)
-                    else:
-                        active.setdefault(int(lay[pos]), {})[a.index] = qv
-            for pos, g in enumerate(gids.tolist()):
-                if self._plan(g)[1] is not None:
-                    best[pos] = max(best[pos], self._max_reward(g) + cont[pos])
+            for a, pos, expand, inert in self._plan(gids):
+                sel = gids[pos]
+                imm = sp.immediate(a, sel)
+                q = np.empty(len(pos))
+                if expand.any():
+                    q[expand] = self._q(kk, a, sel[expand])
+                rest = ~expand  # inert, not the representative: its continuation came first
+                q[rest] = imm[rest] + cont[pos[rest]]
+                fresh = expand & inert
+                cont[pos[fresh]] = q[fresh] - imm[fresh]
+                best[pos] = np.maximum(best[pos], q)
+                act = ~inert
+                if act.any():
+                    self._active_array(kk, a)[lay[pos[act]]] = q[act]
+            best[best == -math.inf] = 0.0  # no action applicable: nothing more happens
             self._cont_array(kk)[lay] = cont
             self._array(kk)[lay] = best
 
@@ -270,21 +248,16 @@ class FullyObservableCorners:
         loc = sp.local(t, ids)
         v = self.values(t, loc)
         cont = self._cont_array(t)[loc]
-        active = self._active[t]
         crude = self._crude_at[t]
-        m = self.model
+        rough = [pos for pos, i in enumerate(loc.tolist()) if i in crude] if crude else []
         out = np.empty(len(actions))
-        locs = loc.tolist()
-        rows = [active.get(i) for i in locs]
-        rough = [pos for pos, i in enumerate(locs) if i in crude] if crude else []
         for k, a in enumerate(actions):
-            c = m.constant_rewards[a.index]
-            q = (np.full(len(ids), c) if c is not None else sp.immediate(a, ids)) + cont
-            for pos, row in enumerate(rows):
-                if row is not None and a.index in row:
-                    q[pos] = row[a.index]
-            for pos in rough:  # valued by the crude bound: Q <= V
-                q[pos] = v[pos]
+            q = sp.immediate(a, ids) + cont
+            if a.index in self._active[t]:
+                qa = self._active_array(t, a)[loc]
+                has = ~np.isnan(qa)
+                q[has] = qa[has]
+            q[rough] = v[rough]  # valued by the crude bound: Q <= V
             out[k] = float(q @ probs)
         return out
 

@@ -89,8 +89,8 @@ class Operator:
     #: conditional effects and reward terms indexed by an atom their single
     #: clause needs true (``forall``/``when`` groundings: only those whose
     #: anchor holds are tested), and the rest (always tested)
-    _effect_index: "_Anchored" = field(init=False, repr=False, compare=False, default=None)
-    _reward_index: "_Anchored" = field(init=False, repr=False, compare=False, default=None)
+    _effect_index: "Anchored" = field(init=False, repr=False, compare=False, default=None)
+    _reward_index: "Anchored" = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
         written = 0
@@ -109,23 +109,30 @@ class Operator:
                 delete |= e.delete
             object.__setattr__(self, "_plain", (add, delete))
         else:
-            object.__setattr__(self, "_effect_index", _Anchored.of(self.effects))
-        object.__setattr__(self, "_reward_index", _Anchored.of(self.rewards))
+            object.__setattr__(self, "_effect_index", Anchored.of(self.effects))
+        object.__setattr__(self, "_reward_index", Anchored.of(self.rewards))
 
     def applicable(self, state: int) -> bool:
         return self.precondition.holds(state)
 
     def apply(self, state: int) -> int:
         """The successor of ``state`` (conditions read the old state)."""
+        add, delete = self.effect_masks(state)
+        return (state & ~delete) | add
+
+    def effect_masks(self, state: int) -> tuple[int, int]:
+        """(add, delete) masks of the effects whose conditions hold in
+        ``state``: the successor is ``(state & ~delete) | add``.  They depend
+        only on ``state & read``."""
         plain = self._plain
         if plain is not None:
-            return (state & ~plain[1]) | plain[0]
+            return plain
         add = delete = 0
         for e in self._effect_index.candidates(state):
             if e.condition.holds(state):
                 add |= e.add
                 delete |= e.delete
-        return (state & ~delete) | add
+        return add, delete
 
     def reward(self, state: int) -> float:
         return sum(r.amount for r in self._reward_index.candidates(state) if r.condition.holds(state))
@@ -142,8 +149,8 @@ class Operator:
         return self._masks[1]
 
 
-class _Anchored:
-    """Items with a ``condition`` (effects, reward terms), indexed by one
+class Anchored:
+    """Items with a ``condition`` (effects, reward terms, sensors), indexed by one
     positive atom of their condition when it is a single clause, so that
     only the items whose anchor is true in a state need testing."""
 
@@ -155,7 +162,7 @@ class _Anchored:
         self.free = free
 
     @staticmethod
-    def of(items) -> "_Anchored":
+    def of(items) -> "Anchored":
         by_atom: dict[int, list] = {}
         free = []
         for it in items:
@@ -168,7 +175,7 @@ class _Anchored:
         mask = 0
         for b in by_atom:
             mask |= 1 << b
-        return _Anchored({b: tuple(v) for b, v in by_atom.items()}, mask, tuple(free))
+        return Anchored({b: tuple(v) for b, v in by_atom.items()}, mask, tuple(free))
 
     def candidates(self, state: int):
         """The items whose condition may hold in ``state``, in their order

@@ -314,3 +314,48 @@ def test_map_boltzmann_formula_and_limit(tmp_path):
                         o = dict((k, q) for q, k in opt.target.action_distribution(s, g))
                         b = dict((k, q) for q, k in dist_a)
                         assert sum(abs(o.get(k, 0) - b.get(k, 0)) for k in set(o) | set(b)) < 1e-15
+
+
+def _direct_policy(model, state, g):
+    """The target's move straight from its definition, on the full state:
+    draw an action by π(· | s, g), take it if really applicable (provided
+    atoms included), else wait; merged and sorted by successor."""
+    dist = model.target.action_distribution(state, g)
+    if not dist:
+        return [(1.0, state)]
+    out: dict = {}
+    for p, i in dist:
+        op = model.task.target_operators[i]
+        nxt = op.apply(state) if op.precondition.holds(state) else state
+        out[nxt] = out.get(nxt, 0.0) + p
+    return sorted(((p, s) for s, p in out.items()), key=lambda t: t[1])
+
+
+@pytest.mark.parametrize("target_model", ["optimal", "boltzmann"])
+def test_cached_moves_equal_the_direct_policy(tmp_path, target_model):
+    """The policy is cached on the atoms a move reads or writes; at every
+    state met within a few steps -- with the corridor's doors and the map's
+    offered help, which only the observer provides, both closed and open --
+    it equals the direct definition."""
+    corridor = compile_corridor(tmp_path, 2, horizon=6, target_model=target_model, beta=1.0)
+    files = map_generator().map_files(3, 3, 2, 0)
+    grid = compile_agr(load_files(tmp_path, files), horizon=6, target_model=target_model, beta=1.0)
+    for model in (corridor, grid):
+        frontier = {(g, s) for g, s, _ in model.initial_belief().entries}
+        seen, provided_seen, checked = set(frontier), 0, 0
+        for _ in range(6):
+            nxt = set()
+            for g, s in sorted(frontier):
+                for a in model.actions:
+                    if not a.operator.precondition.holds(s & model.task.observer_mask):
+                        continue
+                    s1 = a.operator.apply(s)
+                    assert model.target.policy(s1, g) == _direct_policy(model, s1, g)
+                    checked += 1
+                    provided_seen += bool(s1 & model.target.provided)
+                    for tr in model.transitions(s, g, a):
+                        if (g, tr.state) not in seen:
+                            seen.add((g, tr.state))
+                            nxt.add((g, tr.state))
+            frontier = nxt
+        assert checked > 50 and provided_seen > 0

@@ -1,0 +1,79 @@
+"""The fully observable corners (agr_plan.contingent.upper) against a
+plain-Python recursion over ``model.transitions``.
+
+``reference_fo`` is the finite-horizon value of the observer who knows the
+hypothesis, ``V(t, h) = max_a Σ_{h'} T(h, a, h') (r + γ V(t+1, h'))``, by
+memoised recursion over dictionaries: no numpy, no sharing of inert actions,
+no layers.  The vectorised corners must equal it -- values and per-action
+``Q`` -- at every hypothesis reachable from the initial belief.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agr_plan.compile import compile_agr
+from agr_plan.contingent.budget import Budget
+from agr_plan.contingent.sparse import SparseModel
+from agr_plan.contingent.upper import FullyObservableCorners
+from tests.helpers import compile_corridor, load_bundled, load_files, map_generator
+
+
+def reference_fo(model):
+    own = model.task.observer_mask
+    memo: dict = {}
+
+    def applicable(state):
+        return [a for a in model.actions if a.operator.precondition.holds(state & own)]
+
+    def q(t, g, s, a):
+        key = (t, g, s, a.index)
+        if key not in memo:
+            total = 0.0
+            for tr in model.transitions(s, g, a):
+                total += tr.probability * tr.reward
+                if t + 1 < model.horizon:
+                    total += tr.probability * model.discount * v(t + 1, g, tr.state)
+            memo[key] = total
+        return memo[key]
+
+    def v(t, g, s):
+        acts = applicable(s)
+        return max(q(t, g, s, a) for a in acts) if acts else 0.0
+
+    return q, v, applicable
+
+
+def models(tmp_path):
+    yield compile_corridor(tmp_path, 2, horizon=5, target_model="optimal")
+    yield compile_corridor(tmp_path, 2, horizon=4, target_model="boltzmann", beta=0.5)
+    yield compile_corridor(tmp_path, 1, horizon=5, variant="lb-a", target_model="boltzmann", beta=1.0)
+    files = map_generator().map_files(3, 3, 2, 0)
+    yield compile_agr(load_files(tmp_path, files), horizon=6, target_model="optimal")
+    yield compile_agr(load_files(tmp_path, files), horizon=5, target_model="boltzmann", beta=1.0)
+    yield compile_agr(load_bundled("kitchen"), horizon=4, target_model="boltzmann", beta=1.0)
+
+
+def test_the_corners_equal_the_plain_recursion(tmp_path):
+    for model in models(tmp_path):
+        sp = SparseModel(model)
+        fo = FullyObservableCorners(sp, Budget())
+        q, v, applicable = reference_fo(model)
+        ids, probs = sp.vector(model.initial_belief())
+        root = fo.values(0, sp.local(0, ids))
+        assert float(root @ probs) == pytest.approx(
+            sum(p * v(0, g, s) for g, s, p in model.initial_belief().entries), abs=1e-9)
+        checked = 0
+        for t in range(model.horizon):
+            loc = np.arange(sp.local_size(t))
+            values = fo.values(t, loc)
+            for i, gid in enumerate(sp.global_ids(t, loc).tolist()):
+                g, s = sp.hypotheses[gid]
+                assert values[i] == pytest.approx(v(t, g, s), abs=1e-9)
+                acts = applicable(s)
+                if acts:
+                    got = fo.q_values(t, acts, np.array([gid]), np.array([1.0]))
+                    assert got == pytest.approx([q(t, g, s, a) for a in acts], abs=1e-9)
+                    checked += len(acts)
+        assert checked > 100
