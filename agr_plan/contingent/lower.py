@@ -409,8 +409,13 @@ class VectorPolicy:
         """(action, guaranteed value) at ``belief`` (a model Belief)."""
         if t >= self.lower.horizon:
             return None, 0.0
+        return self.decide_at(t, *self.sparse.vector(belief))
+
+    def decide_at(self, t: int, ids: np.ndarray, probs: np.ndarray) -> tuple[ObserverAction | None, float]:
+        """As :meth:`decide`, at the belief of sorted ids and probabilities."""
+        if t >= self.lower.horizon:
+            return None, 0.0
         sp = self.sparse
-        ids, probs = sp.vector(belief)
         v, row = self.lower.best(t, sp.local(t, ids), probs)
         return self.lower.action_of(t, row, sp.own(ids)), v
 

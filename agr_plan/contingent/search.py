@@ -12,7 +12,9 @@ best).  Actions are tried in decreasing order of an admissible upper bound
 not exceed the best value found is pruned, and an AND node stops as soon as
 the exact values of its first branches plus the upper bounds of the rest
 cannot beat the threshold.  Results are memoised on (t, belief), so the plan
-is a DAG.
+is a DAG.  Beliefs are the sparse model's vectors
+(:mod:`~agr_plan.contingent.sparse`), named by their canonical keys; the
+fully observable bound is computed over the same numbering.
 
 Budgeted: when a budget runs out, unexpanded nodes take the bounds ``[LB,
 UB]`` -- the value of the alpha-vector policy of
@@ -30,10 +32,12 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Outcome
+import numpy as np
+
+from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb
 from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
-from agr_plan.contingent.sparse import SparseModel
+from agr_plan.contingent.sparse import Outcome, SparseModel
 from agr_plan.contingent.upper import FullyObservableCorners
 
 NEG_INF = -float("inf")
@@ -69,7 +73,7 @@ class _Entry:
 @dataclass
 class SearchResult:
     """The root's bounds.  ``value == lower`` is what the returned plan
-    earns (exactly when ``exact``); ``memo`` maps (t, belief) to the
+    earns (exactly when ``exact``); ``memo`` maps (t, belief key) to the
     search's bounds and best action, for :func:`build_plan_tree`."""
 
     value: float
@@ -93,11 +97,12 @@ class AndOrSearch:
         #: the fully observable bound, vectorised (agr_plan.contingent.upper)
         self.corners = FullyObservableCorners(self.sparse, self.budget)
         self.frontier = VectorPolicy(PointBasedLowerBound(self.sparse, self.budget.soft_spent))
-        self._vectors: dict[Belief, tuple] = {}
-        self.memo: dict[tuple[int, Belief], _Entry] = {}
-        self._candidates: dict[Belief, tuple[ObserverAction, ...]] = {}
-        self._outcomes: dict[tuple[Belief, int], tuple[Outcome, ...]] = {}
-        self._lower: dict[tuple[int, Belief], float] = {}
+        #: canonical key -> (sorted ids, probabilities) of every belief met
+        self._beliefs: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self.memo: dict[tuple[int, bytes], _Entry] = {}
+        self._candidates: dict[bytes, tuple[ObserverAction, ...]] = {}
+        self._outcomes: dict[tuple[bytes, int], list[Outcome]] = {}
+        self._lower: dict[tuple[int, bytes], float] = {}
         self.stats = SearchStats()
         self._start = 0.0
         self._exhausted = False
@@ -114,53 +119,57 @@ class AndOrSearch:
             return False
         return True
 
-    def candidates(self, belief: Belief) -> tuple[ObserverAction, ...]:
-        c = self._candidates.get(belief)
+    def candidates(self, b: bytes) -> tuple[ObserverAction, ...]:
+        c = self._candidates.get(b)
         if c is None:
-            c = self._candidates[belief] = self.model.candidate_actions(belief)
+            c = self._candidates[b] = self.sparse.candidate_actions(*self._beliefs[b])
         return c
 
-    def outcomes(self, belief: Belief, action: ObserverAction) -> tuple[Outcome, ...]:
-        """The AND branches of (belief, action), computed once."""
-        key = (belief, action.index)
+    def outcomes(self, b: bytes, action: ObserverAction) -> list[Outcome]:
+        """The AND branches of (belief, action), computed once; their
+        beliefs are registered."""
+        key = (b, action.index)
         o = self._outcomes.get(key)
         if o is None:
-            o = self._outcomes[key] = self.model.outcomes(belief, action)
+            o = self._outcomes[key] = self.sparse.outcomes(*self._beliefs[b], action)
+            beliefs = self._beliefs
+            for x in o:
+                if x.key not in beliefs:
+                    beliefs[x.key] = (x.ids, x.probs)
         return o
 
-    def _vector(self, belief: Belief) -> tuple:
-        v = self._vectors.get(belief)
-        if v is None:
-            v = self._vectors[belief] = self.sparse.vector(belief)
-        return v
-
-    def fully_observable(self, t: int, belief: Belief) -> float:
+    def fully_observable(self, t: int, b: bytes) -> float:
         """``Σ_h b(h) V_FO(t, h)``: an upper bound on the value of (t, b)."""
         if t >= self.model.horizon:
             return 0.0
-        ids, probs = self._vector(belief)
+        ids, probs = self._beliefs[b]
         return float(self.corners.values(t, self.sparse.local(t, ids)) @ probs)
 
-    def upper(self, t: int, belief: Belief) -> float:
-        e = self.memo.get((t, belief))
+    def upper(self, t: int, b: bytes) -> float:
+        e = self.memo.get((t, b))
         if e is not None:
             return e.hi
-        return self.fully_observable(t, belief)
+        return self.fully_observable(t, b)
 
-    def _q_upper(self, t: int, outcomes: tuple[Outcome, ...]) -> float:
+    def _q_upper(self, t: int, outcomes: list[Outcome]) -> float:
         g = self.model.discount
-        return sum(o.probability * (o.reward + g * self.upper(t + 1, o.belief)) for o in outcomes)
+        return sum(o.probability * (o.reward + g * self.upper(t + 1, o.key)) for o in outcomes)
 
     # -- the search ------------------------------------------------------
     def solve(self) -> SearchResult:
         self._start = time.perf_counter()
-        root = self.model.initial_belief()
-        lo, hi = self._or(0, root, NEG_INF)
+        lo, hi = self._or(0, self._root(), NEG_INF)
         self.stats.seconds = time.perf_counter() - self._start
         exact = hi - lo <= TOL * max(1.0, abs(hi))
         return SearchResult(lo, lo, hi, exact, self.stats, self.memo)
 
-    def _or(self, t: int, b: Belief, alpha: float) -> tuple[float, float]:
+    def _root(self) -> bytes:
+        ids, probs = self.sparse.vector(self.model.initial_belief())
+        key = self.sparse.key(ids, probs)
+        self._beliefs.setdefault(key, (ids, probs))
+        return key
+
+    def _or(self, t: int, b: bytes, alpha: float) -> tuple[float, float]:
         m = self.model
         if t >= m.horizon:
             return 0.0, 0.0
@@ -192,7 +201,7 @@ class AndOrSearch:
                     self.stats.seconds = now
                     self.progress(self.stats)
         cands = self.candidates(b)
-        ids, probs = self._vector(b)
+        ids, probs = self._beliefs[b]
         q_fo = self.corners.q_values(t, cands, ids, probs).tolist()
         scored = sorted(zip(q_fo, (a.index for a in cands), cands), key=lambda x: (-x[0], x[1]))
         best_lo, best_action = NEG_INF, None
@@ -230,11 +239,11 @@ class AndOrSearch:
         entry.lo, entry.hi, entry.action = best_lo, max(hi, best_lo), best_action
         return entry.lo, entry.hi
 
-    def _and(self, t: int, b: Belief, outs: tuple[Outcome, ...], threshold: float) -> tuple[float, float]:
+    def _and(self, t: int, b: bytes, outs: list[Outcome], threshold: float) -> tuple[float, float]:
         """Bounds on Q(b, a); exact unless they prove Q <= threshold or the
         budget ran out."""
         gamma = self.model.discount
-        ubs = [o.probability * (o.reward + gamma * self.upper(t + 1, o.belief)) for o in outs]
+        ubs = [o.probability * (o.reward + gamma * self.upper(t + 1, o.key)) for o in outs]
         order = sorted(range(len(outs)), key=lambda i: -outs[i].probability)
         rest_hi = sum(ubs)
         acc_lo = acc_hi = 0.0
@@ -246,7 +255,7 @@ class AndOrSearch:
                 alpha = (threshold - acc_hi - rest_hi - o.probability * o.reward) / (o.probability * gamma)
             else:
                 alpha = NEG_INF
-            lo, hi = self._or(t + 1, o.belief, alpha)
+            lo, hi = self._or(t + 1, o.key, alpha)
             acc_lo += o.probability * (o.reward + gamma * lo)
             acc_hi += o.probability * (o.reward + gamma * hi)
             if hi - lo > TOL * max(1.0, abs(hi)):
@@ -255,13 +264,13 @@ class AndOrSearch:
                     # proved: this action cannot beat the threshold
                     rest_lo = 0.0
                     for j in order[k + 1:]:
-                        rest_lo += outs[j].probability * (outs[j].reward + gamma * self._lower_known(t + 1, outs[j].belief))
+                        rest_lo += outs[j].probability * (outs[j].reward + gamma * self._lower_known(t + 1, outs[j].key))
                     return acc_lo + rest_lo, acc_hi + rest_hi
         if exact:
             return acc_lo, acc_lo
         return acc_lo, acc_hi
 
-    def lower_bound(self, t: int, b: Belief) -> float:
+    def lower_bound(self, t: int, b: bytes) -> float:
         """What the frontier policy (alpha vectors) earns from (t, b) at
         least -- the policy the plan follows from a frontier node -- memoised."""
         key = (t, b)
@@ -271,7 +280,7 @@ class AndOrSearch:
             # worst-case return (any plan earns it) so the search stops on
             # time; the root keeps its frontier policy's value
             late = t > 0 and self.budget.overrun()
-            v = self._lower[key] = self._worst_case(t) if late else self.frontier.value(t, b)
+            v = self._lower[key] = self._worst_case(t) if late else self.frontier.decide_at(t, *self._beliefs[b])[1]
         return v
 
     def _worst_case(self, t: int) -> float:
@@ -285,27 +294,29 @@ class AndOrSearch:
         return total + min(0.0, m.goal_reward) + min(0.0, m.observer_goal_reward)
 
     # -- the plan (agr_plan.contingent.plantree.PlanSource) ----------------
-    def plan_root(self) -> tuple[int, Belief]:
-        return 0, self.model.initial_belief()
+    def plan_root(self) -> tuple[int, bytes]:
+        return 0, self._root()
 
-    def plan_step(self, key: tuple[int, Belief], expand: bool = True):
+    def plan_step(self, key: tuple[int, bytes], expand: bool = True):
         """The memo's decision at (t, belief); the plan of an exact search
         is the whole memo, so ``expand`` is not consulted."""
         from agr_plan.contingent.plantree import PlanStep
         t, b = key
         m = self.model
+        belief = self.sparse.belief(*self._beliefs[b])
         if t >= m.horizon:
-            return PlanStep(t, b, None, 0.0, 0.0, "horizon")
+            return PlanStep(t, belief, None, 0.0, 0.0, "horizon")
         entry = self.memo.get(key)
         if entry is None or entry.action is None or not entry.expanded:
             lo = entry.lo if entry is not None and entry.lo > NEG_INF else self.lower_bound(t, b)
             hi = entry.hi if entry is not None else self.upper(t, b)
-            return PlanStep(t, b, None, lo, max(lo, hi), "frontier")
-        children = tuple((o.observation, o.probability, o.reward, (t + 1, o.belief))
+            return PlanStep(t, belief, None, lo, max(lo, hi), "frontier")
+        obs = self.sparse.observations
+        children = tuple((obs[o.obs], o.probability, o.reward, (t + 1, o.key))
                          for o in self.outcomes(b, m.actions[entry.action]))
-        return PlanStep(t, b, entry.action, entry.lo, entry.hi, "exact" if entry.exact else "bounded", children)
+        return PlanStep(t, belief, entry.action, entry.lo, entry.hi, "exact" if entry.exact else "bounded", children)
 
-    def _lower_known(self, t: int, b: Belief) -> float:
+    def _lower_known(self, t: int, b: bytes) -> float:
         if t >= self.model.horizon:
             return 0.0
         e = self.memo.get((t, b))
