@@ -35,7 +35,7 @@ from typing import NamedTuple
 from agr_plan.compile.target import TargetModel
 from agr_plan.compile.variants import VARIANTS
 from agr_plan.errors import OptionError
-from agr_plan.task.task import Anchored, GroundTask, Operator, bits
+from agr_plan.task.task import Anchored, GroundTask, Operator, bits, state_key
 
 KIND_NAMES = {"P": "A_P (own task)", "O": "A_O (observation)", "D": "A_D (decision)"}
 
@@ -194,10 +194,10 @@ class AgrModel:
         #: (action index, state & op.read) -> (add, delete, reward with penalty)
         self._own_steps: dict[tuple[int, int], tuple[int, int, float]] = {}
         self._keep = self._relevance()
-        self._trans: dict[tuple[int, int, int], tuple[Transition, ...]] = {}
+        self._trans: dict[tuple[int, int, int, int], tuple[Transition, ...]] = {}  # (state_key, action)
         # what the step function has produced so far (for explored(); kept as
         # it goes: a scan of the transition cache takes seconds at 10^6)
-        self._met_states: set[tuple[int, int]] = set()
+        self._met_states: set[tuple[int, int, int]] = set()  # state_key of each
         self._met_observations: set[Observation] = set()
         self._applicable: dict[int, tuple[ObserverAction, ...]] = {}
         self._index_triggers()
@@ -344,7 +344,7 @@ class AgrModel:
             if og is not None and og.holds(s):
                 s |= self.observer_goal_flag
             weights[(g, s & self._keep[g])] = p
-        self._met_states.update(weights)
+        self._met_states.update(state_key(g, s) for g, s in weights)
         return Belief.from_weights(weights)
 
     def applicable(self, belief: Belief) -> tuple[ObserverAction, ...]:
@@ -377,7 +377,7 @@ class AgrModel:
 
     def transitions(self, state: int, goal: int, action: ObserverAction) -> tuple[Transition, ...]:
         """Every outcome of one step from hypothesis (state, goal), cached."""
-        key = (state, goal, action.index)
+        key = (*state_key(goal, state), action.index)
         cached = self._trans.get(key)
         if cached is None:
             cached = self._trans[key] = self.step(state, goal, action)
@@ -412,7 +412,7 @@ class AgrModel:
             obs = self.observe(action, s2)
             out.append(Transition(q, s2, r, obs))
             if record:
-                self._met_states.add((goal, s2))
+                self._met_states.add(state_key(goal, s2))
                 self._met_observations.add(obs)
         return tuple(out)
 
@@ -420,7 +420,7 @@ class AgrModel:
         """Count hypothesis ``(goal, state)`` and/or ``observation`` as met
         (:meth:`explored`) by a caller of ``step(..., record=False)``."""
         if goal is not None:
-            self._met_states.add((goal, state))
+            self._met_states.add(state_key(goal, state))
         if observation is not None:
             self._met_observations.add(observation)
 

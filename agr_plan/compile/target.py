@@ -27,7 +27,7 @@ import numpy as np
 from agr_plan.compile.target_models import INF, TARGET_MODELS
 from agr_plan.errors import CompileError
 from agr_plan.task.successors import SuccessorGenerator
-from agr_plan.task.task import Condition, GroundTask, Operator
+from agr_plan.task.task import Condition, GroundTask, Operator, state_key
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,11 +96,11 @@ class TargetModel:
         self._h = np.zeros((0, len(self.goals)))
         self._edges = (np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0, np.int64))
         self._holds = np.zeros((0, len(self.goals)), dtype=bool)
-        self._policy: dict[tuple[int, int], tuple[tuple[float, int], ...]] = {}
+        self._policy: dict[tuple[int, int, int], tuple[tuple[float, int], ...]] = {}  # state_key(g, x)
         #: the atoms a target move reads or writes: its successors' part
         #: within them is a function of the state's, the rest is copied
         self._move_mask = self.mask | self.provided
-        self._moves: dict[tuple[int, int], tuple[tuple[float, int], ...]] = {}
+        self._moves: dict[tuple[int, int, int], tuple[tuple[float, int], ...]] = {}  # state_key(g, x)
 
     # -- the explored space ------------------------------------------------
     def applicable(self, x: int) -> list[int]:
@@ -189,7 +189,7 @@ class TargetModel:
         """((π(a | s, g), operator index), ...) over the target's candidate
         actions in ``state``; empty if the goal holds or cannot be reached."""
         x = state & self.mask
-        key = (x, g)
+        key = state_key(g, x)
         cached = self._policy.get(key)
         if cached is not None:
             return cached
@@ -209,7 +209,7 @@ class TargetModel:
         it takes its drawn action if really applicable, else waits."""
         mask = self._move_mask
         x = state & mask
-        key = (x, g)
+        key = state_key(g, x)
         moves = self._moves.get(key)
         if moves is None:
             # computed on x alone: preconditions, effect conditions and goals

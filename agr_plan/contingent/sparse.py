@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Observation
+from agr_plan.task.task import SPREAD
 
 ROUND = 12  # digits of the canonical belief key, as Belief uses
 
@@ -87,7 +88,7 @@ class SparseModel:
         self.model = model
         self.horizon = model.horizon
         self.own_mask = model.task.observer_mask
-        self._ids: dict[tuple[int, int], int] = {}
+        self._ids: dict[tuple[int, int, int], int] = {}  # state_key -> id
         self.hypotheses: list[tuple[int, int]] = []
         self._goal = Grow(np.int64, -1)
         #: own states interned: ``owns[own_of[i]]`` is hypothesis i's own state
@@ -110,11 +111,11 @@ class SparseModel:
         return len(self.hypotheses)
 
     def id(self, goal: int, state: int) -> int:
-        key = (goal, state)
+        key = (goal, state % SPREAD, state)  # state_key, inlined: the hottest lookup
         i = self._ids.get(key)
         if i is None:
             i = self._ids[key] = len(self.hypotheses)
-            self.hypotheses.append(key)
+            self.hypotheses.append((goal, state))
             self.model.note_met(goal, state)
             self._goal.ensure(i + 1)[i] = goal
             own = state & self.own_mask
@@ -250,7 +251,7 @@ class SparseModel:
         inert ones (changing no hypothesis) only the best per ``:observe``
         mask (all of them lead to the same outcomes)."""
         m = self.model
-        ub = m.variant == "ub"
+        full = m.variant_spec.full_sensing
         best_inert: dict[int, tuple[float, ObserverAction]] = {}
         active = []
         hyps = self.hypotheses
@@ -265,7 +266,7 @@ class SparseModel:
                 if ch.any():
                     active.append(a)
                     continue
-            key = 0 if ub else a.operator.observes
+            key = 0 if full else a.operator.observes
             c = constant[a.index]
             r = c if c is not None else float(self._flags(a, ids)[1] @ probs)
             old = best_inert.get(key)

@@ -233,6 +233,20 @@ class GroundTask:
         return m
 
 
+#: A prime below 2^30 (one CPython digit): ``state % SPREAD`` is a cheap
+#: second hash of a state.  Python hashes an int as its value mod 2^61 - 1,
+#: so bit ``p`` hashes like bit ``p mod 61``: the states of a grid world
+#: (one position bit per agent) collide by the thousand, and a dictionary
+#: keyed by them degrades to long probe chains.  Large dictionaries keyed
+#: by states use :func:`state_key`.
+SPREAD = 1_000_000_007
+
+
+def state_key(goal: int, state: int) -> tuple[int, int, int]:
+    """A dictionary key for hypothesis ``(goal, state)`` that hashes well."""
+    return goal, state % SPREAD, state
+
+
 def bits(mask: int):
     """Yield the set bit positions of ``mask``, lowest first."""
     while mask:
