@@ -262,6 +262,13 @@ class AgrModel:
                     by_atom.setdefault(b, []).append(a.index)
         self._trigger_by_atom = {b: tuple(v) for b, v in by_atom.items()}
         self._trigger_always = tuple(always)
+        masks: list[int | None] = [0] * len(self.actions)
+        for b, acts in by_atom.items():
+            for i in acts:
+                masks[i] |= 1 << b
+        for i in always:
+            masks[i] = None
+        self._trigger_masks = tuple(masks)
         self._constant_reward = tuple(
             (sum(r.amount for r in a.operator.rewards) + a.penalty)
             if all(r.condition.is_true for r in a.operator.rewards) else None
@@ -288,6 +295,11 @@ class AgrModel:
         for b in bits(atoms):
             maybe.update(get(b, ()))
         return maybe
+
+    def trigger_mask(self, action: ObserverAction) -> int | None:
+        """The atoms of which one must hold for ``action`` to change a
+        state (None: no such atoms; 0: it never changes one)."""
+        return self._trigger_masks[action.index]
 
     def split_actions(self, belief: "Belief") -> tuple[tuple[ObserverAction, ...], tuple[ObserverAction, ...]]:
         """(active, inert) applicable actions: an action is *inert* in a

@@ -219,11 +219,16 @@ class SparseModel:
         todo = ids[ch[ids] < 0]
         if len(todo):
             m = self.model
-            apply = action.operator.apply
+            apply, hyps = action.operator.apply, self.hypotheses
+            trigger = m.trigger_mask(action)
+            constant = m.constant_rewards[action.index]
+            if constant is not None:
+                imm[todo] = constant
             for i in todo.tolist():
-                s = self.hypotheses[i][1]
-                ch[i] = 1 if apply(s) != s else 0
-                imm[i] = m.reward_of(s, action)
+                s = hyps[i][1]
+                ch[i] = 1 if (trigger is None or s & trigger) and apply(s) != s else 0
+                if constant is None:
+                    imm[i] = m.reward_of(s, action)
         return ch[ids], imm[ids]
 
     def applicable_at(self, action: ObserverAction, own_ids: np.ndarray) -> np.ndarray:
