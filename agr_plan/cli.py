@@ -375,6 +375,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             "target_model": options.target_model, "beta": params.get("beta"),
             "nodes": sol.nodes, "seconds": sum(timings.values()), "solver": sol.solver, "gap": sol.gap,
             "workers": getattr(sol.stats, "workers", 1),
+            "exact_seconds": getattr(sol.stats, "exact_seconds", 0.0),
             "stage_seconds": timings, "stopped_by": sol.stopped_by, "sizes": sizes,
             "action_kinds": kinds, "first_action": tree.first_action(model), "warnings": list(model.warnings),
         }
@@ -394,8 +395,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         workers = getattr(sol.stats, "workers", 1)
         helpers = (f" (+ {workers - 1} helper process{'es' if workers > 2 else ''}, "
                    f"{sol.stats.helper_trials} trials)" if workers > 1 else "")
-        print(f"  search   {sol.solver}: {sol.nodes} nodes expanded{helpers}, {sizes['states']} hypothesis states, "
-              f"{sizes['observations']} observations seen")
+        exact_first = getattr(sol.stats, "exact_seconds", 0.0)
+        after = f" (after {exact_first:.1f} s of exact search)" if exact_first else ""
+        print(f"  search   {sol.solver}{after}: {sol.nodes} nodes expanded{helpers}, {sizes['states']} hypothesis "
+              f"states, {sizes['observations']} observations seen")
         if sol.exact:
             print(f"  value    {sol.value:.4f} (exact)")
         else:

@@ -52,7 +52,7 @@ class SearchStats:
     memo_hits: int = 0
     pruned_actions: int = 0
     seconds: float = 0.0
-    stopped_by: str | None = None  # "max-nodes" / "time-limit" / "max-memory"
+    stopped_by: str | None = None  # "max-nodes" / "time-limit" / "max-memory" / "deadline"
 
 
 @dataclass
@@ -88,8 +88,12 @@ class AndOrSearch:
     """Solve an :class:`AgrModel` from its initial belief."""
 
     def __init__(self, model: AgrModel, limits: SearchLimits = SearchLimits(),
-                 progress: Callable[[SearchStats], None] | None = None, budget: Budget | None = None) -> None:
+                 progress: Callable[[SearchStats], None] | None = None, budget: Budget | None = None,
+                 deadline: float | None = None) -> None:
         self.model = model
+        #: stop expanding at this many seconds of the budget's clock, as
+        #: if the budget were spent (without spending it: the caller goes on)
+        self.deadline = deadline
         self.budget = budget if budget is not None else Budget(limits)
         self.limits = self.budget.limits
         self.progress = progress
@@ -115,6 +119,10 @@ class AndOrSearch:
         self.budget.nodes = self.stats.expanded
         if self.budget.spent():
             self.stats.stopped_by = self.budget.stopped_by
+            self._exhausted = True
+            return False
+        if self.deadline is not None and self.budget.elapsed() >= self.deadline:
+            self.stats.stopped_by = "deadline"
             self._exhausted = True
             return False
         return True

@@ -15,7 +15,12 @@ trials of their own and share their bounds
 (:mod:`~agr_plan.contingent.parallel`).
 
 ``auto`` (the default) runs the exact search for a deterministic target and
-the anytime search for a stochastic one.  (An earlier ``auto`` first tried
+the anytime search for a stochastic one.  With a time limit, a
+deterministic target's exact search gets :data:`EXACT_SHARE` of it; when it
+has not finished by then, the anytime search continues on the rest from the
+same sparse model, fully observable corners and alpha vectors (on the
+10^6-hypothesis scaled map, 40x40 with 7 stations, the exact search alone
+keeps an 8 % gap after 600 s, the anytime search closes it to 1 %).  (An earlier ``auto`` first tried
 the exact search on a tenth of the budget: on the bundled corridor with a
 Boltzmann target, beta 5, the anytime search alone closes the gap in 1 s
 where the exact search does not finish in 60 s, so the try only cost time.)  A run with no limit at all gets
@@ -40,6 +45,10 @@ from agr_plan.contingent.trials import AnytimeSearch, AnytimeStats, relative_gap
 from agr_plan.errors import OptionError
 
 SOLVERS = ("auto", "exact", "anytime")
+
+#: with a time limit, the share of it ``auto`` gives the exact search of a
+#: deterministic target before the anytime search takes over
+EXACT_SHARE = 0.3
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,8 +118,11 @@ def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: 
         budget = Budget(limits)
     limits = budget.limits
     with recursion_headroom(model.horizon):
-        if solver == "exact" or (solver == "auto" and _deterministic_target(model)):
+        if solver == "exact" or (solver == "auto" and _deterministic_target(model)
+                                 and limits.time_limit is None):
             return _exact(model, budget, progress)
+        if solver == "auto" and _deterministic_target(model):
+            return _exact_then_anytime(model, budget, progress, workers)
         return _anytime(model, budget, progress, workers)
 
 
@@ -130,15 +142,38 @@ def _report(progress, solver: str, budget: Budget) -> Callable:
 
 def _exact(model: AgrModel, budget: Budget, progress) -> SolveResult:
     search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget)
-    r = search.solve()
+    return _exact_result(search, search.solve(), budget)
+
+
+def _exact_result(search: AndOrSearch, r, budget: Budget) -> SolveResult:
     t0 = time.perf_counter()
     plan = build_plan_tree(search)
     return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
                        r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 
 
-def _anytime(model: AgrModel, budget: Budget, progress, workers: int = 1) -> SolveResult:
-    search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget))
+def _exact_then_anytime(model: AgrModel, budget: Budget, progress, workers: int) -> SolveResult:
+    """The exact search on :data:`EXACT_SHARE` of the time limit, then (when
+    it has not finished and no budget is spent) the anytime search on the
+    rest, from the exact search's sparse model, corners and alpha vectors;
+    the exact search's nodes are let go (their memory is the anytime
+    search's)."""
+    search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget,
+                         deadline=EXACT_SHARE * budget.limits.time_limit)
+    r = search.solve()
+    if r.exact or r.stats.stopped_by != "deadline":
+        return _exact_result(search, r, budget)
+    lower, corners, nodes = search.frontier.lower, search.corners, r.stats.expanded
+    del search, r
+    return _anytime(model, budget, progress, workers, lower=lower, corners=corners,
+                    exact=(budget.elapsed(), nodes))
+
+
+def _anytime(model: AgrModel, budget: Budget, progress, workers: int = 1, lower=None, corners=None,
+             exact: tuple[float, int] = (0.0, 0)) -> SolveResult:
+    search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget),
+                           lower=lower, corners=corners)
+    search.stats.exact_seconds, search.stats.exact_nodes = exact
     helpers = ParallelTrials(search, workers)
     try:
         r = search.solve()
@@ -148,6 +183,6 @@ def _anytime(model: AgrModel, budget: Budget, progress, workers: int = 1) -> Sol
     plan = build_plan_tree(search)
     stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None
     return SolveResult(r.value, r.lower, r.upper, r.exact, "anytime", stopped,
-                       r.stats.expanded + r.stats.helper_expanded, budget.elapsed(), plan, r.stats, search,
-                       time.perf_counter() - t0)
+                       r.stats.expanded + r.stats.helper_expanded + r.stats.exact_nodes, budget.elapsed(), plan,
+                       r.stats, search, time.perf_counter() - t0)
 

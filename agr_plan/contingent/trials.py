@@ -145,8 +145,13 @@ class AnytimeStats:
     helper_expanded: int = 0  # nodes they expanded, as of then
     helpers_lost: int = 0  # helper processes that failed (the search went on without them)
     helper_errors: list[str] = field(default_factory=list)  # one line per lost helper
-    #: (seconds, lower, upper) of the root at each improvement
+    #: (seconds since the solve began -- the budget's clock --, lower,
+    #: upper) of the root at each improvement
     history: list[tuple[float, float, float]] = field(default_factory=list)
+    #: seconds and nodes of the exact search that ran first and handed its
+    #: sparse model, corners and alpha vectors over (``auto``, :mod:`~agr_plan.contingent.solver`)
+    exact_seconds: float = 0.0
+    exact_nodes: int = 0
 
 
 @dataclass
@@ -162,11 +167,13 @@ class AnytimeSearch:
     """HSVI-style trials on an :class:`AgrModel` (see the module docstring).
 
     ``gap``: stop at this relative root gap (None: only when the bounds meet
-    or a budget is spent)."""
+    or a budget is spent).  ``lower`` and ``corners``: an alpha-vector set
+    and a corner bound to start from (over one sparse model), e.g. an exact
+    search's that ran out of its share of the time; else new ones."""
 
     def __init__(self, model: AgrModel, budget: Budget, gap: float | None = None,
                  progress: Callable[[AnytimeStats], None] | None = None,
-                 lower: PointBasedLowerBound | None = None, seed: int = 0) -> None:
+                 lower: PointBasedLowerBound | None = None, seed: int = 0, corners=None) -> None:
         self.model = model
         self.budget = budget
         self.gap = gap
@@ -199,7 +206,11 @@ class AnytimeSearch:
         self.trial_hook: Callable[["AnytimeSearch"], None] | None = None
         self._next_progress = 1.0
         ids, probs = self.sparse.vector(model.initial_belief())
-        self.upper = SawtoothUpperBound(self.sparse, budget, self._corners(ids))
+        if corners is None:
+            corners = self._corners(ids)
+        elif corners.sparse is not self.sparse:
+            raise ValueError("the corners must number hypotheses as the lower bound does")
+        self.upper = SawtoothUpperBound(self.sparse, budget, corners)
         self.root = self.node(0, ids, probs, self.sparse.key(ids, probs))
 
     def _corners(self, root: np.ndarray):
@@ -483,7 +494,7 @@ class AnytimeSearch:
         return AnytimeResult(root.lb, root.lb, root.ub, root.gap <= _tol(root.ub), self.stats)
 
     def _record(self, start: float) -> None:
-        self.stats.history.append((time.perf_counter() - start, self.root.lb, self.root.ub))
+        self.stats.history.append((self.budget.elapsed(), self.root.lb, self.root.ub))
 
     def _report(self, start: float) -> None:
         if self.progress is None:

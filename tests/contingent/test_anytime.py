@@ -127,6 +127,29 @@ def test_auto_picks_the_search(tmp_path):
     assert big.solver == "anytime" and not big.exact
 
 
+def test_auto_hands_a_deterministic_target_over_to_the_anytime_search(tmp_path, monkeypatch):
+    """With a time limit, the exact search of a deterministic target gets a
+    share of it; when it has not finished by then (here: a share of 0, so it
+    stops at once), the anytime search continues from its corners and
+    alpha vectors.  The result is the optimum (brute force), the plan earns
+    its lower bound, and the stats say who ran."""
+    import agr_plan.contingent.solver as solver_module
+    small = compile_corridor(tmp_path, 2, horizon=6)
+    quick = solve_model(small, SearchLimits(time_limit=60.0))
+    assert quick.solver == "exact" and quick.exact  # finished within its share
+    monkeypatch.setattr(solver_module, "EXACT_SHARE", 0.0)
+    for m in (compile_corridor(tmp_path, 2, horizon=6),
+              compile_agr(load_files(tmp_path, map_generator().map_files(3, 3, 2, 0)), horizon=6)):
+        r = solve_model(m, SearchLimits(time_limit=60.0))
+        assert r.solver == "anytime" and r.exact
+        assert r.stats.exact_seconds > 0 and r.stats.corners == "fully observable"
+        assert r.search.upper.corner_bound.sparse is r.search.sparse
+        assert r.value == pytest.approx(brute_force(m), abs=TOL)
+        assert executor_value(m, r.plan) >= r.lower - TOL
+    unlimited = solve_model(compile_corridor(tmp_path, 2, horizon=6))
+    assert unlimited.solver == "exact"  # no time limit: no share, no handover
+
+
 def test_gap_stops_the_search_when_the_certified_gap_is_reached():
     m = compile_agr(load_bundled("corridor"), target_model="boltzmann", horizon=12)
     r = solve_model(m, SearchLimits(gap=0.05), solver="anytime")
