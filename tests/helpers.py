@@ -411,3 +411,41 @@ def executor_value(model, root) -> float:
 
     from agr_plan.contingent.plantree import PlanExecutor
     return v(PlanExecutor(model, root), 0)
+
+
+def reference_corners(model, informed: bool):
+    """Plain-Python corner bounds by memoised recursion straight from
+    ``model.transitions`` (no numpy, no sharing of inert actions, no
+    layers): ``(q, v)`` with ``q(t, goal, state, action)`` and
+    ``v(t, goal, state) = max_a q``.  ``informed``: the fast informed bound
+    (Hauskrecht 2000), ``Q_t(h,a) = Σ T r + γ Σ_o max_a' Σ_{h' in o} T
+    Q_{t+1}(h',a')``; else the fully observable value, the same recursion
+    with every successor an observation of its own."""
+    own = model.task.observer_mask
+    memo: dict = {}
+
+    def applicable(state):
+        return [a for a in model.actions if a.operator.precondition.holds(state & own)]
+
+    def q(t, g, s, a):
+        key = (t, g, s, a.index)
+        if key not in memo:
+            total = 0.0
+            groups: dict = {}
+            for j, tr in enumerate(model.transitions(s, g, a)):
+                total += tr.probability * tr.reward
+                groups.setdefault(tr.observation if informed else j, []).append(tr)
+            if t + 1 < model.horizon:
+                for trs in groups.values():
+                    nxt = applicable(trs[0].state)
+                    if nxt:
+                        total += model.discount * max(sum(tr.probability * q(t + 1, g, tr.state, b) for tr in trs)
+                                                      for b in nxt)
+            memo[key] = total
+        return memo[key]
+
+    def v(t, g, s):
+        acts = applicable(s)
+        return max(q(t, g, s, a) for a in acts) if acts else 0.0
+
+    return q, v

@@ -1,10 +1,11 @@
 """The fully observable corners (agr_plan.contingent.upper) against a
 plain-Python recursion over ``model.transitions``.
 
-``reference_fo`` is the finite-horizon value of the observer who knows the
-hypothesis, ``V(t, h) = max_a Σ_{h'} T(h, a, h') (r + γ V(t+1, h'))``, by
-memoised recursion over dictionaries: no numpy, no sharing of inert actions,
-no layers.  The vectorised corners must equal it -- values and per-action
+``reference_corners(model, informed=False)`` is the finite-horizon value of
+the observer who knows the hypothesis,
+``V(t, h) = max_a Σ_{h'} T(h, a, h') (r + γ V(t+1, h'))``, by memoised
+recursion over dictionaries: no numpy, no sharing of inert actions, no
+layers.  The vectorised corners must equal it -- values and per-action
 ``Q`` -- at every hypothesis reachable from the initial belief.
 """
 
@@ -17,32 +18,7 @@ from agr_plan.compile import compile_agr
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.sparse import SparseModel
 from agr_plan.contingent.upper import FullyObservableCorners
-from tests.helpers import compile_corridor, load_bundled, load_files, map_generator
-
-
-def reference_fo(model):
-    own = model.task.observer_mask
-    memo: dict = {}
-
-    def applicable(state):
-        return [a for a in model.actions if a.operator.precondition.holds(state & own)]
-
-    def q(t, g, s, a):
-        key = (t, g, s, a.index)
-        if key not in memo:
-            total = 0.0
-            for tr in model.transitions(s, g, a):
-                total += tr.probability * tr.reward
-                if t + 1 < model.horizon:
-                    total += tr.probability * model.discount * v(t + 1, g, tr.state)
-            memo[key] = total
-        return memo[key]
-
-    def v(t, g, s):
-        acts = applicable(s)
-        return max(q(t, g, s, a) for a in acts) if acts else 0.0
-
-    return q, v, applicable
+from tests.helpers import compile_corridor, load_bundled, load_files, map_generator, reference_corners
 
 
 def models(tmp_path):
@@ -59,7 +35,7 @@ def test_the_corners_equal_the_plain_recursion(tmp_path):
     for model in models(tmp_path):
         sp = SparseModel(model)
         fo = FullyObservableCorners(sp, Budget())
-        q, v, applicable = reference_fo(model)
+        q, v = reference_corners(model, informed=False)
         ids, probs = sp.vector(model.initial_belief())
         root = fo.values(0, sp.local(0, ids))
         assert float(root @ probs) == pytest.approx(
@@ -71,7 +47,7 @@ def test_the_corners_equal_the_plain_recursion(tmp_path):
             for i, gid in enumerate(sp.global_ids(t, loc).tolist()):
                 g, s = sp.hypotheses[gid]
                 assert values[i] == pytest.approx(v(t, g, s), abs=1e-9)
-                acts = applicable(s)
+                acts = [a for a in model.actions if a.operator.precondition.holds(s & model.task.observer_mask)]
                 if acts:
                     got = fo.q_values(t, acts, np.array([gid]), np.array([1.0]))
                     assert got == pytest.approx([q(t, g, s, a) for a in acts], abs=1e-9)

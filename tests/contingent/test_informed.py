@@ -3,7 +3,8 @@ independent plain-Python FIB, the fully observable corners and brute-force
 values; the search falls back to the fully observable corners when the
 table does not fit.
 
-References: ``reference_fib`` evaluates Hauskrecht's recursion
+References: ``reference_corners(model, informed=True)`` evaluates
+Hauskrecht's recursion
 ``Q_t(h,a) = Σ T r + γ Σ_o max_a' Σ_{h' in o} T Q_{t+1}(h',a')`` with
 dictionaries straight from ``model.transitions`` (no numpy, no inert-action
 sharing); ``brute_force`` is plain expectimax over beliefs.
@@ -21,42 +22,9 @@ from agr_plan.contingent.informed import InformedCorners
 from agr_plan.contingent.sparse import SparseModel
 from agr_plan.contingent.trials import AnytimeSearch
 from agr_plan.contingent.upper import FullyObservableCorners
-from tests.helpers import brute_force, compile_corridor, load_files, map_generator
+from tests.helpers import brute_force, compile_corridor, load_files, map_generator, reference_corners
 
 TOL = 1e-9
-
-
-def reference_fib(model):
-    """``{(t, goal, state, action index): Q}`` over the hypotheses reachable
-    from the initial belief, by memoised recursion."""
-    own = model.task.observer_mask
-    memo: dict = {}
-
-    def applicable(state):
-        return [a for a in model.actions if a.operator.precondition.holds(state & own)]
-
-    def q(t, g, s, a):
-        key = (t, g, s, a.index)
-        if key not in memo:
-            total = 0.0
-            by_obs: dict = {}
-            for tr in model.transitions(s, g, a):
-                total += tr.probability * tr.reward
-                by_obs.setdefault(tr.observation, []).append(tr)
-            if t + 1 < model.horizon:
-                for trs in by_obs.values():
-                    nxt = applicable(trs[0].state)
-                    if nxt:
-                        total += model.discount * max(sum(tr.probability * q(t + 1, g, tr.state, b) for tr in trs)
-                                                      for b in nxt)
-            memo[key] = total
-        return memo[key]
-
-    def v(t, g, s):
-        acts = applicable(s)
-        return max(q(t, g, s, a) for a in acts) if acts else 0.0
-
-    return q, v
 
 
 def built(model):
@@ -76,7 +44,7 @@ def boltzmann_models(tmp_path):
 def test_the_table_equals_the_plain_recursion(tmp_path):
     for model in boltzmann_models(tmp_path):
         sp, _, _, ic = built(model)
-        q, _ = reference_fib(model)
+        q, _ = reference_corners(model, informed=True)
         checked = 0
         for t in range(model.horizon):
             loc = sp.local(t, ic._layers[t])
