@@ -101,7 +101,9 @@ class SparseModel:
         self._applicable: dict[int, tuple[ObserverAction, ...]] = {}
         self._applicable_at = [Grow(np.int8, -1) for _ in model.actions]  # per action, by own-state id
         # per-step local numbering for the bounds
-        self._g2l = [Grow(np.int64, -1) for _ in range(model.horizon + 1)]
+        # global -> local, dense over every global id at every step: int32
+        # halves what is the largest table of a big map (190 steps x 10^6 ids)
+        self._g2l = [Grow(np.int32, -1) for _ in range(model.horizon + 1)]
         self._l2g = [Grow(np.int64, -1) for _ in range(model.horizon + 1)]
         self._nloc = [0] * (model.horizon + 1)
 
@@ -171,7 +173,7 @@ class SparseModel:
             self._l2g[t].ensure(n + len(fresh))[n:n + len(fresh)] = fresh
             self._nloc[t] = n + len(fresh)
             loc = g2l[ids]
-        return loc
+        return loc.astype(np.int64)
 
     def local_size(self, t: int) -> int:
         return self._nloc[t]
