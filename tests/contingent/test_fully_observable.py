@@ -53,3 +53,27 @@ def test_the_corners_equal_the_plain_recursion(tmp_path):
                     assert got == pytest.approx([q(t, g, s, a) for a in acts], abs=1e-9)
                     checked += len(acts)
         assert checked > 100
+
+
+def test_explored_counts_each_hypothesis_the_solve_met_once(tmp_path):
+    """The sparse rows record their hypotheses in the model as they number
+    them: after an exact solve (whose fully observable pass sweeps every
+    hypothesis reachable in H - 1 steps) the model's count equals the
+    sparse numbering and lies between the hypotheses reachable in H - 1 and
+    in H steps, found here by breadth-first search over ``model.transitions``."""
+    from agr_plan.contingent.search import AndOrSearch
+    files = map_generator().map_files(3, 3, 2, 0)
+    for model in (compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", beta=1.0),
+                  compile_agr(load_files(tmp_path, files), horizon=6)):
+        search = AndOrSearch(model)
+        search.solve()
+        met = model.explored()[0]  # before the breadth-first search below records its own
+        assert met == search.sparse.size
+        own = model.task.observer_mask
+        layer = {(g, s) for g, s, _ in model.initial_belief().entries}
+        reach = [set(layer)]
+        for _ in range(model.horizon):
+            layer = {(g, tr.state) for g, s in layer for a in model.actions
+                     if a.operator.precondition.holds(s & own) for tr in model.transitions(s, g, a)}
+            reach.append(reach[-1] | layer)
+        assert len(reach[model.horizon - 1]) <= met <= len(reach[model.horizon])
