@@ -89,11 +89,13 @@ class AndOrSearch:
 
     def __init__(self, model: AgrModel, limits: SearchLimits = SearchLimits(),
                  progress: Callable[[SearchStats], None] | None = None, budget: Budget | None = None,
-                 deadline: float | None = None) -> None:
+                 deadline_share: float | None = None) -> None:
         self.model = model
-        #: stop expanding at this many seconds of the budget's clock, as
-        #: if the budget were spent (without spending it: the caller goes on)
-        self.deadline = deadline
+        #: with a time limit: stop expanding, as if the budget were spent
+        #: (without spending it: the caller goes on), once this share of the
+        #: time left after the fully observable bound is computed has passed
+        self.deadline_share = deadline_share
+        self.deadline: float | None = None  # on the budget's clock
         self.budget = budget if budget is not None else Budget(limits)
         self.limits = self.budget.limits
         self.progress = progress
@@ -166,7 +168,13 @@ class AndOrSearch:
     # -- the search ------------------------------------------------------
     def solve(self) -> SearchResult:
         self._start = time.perf_counter()
-        lo, hi = self._or(0, self._root(), NEG_INF)
+        root = self._root()
+        limit = self.limits.time_limit
+        if self.deadline_share is not None and limit is not None:
+            self.fully_observable(0, root)  # the bound over everything reachable: shared with a successor search
+            now = self.budget.elapsed()
+            self.deadline = now + self.deadline_share * max(0.0, limit - now)
+        lo, hi = self._or(0, root, NEG_INF)
         self.stats.seconds = time.perf_counter() - self._start
         exact = hi - lo <= TOL * max(1.0, abs(hi))
         return SearchResult(lo, lo, hi, exact, self.stats, self.memo)

@@ -16,11 +16,12 @@ trials of their own and share their bounds
 
 ``auto`` (the default) runs the exact search for a deterministic target and
 the anytime search for a stochastic one.  With a time limit, a
-deterministic target's exact search gets :data:`EXACT_SHARE` of it; when it
-has not finished by then, the anytime search continues on the rest from the
-same sparse model, fully observable corners and alpha vectors (on the
-10^6-hypothesis scaled map, 40x40 with 7 stations, the exact search alone
-keeps an 8 % gap after 600 s, the anytime search closes it to 1 %).  (An earlier ``auto`` first tried
+deterministic target's exact search gets :data:`EXACT_SHARE` of the time
+left once its fully observable bound is computed; when it has not finished
+by then, the anytime search continues on the rest from the same sparse
+model, fully observable corners and alpha vectors (on the 10^6-hypothesis
+scaled map, 40x40 with 7 stations, the exact search alone keeps an 8 % gap
+after 600 s; this way the gap is 1 % after 463 s).  (An earlier ``auto`` first tried
 the exact search on a tenth of the budget: on the bundled corridor with a
 Boltzmann target, beta 5, the anytime search alone closes the gap in 1 s
 where the exact search does not finish in 60 s, so the try only cost time.)  A run with no limit at all gets
@@ -46,8 +47,9 @@ from agr_plan.errors import OptionError
 
 SOLVERS = ("auto", "exact", "anytime")
 
-#: with a time limit, the share of it ``auto`` gives the exact search of a
-#: deterministic target before the anytime search takes over
+#: with a time limit, the share of the time left after the fully observable
+#: bound that ``auto`` gives the exact search of a deterministic target
+#: before the anytime search takes over
 EXACT_SHARE = 0.3
 
 
@@ -153,13 +155,13 @@ def _exact_result(search: AndOrSearch, r, budget: Budget) -> SolveResult:
 
 
 def _exact_then_anytime(model: AgrModel, budget: Budget, progress, workers: int) -> SolveResult:
-    """The exact search on :data:`EXACT_SHARE` of the time limit, then (when
-    it has not finished and no budget is spent) the anytime search on the
-    rest, from the exact search's sparse model, corners and alpha vectors;
-    the exact search's nodes are let go (their memory is the anytime
-    search's)."""
+    """The exact search until :data:`EXACT_SHARE` of the time its fully
+    observable bound leaves, then (when it has not finished and no budget
+    is spent) the anytime search on the rest, from the exact search's sparse
+    model, corners and alpha vectors; the exact search's nodes are let go
+    (their memory is the anytime search's)."""
     search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget,
-                         deadline=EXACT_SHARE * budget.limits.time_limit)
+                         deadline_share=EXACT_SHARE)
     r = search.solve()
     if r.exact or r.stats.stopped_by != "deadline":
         return _exact_result(search, r, budget)
