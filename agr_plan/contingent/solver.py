@@ -21,7 +21,7 @@ left once its fully observable bound is computed; when it has not finished
 by then, the anytime search continues on the rest from the same sparse
 model, fully observable corners and alpha vectors (on the 10^6-hypothesis
 scaled map, 40x40 with 7 stations, the exact search alone keeps an 8 % gap
-after 600 s; this way the gap is 1 % after 463 s).  (An earlier ``auto`` first tried
+after 600 s; this way the gap is 1 % after 511 s).  (An earlier ``auto`` first tried
 the exact search on a tenth of the budget: on the bundled corridor with a
 Boltzmann target, beta 5, the anytime search alone closes the gap in 1 s
 where the exact search does not finish in 60 s, so the try only cost time.)  A run with no limit at all gets
