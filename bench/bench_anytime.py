@@ -2,7 +2,8 @@
 side with SARSOP on our own time-indexed export.
 
 One table: instance, hypotheses (distinct (goal, state) pairs the solver
-met), method (the search ``auto`` chose), certified lower and upper bounds,
+met), method (the search ``auto`` chose; "exact N s, then anytime" when the
+exact search of a deterministic target handed over after N s), certified lower and upper bounds,
 relative gap, seconds, peak MB, the seconds until the gap first fell to 1 %,
 and -- where ``pomdpsol`` is on PATH and the export is small enough -- SARSOP
 on the time-indexed export of the same model: its bounds, its search seconds
@@ -59,6 +60,8 @@ if sol.exact and to1 is None:
 out = {"lower": sol.lower, "upper": sol.upper, "gap": sol.gap, "seconds": seconds, "solver": sol.solver,
        "exact": sol.exact, "hypotheses": sol.model.explored()[0], "to1": to1,
        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+if getattr(sol.stats, "exact_seconds", 0.0):  # auto: the exact search ran first, then handed over
+    out["solver"] = f"exact {sol.stats.exact_seconds:.0f} s, then anytime"
 if spec.get("workers", 1) > 1:  # helpers' peak too (forked children; no SARSOP on these rows)
     out["peak_mb"] += resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     out["solver"] += f" x{sol.stats.workers}"
