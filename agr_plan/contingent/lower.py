@@ -239,8 +239,7 @@ class PointBasedLowerBound:
             return NEG_INF, -1
         self.ensure(t, loc)
         block = self._values[t][start:n][:, loc]
-        with np.errstate(invalid="ignore"):
-            dots = block @ probs
+        dots = block @ probs  # NaN and -inf entries propagate without a warning (probs > 0)
         dots = np.where(np.isnan(dots), NEG_INF, dots)
         k = int(np.argmax(dots))
         return float(dots[k]), start + k

@@ -398,7 +398,6 @@ class SawtoothUpperBound:
             applicable = np.isfinite(q)
             if applicable.any():
                 qi = self._qpoint[t].data[:n * self._width].reshape(n, self._width)[cand][:, applicable]
-                with np.errstate(invalid="ignore"):
-                    rest = np.max(q[applicable] - c[:, None] * qi, axis=1)
+                rest = np.max(q[applicable] - c[:, None] * qi, axis=1)  # NaN (unknown q_{b_i}) propagates silently
                 bounds = np.fmin(bounds, c * self._value[t].data[cand] + rest)  # NaN: no q_{b_i}
         return min(current, float(np.min(bounds))), n
