@@ -86,15 +86,15 @@ class InformedCorners:
         if horizon <= 0 or width == 0:
             return None
         layers = [np.unique(root)]
-        plans = [cls._plan(sparse, layers[0])]
+        plans = [sparse.expansion(layers[0])]
         entries = len(layers[0]) * width
         for _ in range(horizon - 1):
-            succ = [sparse.gather(a, sel[expand])[1] for a, sel, expand, _ in plans[-1]]
+            succ = [sparse.gather(a, layers[-1][pos[expand]])[1] for a, pos, expand, _ in plans[-1]]
             layers.append(np.unique(np.concatenate(succ)) if succ else np.empty(0, np.int64))
             entries += len(layers[-1]) * width
             if entries > max_entries or over():
                 return None
-            plans.append(cls._plan(sparse, layers[-1]))
+            plans.append(sparse.expansion(layers[-1]))
         q: list[np.ndarray] = [np.empty((0, width))] * horizon
         for t in range(horizon - 1, -1, -1):
             if over():
@@ -103,42 +103,16 @@ class InformedCorners:
         return cls(sparse, layers, q)
 
     # -- construction --------------------------------------------------------
-    @staticmethod
-    def _plan(sparse: SparseModel, ids: np.ndarray) -> list[tuple[ObserverAction, np.ndarray, np.ndarray, np.ndarray]]:
-        """Per action: the ids it is applicable at (by their own states),
-        which of them need their transition rows, and which of those are
-        *inert* (the action changes nothing).  All inert actions of one
-        ``:observe`` mask lead a hypothesis to the same successors and
-        observations, so only the first of them per (hypothesis, mask) is
-        expanded; the others differ from it by their immediate reward only."""
-        own = sparse.own_ids(ids)
-        groups: dict[int, tuple[ObserverAction, list[np.ndarray]]] = {}
-        for k in np.unique(own).tolist():
-            sel = ids[own == k]
-            for a in sparse.applicable(sparse.owns[k]):
-                groups.setdefault(a.index, (a, []))[1].append(sel)
-        covered: dict[int, np.ndarray] = {}  # observe mask -> is (position in ids) expanded inert?
-        out = []
-        for _, (a, parts) in sorted(groups.items()):
-            sel = np.sort(np.concatenate(parts))
-            inert = ~sparse.changes(a, sel)
-            seen = covered.setdefault(a.operator.observes, np.zeros(len(ids), dtype=bool))
-            pos = np.searchsorted(ids, sel)
-            expand = ~inert | ~seen[pos]
-            seen[pos[inert]] = True
-            out.append((a, sel, expand, inert))
-        return out
-
     @classmethod
     def _backup(cls, sparse: SparseModel, t: int, layers: list[np.ndarray], plan: list, nxt: np.ndarray | None,
                 width: int) -> np.ndarray:
-        """``Q_t`` over ``layers[t]`` (whose :meth:`_plan` is ``plan``) from
-        ``Q_{t+1}`` (``nxt``; None at the last step)."""
+        """``Q_t`` over ``layers[t]`` (whose :meth:`SparseModel.expansion` is
+        ``plan``) from ``Q_{t+1}`` (``nxt``; None at the last step)."""
         ids = layers[t]
         out = np.full((len(ids), width), -np.inf)
         cont: dict[int, np.ndarray] = {}  # observe mask -> Q minus immediate reward of the inert ones
-        for a, sel, expand, inert in plan:
-            pos = np.searchsorted(ids, sel)
+        for a, pos, expand, inert in plan:
+            sel = ids[pos]
             imm = sparse.immediate(a, sel)
             c = cont.setdefault(a.operator.observes, np.full(len(ids), np.nan))
             q = np.empty(len(sel))

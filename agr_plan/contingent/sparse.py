@@ -246,6 +246,29 @@ class SparseModel:
             out = tab[own_ids]
         return out == 1
 
+    def expansion(self, ids: np.ndarray, by_mask: bool = True
+                  ) -> list[tuple[ObserverAction, np.ndarray, np.ndarray, np.ndarray]]:
+        """Per applicable action, in index order: the positions in ``ids``
+        where it is applicable (by their own states), which of them need
+        their transition rows, and which are *inert* (the action changes
+        nothing).  Inert actions lead a hypothesis to the same successors --
+        and, with the same ``:observe`` mask, to the same observations -- so
+        of them only the first per hypothesis (per mask when ``by_mask``) is
+        expanded; the others differ from it by their immediate reward only."""
+        own = self.own_ids(ids)
+        covered: dict[int, np.ndarray] = {}  # mask (0 for all) -> is the position's inert one expanded?
+        out = []
+        for a in self.model.actions:
+            pos = np.flatnonzero(self.applicable_at(a, own))
+            if not len(pos):
+                continue
+            inert = ~self.changes(a, ids[pos])
+            seen = covered.setdefault(a.operator.observes if by_mask else 0, np.zeros(len(ids), dtype=bool))
+            expand = ~inert | ~seen[pos]
+            seen[pos[inert]] = True
+            out.append((a, pos, expand, inert))
+        return out
+
     def applicable(self, own: int) -> tuple[ObserverAction, ...]:
         acts = self._applicable.get(own)
         if acts is None:

@@ -467,7 +467,7 @@ class AnytimeSearch:
         root = self.root
         start = time.perf_counter()
         target = self.gap
-        self._record(start)
+        self._record()
         while True:
             self.refresh(root)
             if root.gap <= _tol(root.ub):
@@ -485,7 +485,7 @@ class AnytimeSearch:
                 self.trial_hook(self)
                 self.refresh(root)
             if (root.lb, root.ub) != before:
-                self._record(start)
+                self._record()
             self._report(start)
         self.stats.seconds = time.perf_counter() - start
         self.stats.alpha_vectors = self.lower.size
@@ -493,7 +493,7 @@ class AnytimeSearch:
         self.stats.corners = self.upper.corner_bound.name
         return AnytimeResult(root.lb, root.lb, root.ub, root.gap <= _tol(root.ub), self.stats)
 
-    def _record(self, start: float) -> None:
+    def _record(self) -> None:
         self.stats.history.append((self.budget.elapsed(), self.root.lb, self.root.ub))
 
     def _report(self, start: float) -> None:

@@ -147,26 +147,6 @@ class FullyObservableCorners:
             out = self._v[t].a[loc]
         return out
 
-    def _plan(self, gids: np.ndarray) -> list[tuple[ObserverAction, np.ndarray, np.ndarray, np.ndarray]]:
-        """Per applicable action, in index order: the positions in ``gids``
-        where it is applicable, which of them to expand, and which are inert
-        (the action changes nothing).  An action that changes the state is
-        expanded; of the inert ones only the first per hypothesis (its
-        *representative*: the others share its continuation)."""
-        sp = self.sparse
-        own = sp.own_ids(gids)
-        seen = np.zeros(len(gids), dtype=bool)
-        out = []
-        for a in self.model.actions:
-            pos = np.flatnonzero(sp.applicable_at(a, own))
-            if not len(pos):
-                continue
-            inert = ~sp.changes(a, gids[pos])
-            expand = ~inert | ~seen[pos]
-            seen[pos[inert]] = True
-            out.append((a, pos, expand, inert))
-        return out
-
     def _compute(self, t: int, loc: np.ndarray) -> None:
         sp = self.sparse
         H = self.model.horizon
@@ -181,7 +161,7 @@ class FullyObservableCorners:
                 break
             gids = sp.global_ids(k, layers[-1])
             succ = []
-            for a, pos, expand, _ in self._plan(gids):
+            for a, pos, expand, _ in sp.expansion(gids, by_mask=False):  # observations do not matter here
                 if self.budget.soft_spent():
                     cut = len(layers) - 1
                     break
@@ -212,7 +192,7 @@ class FullyObservableCorners:
             gids = sp.global_ids(kk, lay)
             best = np.full(len(lay), -math.inf)
             cont = np.zeros(len(lay))
-            for a, pos, expand, inert in self._plan(gids):
+            for a, pos, expand, inert in sp.expansion(gids, by_mask=False):
                 sel = gids[pos]
                 imm = sp.immediate(a, sel)
                 q = np.empty(len(pos))
