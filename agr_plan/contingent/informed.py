@@ -171,12 +171,15 @@ class InformedCorners:
         rows = self._q[t][self._positions(t, self.sparse.local(t, ids))]
         return probs @ rows[:, [a.index for a in actions]]
 
+    def action_rows(self, t: int, loc: np.ndarray) -> np.ndarray:
+        """``Q_t(h, a)`` at step-local ids ``loc``, one row per id (-inf
+        where the action is not applicable)."""
+        return self._q[t][self._positions(t, loc)]
+
     def action_values(self, t: int, loc: np.ndarray, probs: np.ndarray) -> np.ndarray:
         """``Σ_h b(h) Q_t(h, a)`` for every action (-inf where not applicable
         at the belief, whose hypotheses share one own state) at step-local
         ids ``loc``; its maximum bounds ``V_t(b)``."""
-        rows = self._q[t][self._positions(t, loc)]
-        applicable = np.isfinite(rows[0])
-        out = np.full(rows.shape[1], -np.inf)
-        out[applicable] = probs @ rows[:, applicable]
-        return out
+        # the hypotheses share their applicable actions (one own state), so
+        # -inf columns stay -inf (probs > 0) and the others are the sums
+        return probs @ self.action_rows(t, loc)

@@ -91,7 +91,9 @@ class PointBasedLowerBound:
         self.gamma = model.discount
         self._own_mask = model.task.observer_mask
         self._vectors: list[list[AlphaVector]] = [[] for _ in range(self.horizon)]
-        self._values: list[np.ndarray] = [np.full((4, 64), np.nan) for _ in range(self.horizon)]
+        #: per step, the vectors' values as (hypotheses x vectors) -- a belief
+        #: reads whole rows, contiguous (NaN: not computed yet)
+        self._values: list[np.ndarray] = [np.full((64, 4), np.nan) for _ in range(self.horizon)]
         self._ok = [Grow(bool, False) for _ in range(self.horizon)]
         self.own_task = OwnTaskPolicy(sparse)
         self.base = self._add_policy(self.own_task)
@@ -127,8 +129,10 @@ class PointBasedLowerBound:
         return tuple(reversed(chain))
 
     def _grow(self, t: int, rows: int, cols: int) -> np.ndarray:
+        """Step ``t``'s value table with room for ``rows`` vectors at
+        ``cols`` local ids (indexed ``[local id, vector row]``)."""
         v = self._values[t]
-        r, c = v.shape
+        c, r = v.shape
         if rows <= r and cols <= c:
             return v
         nr, nc = r, c
@@ -136,8 +140,8 @@ class PointBasedLowerBound:
             nr *= 2
         while nc < cols:
             nc *= 2
-        new = np.full((nr, nc), np.nan)
-        new[:r, :c] = v
+        new = np.full((nc, nr), np.nan)
+        new[:c, :r] = v
         self._values[t] = new
         return new
 
@@ -202,7 +206,7 @@ class PointBasedLowerBound:
                 crow = np.full(len(o), alpha.default.row, dtype=np.int64)
                 for ob, child in alpha.children.items():
                     crow[o == ob] = child.row
-                contrib = pr + gamma * p * nxt[crow, s2]
+                contrib = pr + gamma * p * nxt[s2, crow]
             v = np.bincount(owner, weights=contrib, minlength=len(gids))
             v[~applicable] = NEG_INF
             out = results.get(alpha.row)
@@ -213,20 +217,20 @@ class PointBasedLowerBound:
             else:
                 out[mask] = v[mask]
         for r, out in results.items():
-            vals[r, cols] = out
+            vals[cols, r] = out
         for alpha in rows:  # vectors with no applicable action anywhere here
             if alpha.row not in results:
-                vals[alpha.row, cols] = NEG_INF
+                vals[cols, alpha.row] = NEG_INF
 
     def values(self, alpha: AlphaVector, loc: np.ndarray) -> np.ndarray:
         """``α`` at the local ids ``loc`` of step ``alpha.t``."""
         t = alpha.t
         vals = self._grow(t, len(self._vectors[t]), self.sparse.local_size(t))
-        out = vals[alpha.row, loc]
+        out = vals[loc, alpha.row]
         missing = np.isnan(out)
         if missing.any():
             self._evaluate(t, [alpha], np.unique(loc[missing]))
-            out = self._values[t][alpha.row, loc]
+            out = self._values[t][loc, alpha.row]
         return out
 
     def best(self, t: int, loc: np.ndarray, probs: np.ndarray, start: int = 0) -> tuple[float, int]:
@@ -238,11 +242,22 @@ class PointBasedLowerBound:
         if start >= n:
             return NEG_INF, -1
         self.ensure(t, loc)
-        block = self._values[t][start:n][:, loc]
-        dots = block @ probs  # NaN and -inf entries propagate without a warning (probs > 0)
+        dots = probs @ self._values[t][loc, start:n]  # NaN and -inf entries propagate without a warning (probs > 0)
         dots = np.where(np.isnan(dots), NEG_INF, dots)
         k = int(np.argmax(dots))
         return float(dots[k]), start + k
+
+    def best_many(self, t: int, loc: np.ndarray, probs: np.ndarray, starts: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`best` over every vector at beliefs of step ``t < H`` laid
+        end to end (belief ``k`` from ``starts[k]`` to the next start), in
+        one pass: the values and the rows."""
+        n = len(self._vectors[t])
+        self.ensure(t, loc)
+        dots = np.add.reduceat(self._values[t][loc, :n] * probs[:, None], starts, axis=0)
+        dots = np.where(np.isnan(dots), NEG_INF, dots)
+        rows = np.argmax(dots, axis=1)
+        return dots[np.arange(len(starts)), rows], rows
 
     # -- backup ----------------------------------------------------------------
     def backup(self, t: int, loc: np.ndarray, probs: np.ndarray, action: ObserverAction,
@@ -263,7 +278,7 @@ class PointBasedLowerBound:
             ok[loc] = True
             return v, alpha.row
         self._vectors[t].pop()  # not an improvement: take it back (the last row)
-        self._values[t][alpha.row, :] = np.nan
+        self._values[t][:, alpha.row] = np.nan
         return None
 
     def add_vectors(self, t: int, plans: list[tuple[ObserverAction, dict[int, AlphaVector], AlphaVector | None]]

@@ -89,13 +89,14 @@ class Node:
     __slots__ = ("t", "ids", "probs", "loc", "own", "sig", "q", "corner", "ub", "ub_seen", "lb", "lb_row",
                  "lb_seen", "actions")
 
-    def __init__(self, t: int, ids: np.ndarray, probs: np.ndarray, loc: np.ndarray, own: int) -> None:
+    def __init__(self, t: int, ids: np.ndarray, probs: np.ndarray, loc: np.ndarray, own: int,
+                 sig: np.uint64) -> None:
         self.t = t
         self.ids = ids
         self.probs = probs
         self.loc = loc
         self.own = own
-        self.sig = SawtoothUpperBound.signature(loc)  # the support's summary for the sawtooth
+        self.sig = sig  # the support's summary for the sawtooth (SawtoothUpperBound.signature)
         self.q = None  # the corners' Σ_h b(h) Q(h, a) per action, where they give it
         self.corner = 0.0
         self.ub = 0.0
@@ -112,21 +113,15 @@ class Node:
 
 
 class Branch:
-    """An AND node: an action at a node, its observation ``outcomes``, the
-    corner bound of each outcome's belief, and the child nodes once made."""
+    """An AND node: an action at a node, its observation ``outcomes`` and
+    their child nodes."""
 
-    __slots__ = ("action", "outcomes", "corners", "children")
+    __slots__ = ("action", "outcomes", "children")
 
-    def __init__(self, action: ObserverAction, outcomes: list[Outcome], corners: list[float],
-                 children: list["Node | None"]) -> None:
+    def __init__(self, action: ObserverAction, outcomes: list[Outcome], children: list[Node]) -> None:
         self.action = action
         self.outcomes = outcomes
-        self.corners = corners
         self.children = children
-
-    @property
-    def complete(self) -> bool:
-        return all(c is not None for c in self.children)
 
 
 @dataclass
@@ -226,20 +221,60 @@ class AnytimeSearch:
         n = self.memo.get((t, key))
         if n is not None:
             return n
+        return self._make_nodes(t, [(ids, probs, key)])[0]
+
+    def nodes(self, t: int, beliefs: list[tuple[np.ndarray, np.ndarray, bytes]]) -> list[Node]:
+        """The nodes of step ``t`` of ``beliefs`` (ids, probs, key), the
+        missing ones made together (:meth:`_make_nodes`), the others
+        refreshed."""
+        memo = self.memo
+        found = [memo.get((t, key)) for _, _, key in beliefs]
+        missing = {}  # key -> (ids, probs, key): equal beliefs make one node
+        for c, belief in zip(found, beliefs):
+            if c is None:
+                missing.setdefault(belief[2], belief)
+            else:
+                self.refresh(c)
+        if missing:
+            self._make_nodes(t, list(missing.values()))
+            found = [memo[(t, key)] if c is None else c for c, (_, _, key) in zip(found, beliefs)]
+        return found
+
+    def _make_nodes(self, t: int, beliefs: list[tuple[np.ndarray, np.ndarray, bytes]]) -> list[Node]:
+        """New nodes of step ``t``, their first bounds in one numpy pass
+        over the beliefs laid end to end: corners, the corners' action
+        values, signatures and the best alpha vector (then each node's
+        sawtooth)."""
         sp = self.sparse
-        loc = sp.local(t, ids)
-        n = Node(t, ids, probs, loc, sp.own(ids))
-        self.memo[(t, key)] = n
-        self.stats.nodes += 1
-        if t < self.horizon:
-            n.corner = n.ub = self.upper.corner_value(t, loc, probs)
-            n.q = self.upper.action_values(t, loc, probs)
-            if n.q is not None:
+        lengths = np.fromiter((len(ids) for ids, _, _ in beliefs), dtype=np.int64, count=len(beliefs))
+        starts = np.cumsum(lengths) - lengths
+        ids_all = np.concatenate([ids for ids, _, _ in beliefs])
+        loc_all = sp.local(t, ids_all)
+        out = []
+        if t >= self.horizon:
+            for (ids, probs, key), a in zip(beliefs, starts.tolist()):
+                n = Node(t, ids, probs, loc_all[a:a + len(ids)], sp.own(ids), np.uint64(0))
+                self.memo[(t, key)] = n
+                out.append(n)
+            self.stats.nodes += len(out)
+            return out
+        probs_all = np.concatenate([probs for _, probs, _ in beliefs])
+        corners, q, sigs = self.upper.belief_bounds(t, loc_all, probs_all, starts)
+        lbs, rows = self.lower.best_many(t, loc_all, probs_all, starts)
+        seen = self.lower.count(t)
+        corners, lbs, rows = corners.tolist(), lbs.tolist(), rows.tolist()
+        for k, ((ids, probs, key), a) in enumerate(zip(beliefs, starts.tolist())):
+            n = Node(t, ids, probs, loc_all[a:a + len(ids)], sp.own(ids), sigs[k])
+            n.corner = n.ub = corners[k]
+            if q is not None:
+                n.q = q[k]
                 n.ub = min(n.ub, self.upper.committed(n.q))
-            n.lb = -math.inf
-            n.lb_row = -1
+            n.lb, n.lb_row, n.lb_seen = lbs[k], rows[k], seen
+            self.memo[(t, key)] = n
             self.refresh(n)
-        return n
+            out.append(n)
+        self.stats.nodes += len(out)
+        return out
 
     def refresh(self, n: Node) -> None:
         """Bring the node's bounds up to date with the vectors and points
@@ -271,55 +306,31 @@ class AnytimeSearch:
         return n.actions
 
     def branch(self, n: Node, k: int) -> Branch:
-        """Make action ``k``'s branch at ``n`` (outcomes and their corners)."""
+        """Action ``k``'s branch at ``n``: made (with its child nodes) if
+        it is not yet, else with its children refreshed."""
         entry = n.actions[k]
         if isinstance(entry, Branch):
+            for c in entry.children:
+                self.refresh(c)
             return entry
         b = n.actions[k] = self._make_branch(n, entry[0])
         return b
 
     def _make_branch(self, n: Node, a: ObserverAction) -> Branch:
-        sp = self.sparse
-        t1 = n.t + 1
-        last = t1 >= self.horizon
-        outs = sp.outcomes(n.ids, n.probs, a)
-        children: list[Node | None] = []
-        corners: list[float] = []
-        for o in outs:
-            c = self.memo.get((t1, o.key))
-            children.append(c)
-            if c is not None:
-                corners.append(c.corner)
-            elif last:
-                corners.append(0.0)
-            else:
-                corners.append(self.upper.corner_value(t1, sp.local(t1, o.ids), o.probs))
-        return Branch(a, outs, corners, children)
-
-    def child(self, n: Node, b: Branch, k: int) -> Node:
-        c = b.children[k]
-        if c is None:
-            o = b.outcomes[k]
-            c = b.children[k] = self.node(n.t + 1, o.ids, o.probs, o.key)
-        return c
-
-    def materialize(self, n: Node, b: Branch) -> None:
-        for k, c in enumerate(b.children):
-            if c is None:
-                self.child(n, b, k)
-            else:
-                self.refresh(c)
+        outs = self.sparse.outcomes(n.ids, n.probs, a)
+        children = self.nodes(n.t + 1, [(o.ids, o.probs, o.key) for o in outs])
+        return Branch(a, outs, children)
 
     # -- bounds of an action -----------------------------------------------
     def q_upper(self, b) -> float:
-        """Upper bound on Q(b, a): the fully observable one until the
-        branch is made, then from the children's (or corners') bounds."""
+        """Upper bound on Q(b, a): the corners' until the branch is made,
+        then from the children's bounds."""
         if not isinstance(b, Branch):
             return b[1]
         g = self.gamma
         total = 0.0
-        for o, corner, c in zip(b.outcomes, b.corners, b.children):
-            total += o.probability * (o.reward + g * (corner if c is None else c.ub))
+        for o, c in zip(b.outcomes, b.children):
+            total += o.probability * (o.reward + g * c.ub)
         return total
 
     def q_lower(self, b: Branch) -> float:
@@ -336,19 +347,17 @@ class AnytimeSearch:
 
     def _best_upper(self, n: Node) -> int:
         """Index of the action with the highest upper bound, with its
-        branch made and its children refreshed (making a branch can only
-        lower its bound, so look again until the best one is made)."""
+        branch made (making a branch can only lower its bound, so look
+        again until the best one is made)."""
         while True:
             best, best_hi = -1, -math.inf
             for k, b in enumerate(n.actions):
                 hi = self.q_upper(b)
                 if best < 0 or hi > best_hi + _tol(best_hi):
                     best, best_hi = k, hi
-            entry = n.actions[best]
-            if isinstance(entry, Branch) and entry.complete:
+            if isinstance(n.actions[best], Branch):
                 return best
-            b = self.branch(n, best)
-            self.materialize(n, b)
+            self.branch(n, best)
 
     # -- backups -----------------------------------------------------------
     def _max_upper(self, actions: list) -> float:
@@ -363,8 +372,7 @@ class AnytimeSearch:
                 break
             if isinstance(entry, Branch):
                 for c in entry.children:
-                    if c is not None:
-                        self.refresh(c)
+                    self.refresh(c)
                 hi = self.q_upper(entry)
             best = max(best, hi)
         return best
@@ -394,7 +402,6 @@ class AnytimeSearch:
             if self.q_upper(actions[k]) <= floor + _tol(floor):
                 continue
             b = self.branch(n, k)
-            self.materialize(n, b)
             lo = self.q_lower(b)
             if lo > best_lo:
                 lo_branch, best_lo = b, lo
@@ -519,12 +526,8 @@ class AnytimeSearch:
         dominance merge dropped, or a node it never expanded)."""
         for k, entry in enumerate(n.actions or ()):
             if (entry.action if isinstance(entry, Branch) else entry[0]).index == action.index:
-                b = self.branch(n, k)
-                self.materialize(n, b)
-                return b
-        b = self._make_branch(n, action)
-        self.materialize(n, b)
-        return b
+                return self.branch(n, k)
+        return self._make_branch(n, action)
 
     def plan_step(self, n: Node, expand: bool = True):
         """The alpha-vector policy at ``n``: its action and branches where

@@ -241,9 +241,13 @@ class FullyObservableCorners:
             out[k] = float(q @ probs)
         return out
 
+    def action_rows(self, t: int, loc: np.ndarray) -> None:
+        """No table of ``Q(h, a)`` for every action here (it would cost a
+        :meth:`q_values` per node): None."""
+        return None
+
     def action_values(self, t: int, loc: np.ndarray, probs: np.ndarray) -> None:
-        """No cheap ``Σ_h b(h) Q(h, a)`` for every action here (it would
-        cost a :meth:`q_values` per node): None."""
+        """No cheap ``Σ_h b(h) Q(h, a)`` for every action here: None."""
         return None
 
 
@@ -307,6 +311,19 @@ class SawtoothUpperBound:
         if t >= self.model.horizon:
             return None
         return self.corner_bound.action_values(t, loc, probs)
+
+    def belief_bounds(self, t: int, loc: np.ndarray, probs: np.ndarray, starts: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """For beliefs of step ``t < H`` laid end to end (belief ``k``'s
+        local ids and probabilities from ``starts[k]`` to the next start), in
+        one pass: their corner values, their :meth:`action_values` as rows
+        (None where the corners give none) and their signatures
+        (:meth:`signature`)."""
+        corners = np.add.reduceat(self.corners(t, loc) * probs, starts)
+        rows = self.corner_bound.action_rows(t, loc)
+        q = None if rows is None else np.add.reduceat(rows * probs[:, None], starts, axis=0)
+        sigs = np.bitwise_or.reduceat(np.left_shift(np.uint64(1), (loc % 64).astype(np.uint64)), starts)
+        return corners, q, sigs
 
     @staticmethod
     def committed(q: np.ndarray) -> float:
