@@ -168,7 +168,8 @@ class PointBasedLowerBound:
         sp = self.sparse
         gids = sp.global_ids(t, cols)
         own_of = sp.own_ids(gids)
-        owns = np.unique(own_of).tolist()
+        owns_arr, own_at = np.unique(own_of, return_inverse=True)
+        owns = owns_arr.tolist()
         jobs = []  # (row, action, column mask or None)
         needed: dict[int, ObserverAction] = {}
         for alpha in rows:
@@ -189,24 +190,24 @@ class PointBasedLowerBound:
             s2 = None if last else sp.local(t + 1, succ)
             if s2 is not None:
                 successors.append(s2)
-            applicable = np.fromiter((a.operator.precondition.holds(sp.owns[k]) for k in own_of.tolist()),
-                                     dtype=bool, count=len(gids)) if len(owns) > 1 else \
-                np.full(len(gids), a.operator.precondition.holds(sp.owns[owns[0]]))
+            holds = a.operator.precondition.holds
+            applicable = np.array([holds(sp.owns[k]) for k in owns], dtype=bool)[own_at]  # per own state, then per column
             data[idx] = (owner, s2, prob, prob * rew, obs, applicable)
         if successors:
             self.ensure(t + 1, np.concatenate(successors))
         vals = self._grow(t, len(self._vectors[t]), self.sparse.local_size(t))
         nxt = None if last else self._values[t + 1]
+        n_obs = len(sp.observations)
         gamma = self.gamma
         results: dict[int, np.ndarray] = {}
         for alpha, a, mask in jobs:
             owner, s2, p, pr, o, applicable = data[a.index]
             contrib = pr
             if not last:
-                crow = np.full(len(o), alpha.default.row, dtype=np.int64)
-                for ob, child in alpha.children.items():
-                    crow[o == ob] = child.row
-                contrib = pr + gamma * p * nxt[s2, crow]
+                table = np.full(n_obs, alpha.default.row, dtype=np.int64)  # observation -> child row
+                if alpha.children:
+                    table[list(alpha.children)] = [child.row for child in alpha.children.values()]
+                contrib = pr + gamma * p * nxt[s2, table[o]]
             v = np.bincount(owner, weights=contrib, minlength=len(gids))
             v[~applicable] = NEG_INF
             out = results.get(alpha.row)
