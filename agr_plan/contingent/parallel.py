@@ -25,10 +25,9 @@ process.
 
 The exchange happens at fixed trial counts and every process is
 deterministic (the helpers' draws are seeded), so a run without a time
-limit gives the same result every time (a helper takes in the main
-process's answer to its previous message, not to the one it just sent:
-one round of slack, so neither side waits for the other's slowest
-trials); a time limit cuts trials wherever
+limit gives the same result every time (each side takes in the other's
+message of the round before, not the one just sent: one round of slack,
+so neither waits for the other's slowest trials); a time limit cuts trials wherever
 it falls, as in one process.  Each process gets an equal share of the node
 limit and of the memory it did not hold when the processes parted.  Processes are forked (POSIX); where ``fork`` is not
 available the search runs in one process.
@@ -175,17 +174,10 @@ class Ledger:
             p.hyp_map = np.concatenate((p.hyp_map, new))
         p.obs_map.extend(sp.observation_id(o) for o in msg["obs"])
         for t, ln, gids, probs, values in msg["points"]:
-            loc = sp.local(t, p.hyp_map[gids])
-            corners = upper.corners(t, loc)
-            ends = np.cumsum(ln)
-            for k, (a, b) in enumerate(zip((ends - ln).tolist(), ends.tolist())):
-                pl, pp = loc[a:b], probs[a:b]
-                before = upper.points(t)
-                # corners and q_b from this process's own tables: the sawtooth
-                # terms of a point must come from the bound that reads them
-                upper.add_point(t, pl, pp, float(values[k]), float(corners[a:b] @ pp), None,
-                                upper.action_values(t, pl, pp))
-                self.point_origin[t].extend([sender] * (upper.points(t) - before))
+            # corners and q_b from this process's own tables: the sawtooth
+            # terms of a point must come from the bound that reads them
+            added = upper.add_points(t, ln, sp.local(t, p.hyp_map[gids]), probs, values)
+            self.point_origin[t].extend([sender] * added)
         actions = s.model.actions
         for t, plans in sorted(msg["vectors"], key=lambda x: -x[0]):  # children (t + 1) first
             rows_next = self.rows[t + 1] if t + 1 < self.horizon else None
@@ -266,6 +258,7 @@ class ParallelTrials:
         self.helpers: dict[int, tuple] = {}
         self.ledger = Ledger(search, 0)
         self._since = 0
+        self._rounds = 0  # exchanges so far
         self._trials: dict[int, tuple[int, int]] = {}  # per helper: (trials, expanded) at its last message
         budget = search.budget
         self._limits = budget.limits
@@ -299,13 +292,26 @@ class ParallelTrials:
             self.exchange()
 
     def exchange(self) -> None:
-        """Receive each helper's message, pass it on, and answer it."""
+        """Take in each helper's message of :data:`SLACK` rounds ago (the
+        first rounds have none), pass it on, and send each helper what is
+        new for it."""
+        search = self.search
+        self._rounds += 1
+        if self._rounds > SLACK and not self._take_in():
+            return  # the time is up: the search stops now, with what it has
+        for k, (proc, inbox, outbox) in self.helpers.items():
+            inbox.put(self.ledger.message(k))
+
+    def _take_in(self) -> bool:
+        """Receive and absorb one message from each helper (dropping the
+        helpers that died or failed); False if the time limit passed while
+        waiting."""
         search = self.search
         received = {}
         for k, (proc, inbox, outbox) in list(self.helpers.items()):
             msg = self._receive(proc, outbox)
-            if msg is _LATE:  # the time is up: the search stops now, with what it has
-                return
+            if msg is _LATE:
+                return False
             if msg is None or "error" in msg:
                 self._drop(k, None if msg is None else msg["error"])
                 continue
@@ -315,8 +321,7 @@ class ParallelTrials:
             self._trials[k] = (received[k]["trials"], received[k]["expanded"])
         search.stats.helper_trials = sum(n for n, _ in self._trials.values())
         search.stats.helper_expanded = sum(e for _, e in self._trials.values())
-        for k, (proc, inbox, outbox) in self.helpers.items():
-            inbox.put(self.ledger.message(k))
+        return True
 
     def _receive(self, proc, outbox):
         """The helper's next message; None if it died; ``_LATE`` if the

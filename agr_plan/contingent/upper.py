@@ -341,14 +341,41 @@ class SawtoothUpperBound:
         known."""
         if value >= corner:
             return  # no better than the corners: nothing to add
-        self._value[t].extend(np.array([value]))
-        self._qpoint[t].extend(np.full(self._width, np.nan) if q is None else q)
-        self._starts[t].extend(np.array([self._pid[t].n]))
-        self._lengths[t].extend(np.array([len(loc)]))
-        self._sigs[t].extend(np.array([self.signature(loc) if sig is None else sig], dtype=np.uint64))
+        self._append(t, np.array([len(loc)]), loc, probs, np.array([value]), np.array([corner]),
+                     np.array([self.signature(loc) if sig is None else sig], dtype=np.uint64),
+                     np.full(self._width, np.nan) if q is None else q)
+
+    def add_points(self, t: int, lengths: np.ndarray, loc: np.ndarray, probs: np.ndarray,
+                   values: np.ndarray) -> int:
+        """:meth:`add_point` for beliefs of step ``t < H`` laid end to end
+        (belief ``k`` has ``lengths[k]`` of the local ids and probabilities)
+        with their values, corners and ``q`` from this bound's own tables,
+        in one pass; returns how many were added (those below their corners)."""
+        ends = np.cumsum(lengths)
+        corners, q, sigs = self.belief_bounds(t, loc, probs, ends - lengths)
+        keep = values < corners
+        if not keep.all():
+            entry = np.repeat(keep, lengths)
+            loc, probs = loc[entry], probs[entry]
+            lengths, values, corners, sigs = lengths[keep], values[keep], corners[keep], sigs[keep]
+            q = None if q is None else q[keep]
+        if len(lengths):
+            self._append(t, lengths, loc, probs, values, corners, sigs,
+                         np.full(len(lengths) * self._width, np.nan) if q is None else q.ravel())
+        return len(lengths)
+
+    def _append(self, t: int, lengths: np.ndarray, loc: np.ndarray, probs: np.ndarray, values: np.ndarray,
+                corners: np.ndarray, sigs: np.ndarray, q: np.ndarray) -> None:
+        """Points laid end to end into step ``t``'s buffers (``q``: their
+        action values, row after row)."""
+        self._value[t].extend(values)
+        self._qpoint[t].extend(q)
+        self._starts[t].extend(self._pid[t].n + np.cumsum(lengths) - lengths)
+        self._lengths[t].extend(lengths)
+        self._sigs[t].extend(sigs)
         self._pid[t].extend(loc)
         self._pp[t].extend(probs)
-        self._delta[t].extend(np.array([value - corner]))
+        self._delta[t].extend(values - corners)
 
     def point_arrays(self, t: int, start: int, stop: int):
         """Points ``start..stop`` of step ``t``, concatenated: (lengths, local

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
 import pytest
 
 from agr_plan.contingent import parallel
@@ -101,6 +102,32 @@ def test_a_vector_built_on_an_imported_one_resolves_back(small):
     for t in range(model.horizon):
         refs = lb.refs[t]
         assert len(refs) == b.lower.count(t) and len(set(refs)) == len(refs)
+
+
+def test_points_absorbed_in_one_pass_equal_points_added_one_by_one(small):
+    """A message's points go in through ``add_points`` (one numpy pass per
+    step); the sawtooth they make must be the one ``add_point`` makes point
+    by point, at every belief the sender met."""
+    model, _ = small
+    a = AnytimeSearch(model, Budget())
+    run_trials(a, 25)
+    one, each = AnytimeSearch(model, Budget(), lower=PointBasedLowerBound(a.sparse), corners=a.upper.corner_bound), \
+        AnytimeSearch(model, Budget(), lower=PointBasedLowerBound(a.sparse), corners=a.upper.corner_bound)
+    for t in range(model.horizon):
+        if not a.upper.points(t):
+            continue
+        ln, loc, probs, values = a.upper.point_arrays(t, 0, a.upper.points(t))
+        assert one.upper.add_points(t, ln, loc, probs, values) > 0
+        ends = np.cumsum(ln)
+        for k, (i, j) in enumerate(zip((ends - ln).tolist(), ends.tolist())):
+            pl, pp = loc[i:j], probs[i:j]
+            each.upper.add_point(t, pl, pp, float(values[k]), each.upper.corner_value(t, pl, pp), None,
+                                 each.upper.action_values(t, pl, pp))
+        assert one.upper.points(t) == each.upper.points(t)
+    for n in a.memo.values():
+        if n.t < model.horizon:
+            args = (n.t, n.loc, n.probs, n.corner, n.corner, 0, n.sig, n.q)  # q: the committed remainder too
+            assert one.upper.refine(*args)[0] == pytest.approx(each.upper.refine(*args)[0], abs=1e-9)
 
 
 @needs_fork
