@@ -259,19 +259,22 @@ class AnytimeSearch:
             self.stats.nodes += len(out)
             return out
         probs_all = np.concatenate([probs for _, probs, _ in beliefs])
-        corners, q, sigs = self.upper.belief_bounds(t, loc_all, probs_all, starts)
+        upper = self.upper
+        corners, q, sigs = upper.belief_bounds(t, loc_all, probs_all, starts)
+        ubs = corners if q is None else np.minimum(corners, upper.committed_many(q))
+        owner = np.repeat(np.arange(len(beliefs)), lengths)
+        ubs, ub_seen = upper.refine_many(t, loc_all, probs_all, owner, corners, ubs, sigs, q)
         lbs, rows = self.lower.best_many(t, loc_all, probs_all, starts)
-        seen = self.lower.count(t)
-        corners, lbs, rows = corners.tolist(), lbs.tolist(), rows.tolist()
+        ubs = np.maximum(ubs, lbs)  # floating-point noise only: both are valid bounds
+        lb_seen = self.lower.count(t)
+        corners, ubs, lbs, rows = corners.tolist(), ubs.tolist(), lbs.tolist(), rows.tolist()
         for k, ((ids, probs, key), a) in enumerate(zip(beliefs, starts.tolist())):
             n = Node(t, ids, probs, loc_all[a:a + len(ids)], sp.own(ids), sigs[k])
-            n.corner = n.ub = corners[k]
+            n.corner, n.ub, n.ub_seen = corners[k], ubs[k], ub_seen
             if q is not None:
                 n.q = q[k]
-                n.ub = min(n.ub, self.upper.committed(n.q))
-            n.lb, n.lb_row, n.lb_seen = lbs[k], rows[k], seen
+            n.lb, n.lb_row, n.lb_seen = lbs[k], rows[k], lb_seen
             self.memo[(t, key)] = n
-            self.refresh(n)
             out.append(n)
         self.stats.nodes += len(out)
         return out

@@ -33,6 +33,11 @@ from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.sparse import Grow, SparseModel, ragged
 
 
+#: the most cells (beliefs x step-local ids) :meth:`SawtoothUpperBound.refine_many`
+#: lays out densely; wider batches are refined one belief at a time
+DENSE_CELLS = 1 << 16
+
+
 class _Buffer:
     """A growable 1-D numpy array."""
 
@@ -326,6 +331,14 @@ class SawtoothUpperBound:
         return corners, q, sigs
 
     @staticmethod
+    def committed_many(q: np.ndarray) -> np.ndarray:
+        """:meth:`committed` of each row of ``q``."""
+        finite = np.isfinite(q)
+        out = np.where(finite, q, -np.inf).max(axis=1)
+        out[~finite.any(axis=1)] = 0.0
+        return out
+
+    @staticmethod
     def committed(q: np.ndarray) -> float:
         """``max_a q_b(a)`` over the applicable actions (0 when none is):
         an upper bound on ``V_t(b)``, at most the corner value (one action
@@ -385,6 +398,51 @@ class SawtoothUpperBound:
         ln = self._lengths[t].data[start:stop]
         at = ragged(st, ln)
         return ln.copy(), self._pid[t].data[at], self._pp[t].data[at], self._value[t].data[start:stop].copy()
+
+    def refine_many(self, t: int, loc: np.ndarray, probs: np.ndarray, owner: np.ndarray, corners: np.ndarray,
+                    current: np.ndarray, sigs: np.ndarray, q: np.ndarray | None) -> tuple[np.ndarray, int]:
+        """:meth:`refine` against every point of step ``t < H`` for beliefs
+        laid end to end (``owner``: the belief of each entry; ``corners``,
+        ``current``, ``sigs`` and the rows of ``q`` theirs), in
+        one pass over the (belief, point) pairs the signatures let through;
+        the same bounds as one :meth:`refine` each."""
+        n = self._starts[t].n
+        out = np.array(current, dtype=np.float64)
+        if n == 0:
+            return out, n
+        node, pt = np.nonzero((self._sigs[t].view()[None, :] & ~sigs[:, None]) == 0)
+        if not len(node):
+            return out, n
+        size = self.sparse.local_size(t)
+        if len(sigs) * size > DENSE_CELLS:  # too wide to lay out: one belief at a time
+            return self._refine_each(t, loc, probs, owner, corners, out, sigs, q), n
+        # the beliefs as dense rows over the step's local ids
+        dense = np.zeros((len(sigs), size))
+        dense[owner, loc] = probs
+        ln = self._lengths[t].data[pt]
+        ends = np.cumsum(ln)
+        at = np.repeat(self._starts[t].data[pt] - ends + ln, ln) + np.arange(int(ends[-1]))
+        ratios = dense[np.repeat(node, ln), self._pid[t].data[at]] / self._pp[t].data[at]
+        c = np.minimum.reduceat(ratios, ends - ln)
+        bounds = corners[node] + c * self._delta[t].data[pt]
+        if q is not None:
+            qn = q[node]
+            applicable = np.isfinite(qn)
+            qi = self._qpoint[t].data[:n * self._width].reshape(n, self._width)[pt]
+            rest = np.max(np.where(applicable, qn - c[:, None] * qi, -np.inf), axis=1)  # NaN: unknown q_{b_i}
+            rest[~applicable.any(axis=1)] = np.nan  # no action applicable: no remainder bound
+            bounds = np.fmin(bounds, c * self._value[t].data[pt] + rest)
+        np.minimum.at(out, node, bounds)
+        return out, n
+
+    def _refine_each(self, t: int, loc: np.ndarray, probs: np.ndarray, owner: np.ndarray, corners: np.ndarray,
+                     out: np.ndarray, sigs: np.ndarray, q: np.ndarray | None) -> np.ndarray:
+        """:meth:`refine_many` by one :meth:`refine` per belief."""
+        ends = np.cumsum(np.bincount(owner, minlength=len(sigs)))
+        for k, (a, b) in enumerate(zip([0] + ends[:-1].tolist(), ends.tolist())):
+            out[k] = self.refine(t, loc[a:b], probs[a:b], float(corners[k]), float(out[k]), 0, sigs[k],
+                                 None if q is None else q[k])[0]
+        return out
 
     def refine(self, t: int, loc: np.ndarray, probs: np.ndarray, corner: float, current: float,
                seen: int, sig: np.uint64 | None = None, q: np.ndarray | None = None) -> tuple[float, int]:

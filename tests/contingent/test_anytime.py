@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from agr_plan.compile import compile_agr
@@ -52,6 +53,46 @@ def test_budgeted_bounds_bracket_the_brute_force_value(tmp_path, variant, n, hor
     v = brute_force(m)
     assert r.lower <= v + TOL and v <= r.upper + TOL
     assert r.lower <= r.upper + TOL
+
+
+@pytest.mark.parametrize("dense_cells", [None, 0])
+def test_new_nodes_bounds_in_one_pass_equal_one_belief_at_a_time(monkeypatch, dense_cells):
+    """A branch's new children get their corners, action values, best
+    vector and sawtooth in one pass over their beliefs laid end to end
+    (dense, or belief by belief when too wide); each must equal the bound
+    computed for that belief alone."""
+    from agr_plan.contingent import upper as upper_module
+    if dense_cells is not None:
+        monkeypatch.setattr(upper_module, "DENSE_CELLS", dense_cells)
+    model = compile_agr(load_bundled("kitchen"), horizon=12, target_model="boltzmann", beta=1.0)
+    search, _ = anytime(model, max_nodes=400)
+    up, low = search.upper, search.lower
+    by_step: dict[int, list] = {}
+    for n in search.memo.values():
+        if n.t < model.horizon:
+            by_step.setdefault(n.t, []).append(n)
+    checked = 0
+    for t, nodes in sorted(by_step.items()):
+        nodes = nodes[:9]
+        loc = np.concatenate([n.loc for n in nodes])
+        probs = np.concatenate([n.probs for n in nodes])
+        lengths = np.array([len(n.loc) for n in nodes])
+        starts = np.cumsum(lengths) - lengths
+        corners, q, sigs = up.belief_bounds(t, loc, probs, starts)
+        lbs, rows = low.best_many(t, loc, probs, starts)
+        owner = np.repeat(np.arange(len(nodes)), lengths)
+        ubs, _ = up.refine_many(t, loc, probs, owner, corners, corners.copy(), sigs, q)
+        for k, n in enumerate(nodes):
+            assert corners[k] == pytest.approx(up.corner_value(t, n.loc, n.probs), abs=1e-9)
+            assert sigs[k] == up.signature(n.loc)
+            assert q[k] == pytest.approx(up.action_values(t, n.loc, n.probs), abs=1e-9)
+            v, row = low.best(t, n.loc, n.probs)
+            assert lbs[k] == pytest.approx(v, abs=1e-9)
+            assert low.values(low.vector(t, int(rows[k])), n.loc) @ n.probs == pytest.approx(v, abs=1e-9)
+            alone = up.refine(t, n.loc, n.probs, float(corners[k]), float(corners[k]), 0, sigs[k], q[k])[0]
+            assert ubs[k] == pytest.approx(alone, abs=1e-9)
+            checked += ubs[k] < corners[k] - 1e-9  # the sawtooth did cut here
+    assert checked > 0
 
 
 @pytest.mark.parametrize("layout,horizon,beta", [((3, 3, 2, 0), 6, 1.0), ((3, 3, 2, 3), 6, 0.5),
