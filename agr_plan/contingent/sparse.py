@@ -72,13 +72,15 @@ class Outcome:
 
     __slots__ = ("probability", "reward", "obs", "ids", "probs", "key")
 
-    def __init__(self, probability: float, reward: float, obs: int, ids: np.ndarray, probs: np.ndarray) -> None:
+    def __init__(self, probability: float, reward: float, obs: int, ids: np.ndarray, probs: np.ndarray,
+                 rounded: np.ndarray | None = None) -> None:
         self.probability = probability
         self.reward = reward
         self.obs = obs
         self.ids = ids
         self.probs = probs
-        self.key = ids.tobytes() + np.round(probs, ROUND).tobytes()
+        #: as :meth:`SparseModel.key` (``rounded``: the probabilities rounded already)
+        self.key = ids.tobytes() + (np.round(probs, ROUND) if rounded is None else rounded).tobytes()
 
 
 class SparseModel:
@@ -327,25 +329,22 @@ class SparseModel:
         uk, inv = np.unique(keys, return_inverse=True)
         wk = np.bincount(inv, weights=w, minlength=len(uk))
         rk = np.bincount(inv, weights=wr, minlength=len(uk))
+        some = wk > 0.0
+        if not some.all():
+            uk, wk, rk = uk[some], wk[some], rk[some]
+            if not len(uk):
+                return []
         ok = uk // n
         sk = uk % n
-        cuts = np.flatnonzero(np.diff(ok)) + 1
-        bounds = np.concatenate(([0], cuts, [len(uk)]))
-        out = []
-        for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
-            seg_w = wk[a:b]
-            keep = seg_w > 0.0
-            if not keep.all():
-                seg_w = seg_w[keep]
-                if not len(seg_w):
-                    continue
-                ids_o = sk[a:b][keep]
-                r = float(rk[a:b][keep].sum())
-            else:
-                ids_o = sk[a:b]
-                r = float(rk[a:b].sum())
-            p = float(seg_w.sum())
-            out.append(Outcome(p, r / p, int(ok[a]), ids_o, seg_w / p))
+        starts = np.flatnonzero(np.r_[True, ok[1:] != ok[:-1]])
+        lengths = np.diff(np.r_[starts, len(uk)])
+        p = np.add.reduceat(wk, starts)
+        r = np.add.reduceat(rk, starts)
+        post = wk / np.repeat(p, lengths)  # the posteriors, laid end to end
+        rounded = np.round(post, ROUND)
+        out = [Outcome(pk, rewk / pk, obs, sk[a:b], post[a:b], rounded[a:b])
+               for a, b, pk, rewk, obs in zip(starts.tolist(), (starts + lengths).tolist(), p.tolist(), r.tolist(),
+                                              ok[starts].tolist())]
         observations = self.observations
         out.sort(key=lambda o: observations[o.obs])
         return out
