@@ -38,7 +38,7 @@ import numpy as np
 
 from agr_plan.compile.model import ObserverAction
 from agr_plan.contingent.budget import Budget
-from agr_plan.contingent.sparse import Grow, SparseModel
+from agr_plan.contingent.sparse import Grow, SparseModel, run_starts
 
 #: the largest table built: Σ_t |reachable hypotheses at t| x |actions|
 MAX_ENTRIES = 1_000_000
@@ -138,7 +138,7 @@ class InformedCorners:
         key = owner * nobs + obs
         order = np.argsort(key, kind="stable")
         key = key[order]
-        first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        first = run_starts(key)
         rows = nxt[np.searchsorted(layer, succ[order])]
         applicable = np.isfinite(rows[first])
         summed = np.add.reduceat(np.where(np.isfinite(rows), rows, 0.0) * prob[order, None], first, axis=0)

@@ -28,6 +28,14 @@ def ragged(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return np.repeat(starts - np.cumsum(lengths) + lengths, lengths) + np.arange(int(lengths.sum()))
 
 
+def run_starts(keys: np.ndarray) -> np.ndarray:
+    """Where each run of equal values of the non-empty ``keys`` starts."""
+    change = np.empty(len(keys), dtype=bool)
+    change[0] = True
+    np.not_equal(keys[1:], keys[:-1], out=change[1:])
+    return np.flatnonzero(change)
+
+
 class Grow:
     """A growable 1-D numpy array with a fill value."""
 
@@ -336,14 +344,17 @@ class SparseModel:
                 return []
         ok = uk // n
         sk = uk % n
-        starts = np.flatnonzero(np.r_[True, ok[1:] != ok[:-1]])
-        lengths = np.diff(np.r_[starts, len(uk)])
+        starts = run_starts(ok)
+        ends = np.empty_like(starts)
+        ends[:-1] = starts[1:]
+        ends[-1] = len(uk)
+        lengths = ends - starts
         p = np.add.reduceat(wk, starts)
         r = np.add.reduceat(rk, starts)
         post = wk / np.repeat(p, lengths)  # the posteriors, laid end to end
         rounded = np.round(post, ROUND)
         out = [Outcome(pk, rewk / pk, obs, sk[a:b], post[a:b], rounded[a:b])
-               for a, b, pk, rewk, obs in zip(starts.tolist(), (starts + lengths).tolist(), p.tolist(), r.tolist(),
+               for a, b, pk, rewk, obs in zip(starts.tolist(), ends.tolist(), p.tolist(), r.tolist(),
                                               ok[starts].tolist())]
         observations = self.observations
         out.sort(key=lambda o: observations[o.obs])
