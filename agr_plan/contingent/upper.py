@@ -422,7 +422,7 @@ class SawtoothUpperBound:
         ln = self._lengths[t].data[pt]
         ends = np.cumsum(ln)
         at = np.repeat(self._starts[t].data[pt] - ends + ln, ln) + np.arange(int(ends[-1]))
-        ratios = dense[np.repeat(node, ln), self._pid[t].data[at]] / self._pp[t].data[at]
+        ratios = np.take(dense.ravel(), np.repeat(node * size, ln) + self._pid[t].data[at]) / self._pp[t].data[at]
         c = np.minimum.reduceat(ratios, ends - ln)
         bounds = corners[node] + c * self._delta[t].data[pt]
         if q is not None:
