@@ -30,10 +30,19 @@ an alpha evaluation) only when a trial takes the action or a backup needs
 it.  An action whose upper bound falls below the node's lower bound is
 dropped for good (bounds only tighten).  One trial in ``full_lower_every``
 (4) backs the lower bound up over every action that can still beat it; the
-others only over the action of highest upper bound, whose branch the trial
-has made anyway (any action gives a valid alpha vector, so this trades
-lower-bound progress for trials: on the corridor with beta 1, 30 s, the
-gap falls from 1.5 % to 1.35 %, on the kitchen, 10 s, from 2.1 % to 1.8 %).
+others only over the made branch of highest upper bound (the one the trial
+went down, or one made on the way: no new branch) and keep the new vector
+only if it lifts the node's lower bound by at least ``narrow_share`` (0.1)
+of the node's gap.  Any action gives a valid alpha vector, so both trade
+lower-bound progress for trials: every vector costs each later node an
+evaluation.  Against backing up over every action each trial, the first
+took the corridor with beta 1 from 1.5 % to 1.35 % at 30 s and the kitchen
+from 2.1 % to 1.8 % at 10 s; against the narrow trials keeping every
+improvement and making the branch of highest upper bound, the second took
+0.87 -- 0.93 of the time to a certified 1 % on the corridor and about 0.9 on
+the kitchen, run side by side (with 60 % and 40 % fewer nodes and vectors
+on the kitchen); leaving the narrow trials' lower bound alone took 0.83 on
+the kitchen but 1.0 on the corridor.
 
 Helper processes (:mod:`~agr_plan.contingent.parallel`) run these trials
 too, each with a generator of its own seed (:attr:`AnytimeSearch.rng`),
@@ -184,6 +193,9 @@ class AnytimeSearch:
         #: that can beat it; the others over the action of highest upper
         #: bound only (the one trials descend), which makes no new branches
         self.full_lower_every = 4
+        #: the other trials keep a new vector only if it lifts a node's lower
+        #: bound by this share of its gap
+        self.narrow_share = 0.1
         self._lower_width: int | None = None  # actions of the current trial's lower-bound backups
         #: a trial stops where the gap is below this share of the root's (scaled by γ^-t)
         self.eps_share = 0.8
@@ -395,8 +407,8 @@ class AnytimeSearch:
         self.refresh(n)
         lo_branch, best_lo = None, -math.inf
         order = sorted(range(len(actions)), key=lambda k: -self.q_upper(actions[k]))
-        if self._lower_width is not None:
-            order = order[:self._lower_width]
+        if self._lower_width is not None:  # a narrow trial: made branches only
+            order = [k for k in order if isinstance(actions[k], Branch)][:self._lower_width]
         for k in order:
             # an action whose upper bound cannot beat the best lower bound
             # found (or the node's) cannot give the best plan; it is below the
@@ -412,7 +424,8 @@ class AnytimeSearch:
         if best_hi < n.ub - _tol(n.ub):
             n.ub = best_hi
             self.upper.add_point(n.t, n.loc, n.probs, best_hi, n.corner, n.sig, n.q)
-        if lo_branch is not None and best_lo > n.lb + _tol(n.lb):
+        lift = _tol(n.lb) if self._lower_width is None else max(_tol(n.lb), self.narrow_share * (n.ub - n.lb))
+        if lo_branch is not None and best_lo > n.lb + lift:
             last = n.t + 1 >= self.horizon
             plan = {} if last else {o.obs: c.lb_row for o, c in zip(lo_branch.outcomes, lo_branch.children)}
             added = self.lower.backup(n.t, n.loc, n.probs, lo_branch.action, plan, n.lb)
