@@ -29,7 +29,7 @@ computes the action's outcomes and child *nodes* (whose lower bounds cost
 an alpha evaluation) only when a trial takes the action or a backup needs
 it.  An action whose upper bound falls below the node's lower bound is
 dropped for good (bounds only tighten).  One trial in ``full_lower_every``
-(4) backs the lower bound up over every action that can still beat it; the
+(8) backs the lower bound up over every action that can still beat it; the
 others only over the made branch of highest upper bound (the one the trial
 went down, or one made on the way: no new branch) and keep the new vector
 only if it lifts the node's lower bound by at least ``narrow_share`` (0.1)
@@ -42,7 +42,9 @@ improvement and making the branch of highest upper bound, the second took
 0.87 -- 0.93 of the time to a certified 1 % on the corridor and about 0.9 on
 the kitchen, run side by side (with 60 % and 40 % fewer nodes and vectors
 on the kitchen); leaving the narrow trials' lower bound alone took 0.83 on
-the kitchen but 1.0 on the corridor.
+the kitchen but 1.0 on the corridor.  One full trial in 8 rather than 4
+took 0.82 -- 0.87 of the time on the kitchen and 0.95 -- 0.98 on the
+corridor (one in 16: no better on the kitchen, slower on the corridor).
 
 Helper processes (:mod:`~agr_plan.contingent.parallel`) run these trials
 too, each with a generator of its own seed (:attr:`AnytimeSearch.rng`),
@@ -192,7 +194,7 @@ class AnytimeSearch:
         #: one trial in this many backs the lower bound up over every action
         #: that can beat it; the others over the action of highest upper
         #: bound only (the one trials descend), which makes no new branches
-        self.full_lower_every = 4
+        self.full_lower_every = 8
         #: the other trials keep a new vector only if it lifts a node's lower
         #: bound by this share of its gap
         self.narrow_share = 0.1
