@@ -40,7 +40,7 @@ took the corridor with beta 1 from 1.5 % to 1.35 % at 30 s and the kitchen
 from 2.1 % to 1.8 % at 10 s; against the narrow trials keeping every
 improvement and making the branch of highest upper bound, the second took
 0.87 -- 0.93 of the time to a certified 1 % on the corridor and about 0.9 on
-the kitchen, run side by side (with 60 % and 40 % fewer nodes and vectors
+the kitchen, run side by side (with 38 % and 40 % fewer nodes and vectors
 on the kitchen); leaving the narrow trials' lower bound alone took 0.83 on
 the kitchen but 1.0 on the corridor.  One full trial in 8 rather than 4
 took 0.82 -- 0.87 of the time on the kitchen and 0.95 -- 0.98 on the
@@ -192,8 +192,8 @@ class AnytimeSearch:
         self.lower = lower
         self.memo: dict[tuple[int, bytes], Node] = {}
         #: one trial in this many backs the lower bound up over every action
-        #: that can beat it; the others over the action of highest upper
-        #: bound only (the one trials descend), which makes no new branches
+        #: that can beat it; the others over the made branch of highest
+        #: upper bound only, which makes no new branches
         self.full_lower_every = 8
         #: the other trials keep a new vector only if it lifts a node's lower
         #: bound by this share of its gap
@@ -257,8 +257,7 @@ class AnytimeSearch:
     def _make_nodes(self, t: int, beliefs: list[tuple[np.ndarray, np.ndarray, bytes]]) -> list[Node]:
         """New nodes of step ``t``, their first bounds in one numpy pass
         over the beliefs laid end to end: corners, the corners' action
-        values, signatures and the best alpha vector (then each node's
-        sawtooth)."""
+        values, signatures, the sawtooth and the best alpha vector."""
         sp = self.sparse
         lengths = np.fromiter((len(ids) for ids, _, _ in beliefs), dtype=np.int64, count=len(beliefs))
         starts = np.cumsum(lengths) - lengths

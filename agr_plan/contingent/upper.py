@@ -38,6 +38,11 @@ from agr_plan.contingent.sparse import Grow, SparseModel, ragged
 DENSE_CELLS = 1 << 16
 
 
+def _support_bits(loc: np.ndarray) -> np.ndarray:
+    """Each local id's bit of a support signature (its id mod 64)."""
+    return np.left_shift(np.uint64(1), (loc % 64).astype(np.uint64))
+
+
 class _Buffer:
     """A growable 1-D numpy array."""
 
@@ -298,7 +303,7 @@ class SawtoothUpperBound:
     def signature(loc: np.ndarray) -> np.uint64:
         """64-bit summary of a support: a point whose signature has a bit
         the belief's lacks cannot lie in the belief's support (c = 0)."""
-        return np.bitwise_or.reduce(np.left_shift(np.uint64(1), (loc % 64).astype(np.uint64)))
+        return np.bitwise_or.reduce(_support_bits(loc))
 
     # -- corners -------------------------------------------------------------
     def corners(self, t: int, loc: np.ndarray) -> np.ndarray:
@@ -318,7 +323,7 @@ class SawtoothUpperBound:
         return self.corner_bound.action_values(t, loc, probs)
 
     def belief_bounds(self, t: int, loc: np.ndarray, probs: np.ndarray, starts: np.ndarray
-             ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+                      ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
         """For beliefs of step ``t < H`` laid end to end (belief ``k``'s
         local ids and probabilities from ``starts[k]`` to the next start), in
         one pass: their corner values, their :meth:`action_values` as rows
@@ -327,7 +332,7 @@ class SawtoothUpperBound:
         corners = np.add.reduceat(self.corners(t, loc) * probs, starts)
         rows = self.corner_bound.action_rows(t, loc)
         q = None if rows is None else np.add.reduceat(rows * probs[:, None], starts, axis=0)
-        sigs = np.bitwise_or.reduceat(np.left_shift(np.uint64(1), (loc % 64).astype(np.uint64)), starts)
+        sigs = np.bitwise_or.reduceat(_support_bits(loc), starts)
         return corners, q, sigs
 
     @staticmethod
@@ -420,8 +425,8 @@ class SawtoothUpperBound:
         dense = np.zeros((len(sigs), size))
         dense[owner, loc] = probs
         ln = self._lengths[t].data[pt]
+        at = ragged(self._starts[t].data[pt], ln)
         ends = np.cumsum(ln)
-        at = np.repeat(self._starts[t].data[pt] - ends + ln, ln) + np.arange(int(ends[-1]))
         ratios = np.take(dense.ravel(), np.repeat(node * size, ln) + self._pid[t].data[at]) / self._pp[t].data[at]
         c = np.minimum.reduceat(ratios, ends - ln)
         bounds = corners[node] + c * self._delta[t].data[pt]
