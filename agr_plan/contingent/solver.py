@@ -120,11 +120,12 @@ def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: 
         budget = Budget(limits)
     limits = budget.limits
     with recursion_headroom(model.horizon):
-        if solver == "exact" or (solver == "auto" and _deterministic_target(model)
-                                 and limits.time_limit is None):
-            return _exact(model, budget, progress)
         if solver == "auto" and _deterministic_target(model):
+            if limits.time_limit is None:
+                return _exact(model, budget, progress)
             return _exact_then_anytime(model, budget, progress, workers)
+        if solver == "exact":
+            return _exact(model, budget, progress)
         return _anytime(model, budget, progress, workers)
 
 

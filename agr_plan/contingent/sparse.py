@@ -81,14 +81,14 @@ class Outcome:
     __slots__ = ("probability", "reward", "obs", "ids", "probs", "key")
 
     def __init__(self, probability: float, reward: float, obs: int, ids: np.ndarray, probs: np.ndarray,
-                 rounded: np.ndarray | None = None) -> None:
+                 rounded: np.ndarray) -> None:
         self.probability = probability
         self.reward = reward
         self.obs = obs
         self.ids = ids
         self.probs = probs
-        #: as :meth:`SparseModel.key` (``rounded``: the probabilities rounded already)
-        self.key = ids.tobytes() + (np.round(probs, ROUND) if rounded is None else rounded).tobytes()
+        #: as :meth:`SparseModel.key` (``rounded``: ``probs`` rounded to ``ROUND`` digits)
+        self.key = ids.tobytes() + rounded.tobytes()
 
 
 class SparseModel:

@@ -429,16 +429,24 @@ class SawtoothUpperBound:
         ends = np.cumsum(ln)
         ratios = np.take(dense.ravel(), np.repeat(node * size, ln) + self._pid[t].data[at]) / self._pp[t].data[at]
         c = np.minimum.reduceat(ratios, ends - ln)
-        bounds = corners[node] + c * self._delta[t].data[pt]
-        if q is not None:
-            qn = q[node]
-            applicable = np.isfinite(qn)
-            qi = self._qpoint[t].data[:n * self._width].reshape(n, self._width)[pt]
-            rest = np.max(np.where(applicable, qn - c[:, None] * qi, -np.inf), axis=1)  # NaN: unknown q_{b_i}
-            rest[~applicable.any(axis=1)] = np.nan  # no action applicable: no remainder bound
-            bounds = np.fmin(bounds, c * self._value[t].data[pt] + rest)
-        np.minimum.at(out, node, bounds)
+        np.minimum.at(out, node, self._pair_bounds(t, pt, c, corners[node], None if q is None else q[node]))
         return out, n
+
+    def _pair_bounds(self, t: int, pt: np.ndarray, c: np.ndarray, corner, q: np.ndarray | None) -> np.ndarray:
+        """The sawtooth bound of (belief, point ``pt``) pairs with ratios
+        ``c``: the belief's ``corner`` (one, or one per pair) plus ``c``
+        times the point's margin, and where ``q`` (the belief's action
+        values, one row per pair) is given, the committed remainder
+        ``c v_i + max_a (q_b(a) - c q_{b_i}(a))`` when it is lower."""
+        bounds = corner + c * self._delta[t].data[pt]
+        if q is None:
+            return bounds
+        n = self._starts[t].n
+        applicable = np.isfinite(q)
+        qi = self._qpoint[t].data[:n * self._width].reshape(n, self._width)[pt]
+        rest = np.max(np.where(applicable, q - c[:, None] * qi, -np.inf), axis=1)  # NaN: unknown q_{b_i}
+        rest[~applicable.any(axis=1)] = np.nan  # no action applicable: no remainder bound
+        return np.fmin(bounds, c * self._value[t].data[pt] + rest)
 
     def _refine_each(self, t: int, loc: np.ndarray, probs: np.ndarray, owner: np.ndarray, corners: np.ndarray,
                      out: np.ndarray, sigs: np.ndarray, q: np.ndarray | None) -> np.ndarray:
@@ -472,19 +480,11 @@ class SawtoothUpperBound:
             while cap < size:
                 cap *= 2
             self._scratch[t] = scratch = np.zeros(cap)
-        st = self._starts[t].data[cand]
         ln = self._lengths[t].data[cand]
-        ends = np.cumsum(ln)
-        gather = np.repeat(st - ends + ln, ln) + np.arange(int(ends[-1]))
+        gather = ragged(self._starts[t].data[cand], ln)
         scratch[loc] = probs
         ratios = scratch[self._pid[t].data[gather]] / self._pp[t].data[gather]
         scratch[loc] = 0.0
-        c = np.minimum.reduceat(ratios, ends - ln)
-        bounds = corner + c * self._delta[t].data[cand]
-        if q is not None:
-            applicable = np.isfinite(q)
-            if applicable.any():
-                qi = self._qpoint[t].data[:n * self._width].reshape(n, self._width)[cand][:, applicable]
-                rest = np.max(q[applicable] - c[:, None] * qi, axis=1)  # NaN (unknown q_{b_i}) propagates silently
-                bounds = np.fmin(bounds, c * self._value[t].data[cand] + rest)  # NaN: no q_{b_i}
+        c = np.minimum.reduceat(ratios, np.cumsum(ln) - ln)
+        bounds = self._pair_bounds(t, cand, c, corner, None if q is None else np.broadcast_to(q, (len(cand), len(q))))
         return min(current, float(np.min(bounds))), n
