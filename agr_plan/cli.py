@@ -52,6 +52,7 @@ from agr_plan.outfiles import check_output_dir, check_output_path, make_dir, wri
 from agr_plan.pomdp import command as pomdp_command
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.procs import Terminated
+from agr_plan.progress import ProgressLine
 from agr_plan.recognize import command as recognize_command
 from agr_plan.recognize.heuristics import HEURISTICS
 from agr_plan.recognize.methods import METHODS
@@ -291,10 +292,9 @@ def _default_memory_text() -> str:
     return "unknown on this machine" if mb is None else f"{mb:.0f} MB on this machine"
 
 
-def _progress(p: Progress) -> None:
+def _progress_text(p: Progress) -> str:
     bounds = "" if p.lower is None else f", bounds [{p.lower:.3f}, {p.upper:.3f}]"
-    print(f"\r  searching ({p.solver}): {p.nodes} nodes expanded{bounds}, {p.seconds:.1f} s, "
-          f"{peak_memory_mb():.0f} MB", end="", file=sys.stderr, flush=True)
+    return f"  searching ({p.solver}): {p.nodes} nodes expanded{bounds}, {p.seconds:.1f} s, {peak_memory_mb():.0f} MB"
 
 
 def _print_warnings(warnings: Sequence[str]) -> None:
@@ -341,16 +341,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     problem = _load(args)
     parse_seconds = time.perf_counter() - t0
-    shown = [False]
-
-    def progress(p: Progress) -> None:
-        shown[0] = True
-        _progress(p)
-
-    sol = application.solve(problem, options, progress=None if args.json else progress,
+    line = ProgressLine(sys.stderr)  # redrawn on a terminal, a line every 10 s in a log
+    sol = application.solve(problem, options, progress=None if args.json else (lambda p: line.show(_progress_text(p))),
                             warn=lambda w: _print_warnings([w]), started=started)
-    if shown[0]:
-        print(file=sys.stderr)
+    line.close()
     timings = {"parse": parse_seconds, **sol.timings}
     model, task, tree = sol.model, sol.task, sol.plan
     meta = PlanMeta(Path(args.domain).parent.name, options.variant, options.horizon, options.discount)
