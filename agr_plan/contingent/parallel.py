@@ -4,8 +4,10 @@ The anytime search (:mod:`~agr_plan.contingent.trials`) runs in the main
 process; ``workers - 1`` helpers are forked from it once its model, corners
 and root exist, and each runs trials of its own from the same root -- with
 the observation branch drawn in proportion to its weighted excess gap
-(seeded by the helper's number) rather than the largest, so the helpers'
-trials spread over the tree instead of repeating the main one's.
+(seeded by the helper's number) rather than the largest, and the children
+of its own *lane* preferred (``AnytimeSearch.lane``: child ``j`` of a
+branch at step ``t`` belongs to process ``(j + t) mod workers``), so the
+processes' trials spread over the tree instead of repeating each other's.
 
 Every ``sync_every`` trials each process hands the others what it learned
 since the last exchange: its sawtooth points (upper bounds at beliefs) and
@@ -207,12 +209,14 @@ def _share(limits: SearchLimits, workers: int, main: bool, forked_mb: float) -> 
     return dataclasses.replace(limits, max_nodes=nodes, max_memory_mb=memory)
 
 
-def _helper(search: AnytimeSearch, me: int, inbox, outbox, sync_every: int) -> None:
-    """A helper process: trials, and an exchange with the main process
-    every ``sync_every`` of them, until the main process kills it."""
+def _helper(search: AnytimeSearch, me: int, lanes: int, inbox, outbox, sync_every: int) -> None:
+    """A helper process (number ``me`` of ``lanes`` processes): trials, and
+    an exchange with the main process every ``sync_every`` of them, until
+    the main process kills it."""
     threading.Thread(target=_watch, args=(os.getppid(),), daemon=True).start()
     try:
         search.rng = random.Random(me)
+        search.lane = (me, lanes)
         search.progress = None
         ledger = Ledger(search, me)
         owed = 0  # messages the main process has not answered yet
@@ -275,7 +279,8 @@ class ParallelTrials:
         try:
             for k in range(1, workers):
                 inbox, outbox = ctx.Queue(), ctx.Queue()
-                proc = ctx.Process(target=_helper, args=(search, k, inbox, outbox, self.sync_every), daemon=True)
+                proc = ctx.Process(target=_helper, args=(search, k, workers, inbox, outbox, self.sync_every),
+                                   daemon=True)
                 proc.start()
                 self.helpers[k] = (proc, inbox, outbox)
         except OSError as e:  # e.g. no more processes allowed: go on with those that started
@@ -283,6 +288,9 @@ class ParallelTrials:
         budget.limits = _share(self._limits, 1 + len(self.helpers), True, forked) if self.helpers else self._limits
         search.stats.workers = 1 + len(self.helpers)
         if self.helpers:
+            # the main process's lane; a helper that did not start leaves
+            # its lane to the others' weaker draws (other_lanes)
+            search.lane = (0, workers)
             search.trial_hook = self.after_trial
 
     def after_trial(self, search: AnytimeSearch) -> None:

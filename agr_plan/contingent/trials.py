@@ -210,6 +210,16 @@ class AnytimeSearch:
         #: (on the 8x8 scaled map with a Boltzmann target, 60 s: 16.9 %
         #: against 19.4 % drawing among all and 17.2 % taking the largest)
         self.draw_floor = 0.1
+        #: with helper processes (:mod:`~agr_plan.contingent.parallel`), this
+        #: search's lane: (its number, the number of processes).  At an
+        #: observation branch of step ``t`` child ``j`` (in the order of the
+        #: observations) is in lane ``(j + t) mod processes``; the children of
+        #: other lanes are drawn with :attr:`other_lanes` of their weight, so
+        #: that the processes' trials spread over different subtrees (on the
+        #: kitchen with two processes, 0.2 took 596 + 584 trials to a certified
+        #: 1 % against 673 + 664 drawing from all alike, 0.94 of the time)
+        self.lane = (0, 1)
+        self.other_lanes = 0.2
         #: called after every trial of :meth:`solve` (the exchange of a
         #: parallel search); None: nothing
         self.trial_hook: Callable[["AnytimeSearch"], None] | None = None
@@ -465,14 +475,19 @@ class AnytimeSearch:
     def _descend(self, b: Branch, g: float, threshold: float) -> Node | None:
         """The child a trial goes on to: one drawn with :attr:`rng` in
         proportion to its weighted excess gap ``P(o) (γ gap - threshold)``
-        among the branches with at least :attr:`draw_floor` of the largest;
-        None when no branch has excess left."""
+        among the branches with at least :attr:`draw_floor` of the largest
+        (those outside this search's :attr:`lane` with :attr:`other_lanes`
+        of it); None when no branch has excess left."""
         excess = [o.probability * (g * c.gap - threshold) for o, c in zip(b.outcomes, b.children)]
         top = max(excess, default=0.0)
         if top <= 0.0:
             return None
         floor = self.draw_floor * top
         weights = [e if e >= floor else 0.0 for e in excess]
+        me, lanes = self.lane
+        if lanes > 1 and len(weights) > 1:
+            t = b.children[0].t
+            weights = [w if (j + t) % lanes == me else w * self.other_lanes for j, w in enumerate(weights)]
         r = self.rng.random() * sum(weights)
         for c, w in zip(b.children, weights):
             if w > 0.0:

@@ -138,6 +138,53 @@ def test_parallel_run_is_exact(small):
     assert r.stats.workers == 2 and r.stats.helpers_lost == 0
 
 
+def test_lanes_send_the_processes_down_different_children(small):
+    """A search in lane ``(me, K)`` draws child ``j`` of a branch at step
+    ``t`` only when ``(j + t) mod K == me``, if the other lanes weigh 0; with
+    a weight of 1 the lanes do not matter."""
+    model, _ = small
+    search = AnytimeSearch(model, Budget())
+    run_trials(search, 20)
+    g = search.gamma
+    branches = [b for n in search.memo.values() for b in (n.actions or ())
+                if hasattr(b, "children") and sum(c.gap > 0 for c in b.children) >= 2]
+    assert branches, "no branch with two open children to draw from"
+    search.draw_floor = 0.0
+    for b in branches:
+        t = b.children[0].t
+        open_ = {j for j, c in enumerate(b.children) if c.gap > 0}
+        drawn = {}
+        for me, other in ((0, 0.0), (1, 0.0), (0, 1.0)):
+            search.lane, search.other_lanes = (me, 2), other
+            drawn[me, other] = {b.children.index(search._descend(b, g, 0.0)) for _ in range(40)}
+        for me in (0, 1):
+            mine = {j for j in open_ if (j + t) % 2 == me}
+            if mine:  # its own lane has excess: only those are drawn
+                assert drawn[me, 0.0] <= mine
+        assert drawn[0, 1.0] <= open_
+        if all({j for j in open_ if (j + t) % 2 == me} for me in (0, 1)):
+            assert drawn[0, 0.0].isdisjoint(drawn[1, 0.0])
+
+
+@needs_fork
+def test_a_parallel_search_gives_each_process_a_lane(small, monkeypatch):
+    model, _ = small
+
+    def record(search, me, k, *rest):  # in the forked helper: its lane as its exit code
+        os._exit(10 * me + k)
+
+    monkeypatch.setattr(parallel, "_helper", record)
+    search = AnytimeSearch(model, Budget())
+    pt = ParallelTrials(search, 3)
+    try:
+        codes = sorted(proc.join(10) or proc.exitcode for proc, _, _ in pt.helpers.values())
+        assert search.lane == (0, 3)
+        assert codes == [13, 23]  # helpers 1 and 2 of 3
+    finally:
+        search.trial_hook = None
+        pt.close()
+
+
 @needs_fork
 def test_parallel_budgeted_runs_bracket_and_repeat(small, monkeypatch):
     model, value = small
