@@ -352,6 +352,8 @@ class ParallelTrials:
         self.search.stats.helper_errors.append(f"helper {k}: {why}")
         _stop(*helper)
         self.search.stats.helpers_lost += 1
+        if not self.helpers:  # alone now: no lanes left to share
+            self.search.lane = (0, 1)
 
     def close(self) -> None:
         """Stop the helpers (their last items are not waited for) and give

@@ -215,6 +215,7 @@ def test_a_failing_helper_is_dropped_and_the_search_goes_on(small, monkeypatch):
     assert r.stats.helpers_lost == 1
     assert r.stats.helper_errors == ["helper 1: RuntimeError: helper fails"]
     assert r.exact and r.value == pytest.approx(value, abs=1e-7)
+    assert r.search.lane == (0, 1)  # alone again: every child drawn alike
 
 
 def test_without_fork_the_search_runs_alone(small, monkeypatch):
