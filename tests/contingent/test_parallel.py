@@ -22,7 +22,7 @@ from agr_plan.contingent.lower import PointBasedLowerBound
 from agr_plan.contingent.parallel import Ledger, ParallelTrials, fork_available
 from agr_plan.contingent.solver import solve_model
 from agr_plan.contingent.sparse import SparseModel
-from agr_plan.contingent.trials import AnytimeSearch
+from agr_plan.contingent.trials import AnytimeSearch, Branch
 from agr_plan.cli import main
 from tests.helpers import brute_force, bundled_paths, compile_corridor
 
@@ -147,9 +147,10 @@ def test_lanes_send_the_processes_down_different_children(small):
     run_trials(search, 20)
     g = search.gamma
     branches = [b for n in search.memo.values() for b in (n.actions or ())
-                if hasattr(b, "children") and sum(c.gap > 0 for c in b.children) >= 2]
+                if isinstance(b, Branch) and sum(c.gap > 0 for c in b.children) >= 2]
     assert branches, "no branch with two open children to draw from"
     search.draw_floor = 0.0
+    others_drawn = 0  # with a weight of 1: draws outside lane 0
     for b in branches:
         t = b.children[0].t
         open_ = {j for j, c in enumerate(b.children) if c.gap > 0}
@@ -162,8 +163,10 @@ def test_lanes_send_the_processes_down_different_children(small):
             if mine:  # its own lane has excess: only those are drawn
                 assert drawn[me, 0.0] <= mine
         assert drawn[0, 1.0] <= open_
+        others_drawn += sum((j + t) % 2 == 1 for j in drawn[0, 1.0])
         if all({j for j in open_ if (j + t) % 2 == me} for me in (0, 1)):
             assert drawn[0, 0.0].isdisjoint(drawn[1, 0.0])
+    assert others_drawn > 0
 
 
 @needs_fork
@@ -177,7 +180,9 @@ def test_a_parallel_search_gives_each_process_a_lane(small, monkeypatch):
     search = AnytimeSearch(model, Budget())
     pt = ParallelTrials(search, 3)
     try:
-        codes = sorted(proc.join(10) or proc.exitcode for proc, _, _ in pt.helpers.values())
+        for proc, _, _ in pt.helpers.values():
+            proc.join(10)
+        codes = sorted(proc.exitcode for proc, _, _ in pt.helpers.values())
         assert search.lane == (0, 3)
         assert codes == [13, 23]  # helpers 1 and 2 of 3
     finally:
