@@ -130,16 +130,19 @@ class PointBasedLowerBound:
 
     def _grow(self, t: int, rows: int, cols: int) -> np.ndarray:
         """Step ``t``'s value table with room for ``rows`` vectors at
-        ``cols`` local ids (indexed ``[local id, vector row]``)."""
+        ``cols`` local ids (indexed ``[local id, vector row]``), grown by
+        half in each dimension that needs it (doubling both left the
+        tables twice what they held on the scaled 8x8 map with a Boltzmann
+        target; by half, 991 MB after 30 s against 1306 MB)."""
         v = self._values[t]
         c, r = v.shape
         if rows <= r and cols <= c:
             return v
         nr, nc = r, c
         while nr < rows:
-            nr *= 2
+            nr += max(1, nr // 2)
         while nc < cols:
-            nc *= 2
+            nc += max(1, nc // 2)
         new = np.full((nc, nr), np.nan)
         new[:c, :r] = v
         self._values[t] = new
