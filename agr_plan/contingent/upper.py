@@ -436,16 +436,22 @@ class SawtoothUpperBound:
         """The sawtooth bound of (belief, point ``pt``) pairs with ratios
         ``c``: the belief's ``corner`` (one, or one per pair) plus ``c``
         times the point's margin, and where ``q`` (the belief's action
-        values, one row per pair) is given, the committed remainder
-        ``c v_i + max_a (q_b(a) - c q_{b_i}(a))`` when it is lower."""
+        values: one row for all pairs, or one row per pair) is given, the
+        committed remainder ``c v_i + max_a (q_b(a) - c q_{b_i}(a))`` when
+        it is lower."""
         bounds = corner + c * self._delta[t].data[pt]
         if q is None:
             return bounds
         n = self._starts[t].n
-        applicable = np.isfinite(q)
         qi = self._qpoint[t].data[:n * self._width].reshape(n, self._width)[pt]
-        rest = np.max(np.where(applicable, q - c[:, None] * qi, -np.inf), axis=1)  # NaN: unknown q_{b_i}
-        rest[~applicable.any(axis=1)] = np.nan  # no action applicable: no remainder bound
+        applicable = np.isfinite(q)
+        if q.ndim == 1:  # one belief: its applicable actions once
+            if not applicable.any():
+                return bounds  # no action applicable: no remainder bound
+            rest = np.max(q[applicable] - c[:, None] * qi[:, applicable], axis=1)  # NaN: unknown q_{b_i}
+        else:
+            rest = np.max(np.where(applicable, q - c[:, None] * qi, -np.inf), axis=1)  # NaN: unknown q_{b_i}
+            rest[~applicable.any(axis=1)] = np.nan  # no action applicable: no remainder bound
         return np.fmin(bounds, c * self._value[t].data[pt] + rest)
 
     def _refine_each(self, t: int, loc: np.ndarray, probs: np.ndarray, owner: np.ndarray, corners: np.ndarray,
@@ -486,5 +492,5 @@ class SawtoothUpperBound:
         ratios = scratch[self._pid[t].data[gather]] / self._pp[t].data[gather]
         scratch[loc] = 0.0
         c = np.minimum.reduceat(ratios, np.cumsum(ln) - ln)
-        bounds = self._pair_bounds(t, cand, c, corner, None if q is None else np.broadcast_to(q, (len(cand), len(q))))
+        bounds = self._pair_bounds(t, cand, c, corner, q)
         return min(current, float(np.min(bounds))), n
