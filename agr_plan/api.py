@@ -69,14 +69,16 @@ def load_text(domain_text: str, observer_text: str, goals_text: str, *, target_p
 def solve(problem: Problem, *, variant: str = "agr", horizon: int = 30, discount: float = 0.95,
           target_model: str = "optimal", beta: float | None = None, goal_reward: float | None = None,
           time_limit: float | None = None, max_nodes: int | None = None, max_memory_mb: float | None = None,
-          solver: str = "auto", gap: float | None = None, workers: int = 1,
+          solver: str = "auto", gap: float | None = None, workers: int = 1, plan_depth: int | None = None,
           progress: Callable[[Progress], None] | None = None) -> Solution:
     """Solve ``problem``: the expected discounted return over ``horizon``
     steps, maximised over beliefs (docs/design.md §5) by the exact branch
     and bound or the anytime search with certified bounds (``solver``:
     ``auto``, ``exact``, ``anytime``; ``gap`` stops the anytime search at
     that relative gap; ``workers`` > 1 runs the anytime search's trials
-    in that many processes sharing their bounds).
+    in that many processes sharing their bounds; ``plan_depth`` unrolls
+    the anytime search's policy past the nodes it explored only that many
+    steps from the root, None: up to 5000 plan nodes).
 
     ``variant``: ``agr`` (the model), ``ub``, ``lb-a``, ``lb-t`` (the
     paper's bounds); ``target_model``: ``optimal`` or ``boltzmann`` (with
@@ -91,7 +93,7 @@ def solve(problem: Problem, *, variant: str = "agr", horizon: int = 30, discount
     Bad options raise :class:`~agr_plan.errors.OptionError` naming the
     parameter, before any work."""
     options = SolveOptions(variant, horizon, discount, target_model, beta, goal_reward, time_limit, max_nodes,
-                           max_memory_mb, solver, gap, workers)
+                           max_memory_mb, solver, gap, workers, plan_depth)
     return _solve(problem, options, progress=progress)
 
 

@@ -82,7 +82,11 @@ class SolveOptions:
     ``auto``, ``exact`` or ``anytime`` and ``gap`` the certified relative
     gap at which the anytime search stops (None: only when the bounds meet
     or a budget is spent); ``workers`` the processes of the anytime search
-    (:mod:`~agr_plan.contingent.parallel`; 1: this one only)."""
+    (:mod:`~agr_plan.contingent.parallel`; 1: this one only);
+    ``plan_depth`` how many steps from the root the plan unrolls the
+    anytime search's policy past the nodes it explored (None: up to 5000
+    plan nodes; fewer make the plan quicker to extract, and its frontier
+    nodes run the same policy)."""
 
     variant: str = "agr"
     horizon: int = 30
@@ -96,6 +100,7 @@ class SolveOptions:
     solver: str = "auto"
     gap: float | None = None
     workers: int = 1
+    plan_depth: int | None = None
 
     def check(self) -> None:
         """Raise :class:`OptionError` (naming the parameter) on the first
@@ -133,6 +138,8 @@ class SolveOptions:
             if not 0.0 < self.gap < 1.0:
                 raise OptionError(f"must lie strictly between 0 and 1, got {self.gap}", parameter="gap")
         check_finite("workers", self.workers, integer=True, minimum=1, maximum=MAX_WORKERS)
+        if self.plan_depth is not None:
+            check_finite("plan_depth", self.plan_depth, integer=True, minimum=0)
 
     @property
     def target_parameters(self) -> dict[str, float]:
@@ -235,7 +242,8 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
         for w in model.warnings if warn is not None else ():
             warn(w)
         t0 = time.perf_counter()
-        result = solve_model(model, budget.limits, options.solver, progress, budget, workers=options.workers)
+        result = solve_model(model, budget.limits, options.solver, progress, budget, workers=options.workers,
+                             plan_depth=options.plan_depth)
         t1 = time.perf_counter()
     timings["search"], timings["plan"] = t1 - t0 - result.plan_seconds, result.plan_seconds
     return Solution(result.value, result.lower, result.upper, result.exact, result.stats, result.plan, model,

@@ -200,7 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the plan; format from the suffix: " + "/".join(FORMATS) + " (repeatable)")
     s.add_argument("--tree-style", default="compact", choices=STYLES,
                    help="pictures (" + "/".join(PICTURES) + "): the compact policy graph (default) or the full tree")
-    s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4)")
+    s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4); without --tree the anytime search's policy "
+                        "is unrolled past the nodes it explored only this deep")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     _add_pomdp(s)
     e = sub.add_parser("evaluate", help="simulate episodes per variant: returns table and entropy plots")
@@ -312,9 +313,18 @@ def _solve_options(args: argparse.Namespace) -> SolveOptions:
     options = SolveOptions(args.variant, args.horizon, args.discount, args.target_model, args.beta,
                            args.goal_reward, args.time_limit, args.max_nodes, getattr(args, "max_memory", None),
                            getattr(args, "solver", "auto"), getattr(args, "gap", None),
-                           getattr(args, "workers", 1) if args.command == "solve" else 1)
+                           getattr(args, "workers", 1) if args.command == "solve" else 1, _plan_depth(args))
     options.check()
     return options
+
+
+def _plan_depth(args: argparse.Namespace) -> int | None:
+    """How far ``solve`` unrolls the plan past the nodes the search explored:
+    as deep as the text shows (``--steps``), only the root for ``--json``,
+    all of it (the default cap) for ``--tree``; other commands: all of it."""
+    if args.command != "solve" or args.tree:
+        return None
+    return 0 if args.json else args.steps
 
 
 def _load(args: argparse.Namespace):
@@ -324,14 +334,14 @@ def _load(args: argparse.Namespace):
 
 def cmd_solve(args: argparse.Namespace) -> int:
     started = time.perf_counter()  # the budgets count from here
+    if args.steps < 1:
+        raise OptionError(f"--steps must be at least 1, got {args.steps}")
     options = _solve_options(args)
     pomdp = pomdp_command.PomdpOptions(args.export_pomdp, args.time_indexed, args.sarsop, args.pomdpsol,
                                        args.sarsop_timeout, args.precision)
     pomdp.check()
     if pomdp.sarsop:
         find_pomdpsol(pomdp.pomdpsol)  # fail before solving anything
-    if args.steps < 1:
-        raise OptionError(f"--steps must be at least 1, got {args.steps}")
     inputs = _inputs(args)
     for path in args.tree:
         check_output_path(path, option="--tree", formats=FORMATS, inputs=inputs)

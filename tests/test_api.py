@@ -101,6 +101,8 @@ def test_prior_text_errors_name_the_prior():
     ({"max_nodes": 2.0}, "max_nodes", "integer"),
     ({"max_memory_mb": math.inf}, "max_memory_mb", "finite"),
     ({"max_memory_mb": -5}, "max_memory_mb", "positive"),
+    ({"plan_depth": -1}, "plan_depth", "at least 0"),
+    ({"plan_depth": 1.5}, "plan_depth", "integer"),
 ])
 def test_bad_options_name_the_parameter_before_any_work(monkeypatch, kwargs, parameter, message):
     problem = agr_plan.load_text(*texts(1))

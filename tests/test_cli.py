@@ -254,6 +254,27 @@ def test_solver_choice_and_gap_in_the_json(capsys):
     assert code == 0 and (out["stopped_by"] == "gap" or out["exact"]) and out["gap"] <= 0.2
 
 
+def test_the_text_plan_is_the_same_whether_or_not_the_whole_plan_is_written(tmp_path, capsys):
+    """Without --tree the policy is unrolled past the searched nodes only as
+    deep as the text shows (--steps): the lines shown, bounds and first
+    action are those of the whole plan, and --json's first action too.  (A
+    loose gap leaves the search shallow, so the eight steps shown reach
+    nodes that only the unrolled policy has: one step less fails.)"""
+    argv = CORRIDOR + ["--target-model", "boltzmann", "--gap", "0.2", "--horizon", "10", "--steps", "8"]
+
+    def plan_lines(extra):
+        assert main(argv + extra) == 0
+        out = capsys.readouterr().out.splitlines()
+        return out[next(i for i, line in enumerate(out) if "plan (first" in line):]
+
+    tree = tmp_path / "plan.json"
+    whole = plan_lines(["--tree", str(tree)])
+    assert len(json.loads(tree.read_text())["nodes"]) > len(whole)  # the file holds more than is shown
+    assert plan_lines([]) == whole
+    firsts = {run_json(capsys, argv + extra)[1]["first_action"] for extra in ([], ["--tree", str(tree)])}
+    assert len(firsts) == 1 and None not in firsts
+
+
 def test_max_memory_defaults_to_half_the_machine_in_help(capsys):
     from agr_plan.contingent.budget import default_memory_limit_mb
     with pytest.raises(SystemExit):

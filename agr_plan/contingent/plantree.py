@@ -127,26 +127,33 @@ class PlanSource(Protocol):
 MAX_PLAN_NODES = 5000
 
 
-def build_plan_tree(source: PlanSource, max_nodes: int | None = MAX_PLAN_NODES) -> PlanNode:
+def build_plan_tree(source: PlanSource, max_nodes: int | None = MAX_PLAN_NODES,
+                    unroll_depth: int | None = None) -> PlanNode:
     """Extract the plan a solver returns (the best action at every node it
     reaches) as a DAG; ids are given in breadth-first order.  Past
-    ``max_nodes`` nodes, unexplored nodes become frontier nodes (the
-    executor continues with the solver's frontier policy there)."""
+    ``max_nodes`` nodes, and below ``unroll_depth`` steps from the root
+    (None: no such limit), unexplored nodes become frontier nodes (the
+    executor continues with the solver's frontier policy there): the plan
+    is unrolled beyond the nodes the solver explored only within both."""
     model = source.model
     root_key = source.plan_root()
     ids: dict[Hashable, int] = {root_key: 0}
     order: list[Hashable] = [root_key]
+    depth = [0]  # of each node in ``order``: the first (breadth-first: the least) found
     steps: dict[Hashable, PlanStep] = {}
     i = 0
     while i < len(order):
         key = order[i]
+        d = depth[i]
         i += 1
-        step = source.plan_step(key, max_nodes is None or len(order) < max_nodes)
+        unroll = (max_nodes is None or len(order) < max_nodes) and (unroll_depth is None or d < unroll_depth)
+        step = source.plan_step(key, unroll)
         steps[key] = step
         for _, _, _, ck in step.children:
             if ck not in ids:
                 ids[ck] = len(order)
                 order.append(ck)
+                depth.append(d + 1)
     nodes: dict[Hashable, PlanNode] = {}
     n_goals = model.n_goals
     for key in reversed(order):

@@ -106,14 +106,17 @@ def _deterministic_target(model: AgrModel) -> bool:
 
 def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: str = "auto",
                 progress: Callable[[Progress], None] | None = None,
-                budget: Budget | None = None, workers: int = 1) -> SolveResult:
+                budget: Budget | None = None, workers: int = 1, plan_depth: int | None = None) -> SolveResult:
     """Solve ``model`` from its initial belief within ``limits``.
 
     ``budget``: an account already running (e.g. started before parsing,
     so the limits count from the first second); otherwise one starts now.
     ``workers``: processes of the anytime search (helpers share their
     bounds, :mod:`~agr_plan.contingent.parallel`; the exact search runs in
-    one)."""
+    one).  ``plan_depth``: how many steps from the root the plan unrolls the
+    anytime search's policy past the nodes it explored (None: up to
+    :data:`~agr_plan.contingent.plantree.MAX_PLAN_NODES` plan nodes); below,
+    its frontier nodes run the same policy when executed."""
     if solver not in SOLVERS:
         raise OptionError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
     if budget is None:
@@ -123,10 +126,10 @@ def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: 
         if solver == "auto" and _deterministic_target(model):
             if limits.time_limit is None:
                 return _exact(model, budget, progress)
-            return _exact_then_anytime(model, budget, progress, workers)
+            return _exact_then_anytime(model, budget, progress, workers, plan_depth)
         if solver == "exact":
             return _exact(model, budget, progress)
-        return _anytime(model, budget, progress, workers)
+        return _anytime(model, budget, progress, workers, plan_depth=plan_depth)
 
 
 def _report(progress, solver: str, budget: Budget) -> Callable:
@@ -155,7 +158,8 @@ def _exact_result(search: AndOrSearch, r, budget: Budget) -> SolveResult:
                        r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 
 
-def _exact_then_anytime(model: AgrModel, budget: Budget, progress, workers: int) -> SolveResult:
+def _exact_then_anytime(model: AgrModel, budget: Budget, progress, workers: int,
+                        plan_depth: int | None = None) -> SolveResult:
     """The exact search until :data:`EXACT_SHARE` of the time its fully
     observable bound leaves, then (when it has not finished and no budget
     is spent) the anytime search on the rest, from the exact search's sparse
@@ -169,11 +173,11 @@ def _exact_then_anytime(model: AgrModel, budget: Budget, progress, workers: int)
     lower, corners, nodes = search.frontier.lower, search.corners, r.stats.expanded
     del search, r
     return _anytime(model, budget, progress, workers, lower=lower, corners=corners,
-                    exact=(budget.elapsed(), nodes))
+                    exact=(budget.elapsed(), nodes), plan_depth=plan_depth)
 
 
 def _anytime(model: AgrModel, budget: Budget, progress, workers: int = 1, lower=None, corners=None,
-             exact: tuple[float, int] = (0.0, 0)) -> SolveResult:
+             exact: tuple[float, int] = (0.0, 0), plan_depth: int | None = None) -> SolveResult:
     search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget),
                            lower=lower, corners=corners)
     search.stats.exact_seconds, search.stats.exact_nodes = exact
@@ -183,7 +187,7 @@ def _anytime(model: AgrModel, budget: Budget, progress, workers: int = 1, lower=
     finally:
         helpers.close()
     t0 = time.perf_counter()
-    plan = build_plan_tree(search)
+    plan = build_plan_tree(search, unroll_depth=plan_depth)
     stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None
     return SolveResult(r.value, r.lower, r.upper, r.exact, "anytime", stopped,
                        r.stats.expanded + r.stats.helper_expanded + r.stats.exact_nodes, budget.elapsed(), plan,

@@ -17,6 +17,7 @@ import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.solver import solve_model
 from agr_plan.contingent.trials import AnytimeSearch, relative_gap
 from agr_plan.errors import OptionError
@@ -133,6 +134,34 @@ def test_budgeted_plans_earn_their_lower_bound(tmp_path, solver, n, horizon, bet
     earned = executor_value(m, r.plan)
     assert earned >= r.lower - TOL
     assert earned <= brute_force(m) + TOL
+
+
+def test_a_plan_unrolled_to_a_depth_runs_the_same_policy(tmp_path):
+    """A search stopped by its gap unrolls its alpha-vector policy past the
+    nodes it explored; with ``unroll_depth`` only that many steps from the
+    root.  The cut plan is smaller, every decision it makes is the full
+    plan's, and its executor (the same policy from its frontier nodes)
+    earns exactly what the full plan earns -- at least the lower bound."""
+    m = compile_corridor(tmp_path, 3, horizon=8, target_model="boltzmann", beta=1.0)
+    r = solve_model(m, SearchLimits(gap=0.05), solver="anytime")
+    assert r.stopped_by == "gap"
+    full = r.plan
+    earned = executor_value(m, full)
+    assert earned >= r.lower - TOL
+    for depth in (0, 2):
+        cut = build_plan_tree(r.search, unroll_depth=depth)
+        assert len(list(cut.walk())) < len(list(full.walk()))
+        pairs = [(cut, full)]
+        while pairs:
+            c, f = pairs.pop()
+            assert c.time == f.time and c.belief == f.belief
+            if c.action is None:
+                assert c.status in ("frontier", "horizon")
+                continue
+            assert c.action == f.action
+            theirs = {e.observation: e.child for e in f.children}
+            pairs.extend((e.child, theirs[e.observation]) for e in c.children)
+        assert executor_value(m, cut) == pytest.approx(earned, abs=TOL)
 
 
 @pytest.mark.slow
