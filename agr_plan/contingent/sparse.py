@@ -6,7 +6,7 @@ numbers hypotheses ``(goal, state)`` globally in the order they are met and
 materialises, lazily and once per (hypothesis, action), the sparse row of
 :meth:`AgrModel.transitions` -- successor ids, probabilities, rewards and
 interned observation ids.  The AND branches of ``(belief, action)`` are then
-one ragged gather, a product and a group-by (``np.unique`` + ``bincount``),
+one ragged gather, a product and a group-by (a stable sort + ``reduceat``),
 with exactly the semantics of :meth:`AgrModel.outcomes`.
 
 Per-step dense numbering for the bounds (``local``): alpha vectors and
@@ -25,7 +25,12 @@ ROUND = 12  # digits of the canonical belief key, as Belief uses
 
 def ragged(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Positions of the concatenated slices ``[starts[i], starts[i] + lengths[i])``."""
-    return np.repeat(starts - np.cumsum(lengths) + lengths, lengths) + np.arange(int(lengths.sum()))
+    ends = lengths.cumsum()
+    if not len(ends):
+        return np.empty(0, dtype=np.int64)
+    out = (starts - ends + lengths).repeat(lengths)
+    out += np.arange(int(ends[-1]))
+    return out
 
 
 def run_starts(keys: np.ndarray) -> np.ndarray:
@@ -334,9 +339,14 @@ class SparseModel:
         wr = w * reward
         n = self.size
         keys = obs * n + succ
-        uk, inv = np.unique(keys, return_inverse=True)
-        wk = np.bincount(inv, weights=w, minlength=len(uk))
-        rk = np.bincount(inv, weights=wr, minlength=len(uk))
+        # group by key: a stable sort keeps each group's entries in their
+        # order, so the sums add up as a bincount over them would
+        order = keys.argsort(kind="stable")
+        sk = keys[order]
+        first = run_starts(sk) if len(sk) else np.empty(0, dtype=np.int64)
+        uk = sk[first]
+        wk = np.add.reduceat(w[order], first) if len(first) else np.empty(0)
+        rk = np.add.reduceat(wr[order], first) if len(first) else np.empty(0)
         some = wk > 0.0
         if not some.all():
             uk, wk, rk = uk[some], wk[some], rk[some]
