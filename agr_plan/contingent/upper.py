@@ -443,16 +443,25 @@ class SawtoothUpperBound:
         if q is None:
             return bounds
         n = self._starts[t].n
-        qi = self._qpoint[t].data[:n * self._width].reshape(n, self._width)[pt]
+        points = self._qpoint[t].data[:n * self._width].reshape(n, self._width)
         applicable = np.isfinite(q)
         if q.ndim == 1:  # one belief: its applicable actions once
-            if not applicable.any():
+            cols = np.flatnonzero(applicable)
+            if not len(cols):
                 return bounds  # no action applicable: no remainder bound
-            rest = np.max(q[applicable] - c[:, None] * qi[:, applicable], axis=1)  # NaN: unknown q_{b_i}
+            rest = points[np.ix_(pt, cols)]  # a copy: q_{b_i}(a) of the pairs' points
+            rest *= -c[:, None]
+            rest += q[cols]
+            rest = rest.max(axis=1)  # NaN: unknown q_{b_i}
         else:
-            rest = np.max(np.where(applicable, q - c[:, None] * qi, -np.inf), axis=1)  # NaN: unknown q_{b_i}
+            rest = points[pt]
+            rest *= -c[:, None]
+            rest += q
+            rest[~applicable] = -np.inf
+            rest = rest.max(axis=1)  # NaN: unknown q_{b_i}
             rest[~applicable.any(axis=1)] = np.nan  # no action applicable: no remainder bound
-        return np.fmin(bounds, c * self._value[t].data[pt] + rest)
+        rest += c * self._value[t].data[pt]
+        return np.fmin(bounds, rest)
 
     def _refine_each(self, t: int, loc: np.ndarray, probs: np.ndarray, owner: np.ndarray, corners: np.ndarray,
                      out: np.ndarray, sigs: np.ndarray, q: np.ndarray | None) -> np.ndarray:
