@@ -200,7 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the plan; format from the suffix: " + "/".join(FORMATS) + " (repeatable)")
     s.add_argument("--tree-style", default="compact", choices=STYLES,
                    help="pictures (" + "/".join(PICTURES) + "): the compact policy graph (default) or the full tree")
-    s.add_argument("--steps", type=int, default=4, help="time steps of the plan shown (default 4); without --tree the anytime search's policy "
+    s.add_argument("--steps", type=int, default=4,
+                   help="time steps of the plan shown (default 4); without --tree the anytime search's policy "
                         "is unrolled past the nodes it explored only this deep")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     _add_pomdp(s)
