@@ -259,7 +259,8 @@ def test_the_text_plan_is_the_same_whether_or_not_the_whole_plan_is_written(tmp_
     deep as the text shows (--steps): the lines shown, bounds and first
     action are those of the whole plan, and --json's first action too.  (A
     loose gap leaves the search shallow, so the eight steps shown reach
-    nodes that only the unrolled policy has: one step less fails.)"""
+    nodes that only the unrolled policy has: unrolling one step less than
+    is shown would change the last lines.)"""
     argv = CORRIDOR + ["--target-model", "boltzmann", "--gap", "0.2", "--horizon", "10", "--steps", "8"]
 
     def plan_lines(extra):
