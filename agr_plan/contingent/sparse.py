@@ -340,7 +340,8 @@ class SparseModel:
         n = self.size
         keys = obs * n + succ
         # group by key: a stable sort keeps each group's entries in their
-        # order, so the sums add up as a bincount over them would
+        # order (reduceat sums a long group pairwise: the totals can differ
+        # from a sequential sum in the last bits)
         order = keys.argsort(kind="stable")
         sk = keys[order]
         first = run_starts(sk) if len(sk) else np.empty(0, dtype=np.int64)
