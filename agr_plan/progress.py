@@ -47,8 +47,7 @@ class ProgressLine:
         if not self.live:
             now = self.clock()
             if self._next_log is None or now >= self._next_log:
-                self.stream.write(text + "\n")
-                self.stream.flush()
+                self._line(text)
                 self._next_log = now + self.log_every
                 self._unlogged = None
             else:
@@ -61,11 +60,14 @@ class ProgressLine:
     def close(self) -> None:
         if not self.live:
             if self._unlogged is not None:
-                self.stream.write(self._unlogged + "\n")
-                self.stream.flush()
+                self._line(self._unlogged)
             self._unlogged, self._next_log = None, None
             return
         if self.last:
-            self.stream.write("\n")
-            self.stream.flush()
+            self._line("")
             self.last = 0
+
+    def _line(self, text: str) -> None:
+        """Write ``text`` and end its line."""
+        self.stream.write(text + "\n")
+        self.stream.flush()

@@ -339,15 +339,17 @@ class SparseModel:
         wr = w * reward
         n = self.size
         keys = obs * n + succ
+        if not len(keys):
+            return []
         # group by key: a stable sort keeps each group's entries in their
         # order (reduceat sums a long group pairwise: the totals can differ
         # from a sequential sum in the last bits)
         order = keys.argsort(kind="stable")
-        sk = keys[order]
-        first = run_starts(sk) if len(sk) else np.empty(0, dtype=np.int64)
-        uk = sk[first]
-        wk = np.add.reduceat(w[order], first) if len(first) else np.empty(0)
-        rk = np.add.reduceat(wr[order], first) if len(first) else np.empty(0)
+        grouped = keys[order]
+        first = run_starts(grouped)
+        uk = grouped[first]
+        wk = np.add.reduceat(w[order], first)
+        rk = np.add.reduceat(wr[order], first)
         some = wk > 0.0
         if not some.all():
             uk, wk, rk = uk[some], wk[some], rk[some]
