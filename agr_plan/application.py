@@ -26,7 +26,6 @@ the plan tree and the compiled model, with per-stage timings; its
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -42,6 +41,7 @@ from agr_plan.contingent.search import SearchStats
 from agr_plan.contingent.solver import SOLVERS, Progress, recursion_headroom, solve_model
 from agr_plan.contingent.trials import AnytimeStats, relative_gap
 from agr_plan.errors import OptionError
+from agr_plan.options import check_finite
 from agr_plan.pddl.parser import MAX_NUMBER
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.task.ground import ground
@@ -53,22 +53,6 @@ from agr_plan.task.task import GroundTask
 MAX_HORIZON = 10_000
 #: the most processes one anytime search may use
 MAX_WORKERS = 64
-
-
-def check_finite(parameter: str, value: object, *, positive: bool = False, minimum: float | None = None,
-                 maximum: float | None = None, integer: bool = False) -> None:
-    """Raise :class:`OptionError` naming ``parameter`` unless ``value`` is a
-    finite number (an integer if ``integer``) within the given bounds."""
-    kind = "an integer" if integer else "a finite number"
-    ok_type = (isinstance(value, int) if integer else isinstance(value, (int, float))) and not isinstance(value, bool)
-    if not ok_type or (not integer and not math.isfinite(value)):  # type: ignore[arg-type]
-        raise OptionError(f"must be {kind}, got {value!r}", parameter=parameter)
-    if positive and not value > 0:  # type: ignore[operator]
-        raise OptionError(f"must be positive, got {value}", parameter=parameter)
-    if minimum is not None and value < minimum:  # type: ignore[operator]
-        raise OptionError(f"must be at least {minimum:g}, got {value}", parameter=parameter)
-    if maximum is not None and value > maximum:  # type: ignore[operator]
-        raise OptionError(f"must be at most {maximum:g}, got {value}", parameter=parameter)
 
 
 @dataclass(frozen=True, slots=True)
