@@ -23,12 +23,14 @@ The configuration (TOML)::
     horizon = [30]
     discount = [0.95]
     target_model = ["optimal", "boltzmann"]
-    beta = [0.5, 1.0, 2.0]    # multiplies the boltzmann cells only
+    beta = [0.5, 1.0, 2.0]    # a target model's parameter: multiplies the cells of the models that have it
     goal_reward = [100, 200]  # overrides (= (goal-reward) R); omitted: the file's value
 
-A cell is domain × variant × horizon × discount × target model (× β for
-Boltzmann) × goal reward, in that order.  Each cell runs the library's own
-pipeline -- :func:`agr_plan.evaluate.run.evaluate` with one variant, its
+A cell is domain × variant × horizon × discount × target model (× each
+parameter the model declares, e.g. the Boltzmann model's) × goal reward, in
+that order; every parameter of a registered target model is a grid key.
+Each cell runs the library's own pipeline --
+:func:`agr_plan.application.evaluate` with one variant, its
 episodes in the worker -- as one task on an :mod:`agr_plan.engine`; the
 task carries the domain's file contents and the seed, so results are
 identical for any worker count and scheduler.  Output: ``sweep.csv`` (one
@@ -49,22 +51,44 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from agr_plan.api import load_text
-from agr_plan.application import SolveOptions
+from agr_plan.application.evaluate import evaluate
+from agr_plan.application.options import EvalOptions, SolveOptions
 from agr_plan.compile import TARGET_MODELS, VARIANTS
 from agr_plan.compile.target_models import models_taking
 from agr_plan.engine import Engine
 from agr_plan.errors import ExportError, InputError, Location, OptionError
-from agr_plan.evaluate.run import EvalConfig, evaluate
 from agr_plan.outfiles import atomic_output, write_bytes, write_text
+from agr_plan.pddl.loader import load_agr_sources
+from agr_plan.pddl.source import Source
 
 TOP_KEYS = {"episodes", "seed", "max_nodes", "time_limit", "domains", "grid"}
 DOMAIN_FILES = ("domain", "observer", "goals", "target_problem", "observer_problem", "prior")
 GENERATORS = {"corridor": {"size"}, "map": {"width", "height", "stations", "seed"}, "paper-map": set()}
-GRID_KEYS = ("variants", "horizon", "discount", "target_model", "beta", "goal_reward")
-AXES = ("horizon", "discount", "beta", "goal_reward")  # the numeric axes plotted
-COLUMNS = ("domain", "variant", "horizon", "discount", "target_model", "beta", "goal_reward", "episodes", "seed",
-           "mean", "std", "stderr", "min", "max", "exact_value", "exact", "final_entropy")
+
+
+def target_parameter_names() -> tuple[str, ...]:
+    """The parameters of every registered target model, in registry order:
+    the sweep's grid keys, axes and columns beyond the fixed ones."""
+    return tuple(dict.fromkeys(p for m in TARGET_MODELS.values() for p in m.parameters))
+
+
+def grid_keys() -> tuple[str, ...]:
+    return ("variants", "horizon", "discount", "target_model", *target_parameter_names(), "goal_reward")
+
+
+def axes() -> tuple[str, ...]:
+    """The numeric axes plotted."""
+    return ("horizon", "discount", *target_parameter_names(), "goal_reward")
+
+
+def columns() -> tuple[str, ...]:
+    return ("domain", "variant", "horizon", "discount", "target_model", *target_parameter_names(), "goal_reward",
+            "episodes", "seed", "mean", "std", "stderr", "min", "max", "exact_value", "exact", "final_entropy")
+
+
+def _free_format(key: str) -> bool:
+    """Whether a float column is printed as given (%g), not to fixed precision."""
+    return key in ("discount", "goal_reward", *target_parameter_names())
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,7 +107,8 @@ class Cell:
     horizon: int
     discount: float
     target_model: str
-    beta: float | None
+    #: the target model's parameters set by the grid, in declaration order
+    target_parameters: tuple[tuple[str, float], ...]
     goal_reward: float | None
 
 
@@ -197,14 +222,15 @@ def load_sweep(path: str | Path) -> SweepConfig:
     grid = data.get("grid", {})
     if not isinstance(grid, dict):
         raise _err(path, "[grid] must be a table")
-    bad = sorted(set(grid) - set(GRID_KEYS))
+    known = grid_keys()
+    bad = sorted(set(grid) - set(known))
     if bad:
-        raise _err(path, f"[grid]: unknown key(s) {', '.join(bad)} (known: {', '.join(GRID_KEYS)})")
+        raise _err(path, f"[grid]: unknown key(s) {', '.join(bad)} (known: {', '.join(known)})")
     variants = _typed_list(path, grid, "variants", str, list(VARIANTS))
     horizons = _typed_list(path, grid, "horizon", int, [30])
     discounts = _typed_list(path, grid, "discount", float, [0.95])
     models = _typed_list(path, grid, "target_model", str, ["optimal"])
-    betas = _typed_list(path, grid, "beta", float, [1.0])
+    parameters = {p: _typed_list(path, grid, p, float, [0.0]) for p in target_parameter_names() if p in grid}
     rewards: list = _typed_list(path, grid, "goal_reward", float, [0.0]) if "goal_reward" in grid else [None]
     for v in variants:
         if v not in VARIANTS:
@@ -212,24 +238,38 @@ def load_sweep(path: str | Path) -> SweepConfig:
     for m in models:
         if m not in TARGET_MODELS:
             raise _err(path, f"[grid] target_model: unknown model {m!r} (known: {', '.join(TARGET_MODELS)})")
-    takers = models_taking("beta")
-    if "beta" in grid and not set(models) & set(takers):
-        wanted = " or ".join(f'"{m}"' for m in takers)
-        raise _err(path, f"[grid] beta: only {', '.join(takers)} cells have a beta; add {wanted} to target_model")
+    for name in parameters:
+        takers = models_taking(name)
+        if not set(models) & set(takers):
+            wanted = " or ".join(f'"{m}"' for m in takers)
+            raise _err(path, f"[grid] {name}: only {', '.join(takers)} cells have a {name}; "
+                             f"add {wanted} to target_model")
     cells = []
     for d in domains:
         for v in variants:
             for h in horizons:
                 for g in discounts:
                     for m in models:
-                        for b in (betas if m in takers else [None]):
+                        for ps in _parameter_cells(m, parameters):
                             for r in rewards:
                                 try:
-                                    SolveOptions(v, h, g, m, b, r).check()
+                                    SolveOptions(variant=v, horizon=h, discount=g, target_model=m,
+                                                 target_parameters=dict(ps), goal_reward=r).check()
                                 except OptionError as e:
                                     raise _err(path, f"[grid] {e}") from None
-                                cells.append(Cell(d.name, v, h, g, m, b, r))
+                                cells.append(Cell(d.name, v, h, g, m, ps, r))
     return SweepConfig(domains, tuple(cells), episodes, seed, max_nodes, time_limit)
+
+
+def _parameter_cells(model: str, grid: dict[str, list[float]]) -> list[tuple[tuple[str, float], ...]]:
+    """Every combination of the grid's values of the parameters ``model``
+    declares (in declaration order); a parameter the grid does not set
+    takes its declared default."""
+    combos: list[tuple[tuple[str, float], ...]] = [()]
+    for name, declared in TARGET_MODELS[model].parameters.items():
+        values = grid.get(name, [getattr(declared, "default", declared)])
+        combos = [c + ((name, value),) for c in combos for value in values]
+    return combos
 
 
 @dataclass(frozen=True, slots=True)
@@ -244,20 +284,29 @@ class CellTask:
 
 def run_cell(shared: None, t: CellTask) -> dict:
     """One cell through the library pipeline (an engine task): load the
-    domain's texts (:func:`agr_plan.api.load_text`) and :func:`evaluate`
+    domain's texts (:func:`agr_plan.pddl.loader.load_agr_sources`) and :func:`evaluate`
     with one variant (the cell's goal reward through its options), episodes
     in this worker."""
     c, f = t.cell, t.domain.files
-    problem = load_text(f["domain"], f["observer"], f["goals"], target_problem_text=f.get("target_problem"),
-                        observer_problem_text=f.get("observer_problem"), prior_text=f.get("prior"))
-    config = EvalConfig((c.variant,), c.horizon, c.discount, c.target_model, c.beta, t.episodes, t.seed, 1,
-                        t.max_nodes, t.time_limit, goal_reward=c.goal_reward)
-    res = evaluate(problem, None, config)
+    def src(role: str, name: str) -> Source | None:
+        return Source(name, f[role]) if role in f else None
+
+    problem = load_agr_sources(src("domain", "<domain>"), src("observer", "<observer>"), src("goals", "<goals>"),
+                               target_problem=src("target_problem", "<target-problem>"),
+                               observer_problem=src("observer_problem", "<observer-problem>"),
+                               prior=src("prior", "<prior>"))
+    solve = SolveOptions(variant=c.variant, horizon=c.horizon, discount=c.discount, target_model=c.target_model,
+                         target_parameters=dict(c.target_parameters), goal_reward=c.goal_reward,
+                         time_limit=t.time_limit, max_nodes=t.max_nodes)
+    res = evaluate(problem, EvalOptions(solve=solve, variants=(c.variant,), episodes=t.episodes, seed=t.seed,
+                                        workers=1))
     [row] = res.rows
     eps = res.episodes[c.variant]
     final = sum(e.entropy[-1] for e in eps) / len(eps)
+    set_params = dict(c.target_parameters)
     return {"domain": c.domain, "variant": c.variant, "horizon": c.horizon, "discount": c.discount,
-            "target_model": c.target_model, "beta": c.beta, "goal_reward": c.goal_reward, "episodes": row.episodes,
+            "target_model": c.target_model, **{p: set_params.get(p) for p in target_parameter_names()},
+            "goal_reward": c.goal_reward, "episodes": row.episodes,
             "seed": t.seed, "mean": row.mean, "std": row.std, "stderr": row.stderr, "min": row.min, "max": row.max,
             "exact_value": row.exact, "exact": res.exact[c.variant], "final_entropy": final}
 
@@ -289,7 +338,7 @@ def _fmt(key: str, v: Any) -> str:
         return ""
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, float) and key not in ("discount", "beta", "goal_reward"):
+    if isinstance(v, float) and not _free_format(key):
         return f"{v:.6f}"
     if isinstance(v, float):
         return f"{v:g}"
@@ -299,18 +348,18 @@ def _fmt(key: str, v: Any) -> str:
 def sweep_csv(result: SweepResult) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(COLUMNS)
+    cols = columns()
+    w.writerow(cols)
     for r in result.rows:
-        w.writerow([_fmt(k, r[k]) for k in COLUMNS])
+        w.writerow([_fmt(k, r[k]) for k in cols])
     return buf.getvalue()
 
 
 def sweep_markdown(result: SweepResult) -> str:
-    shown = [k for k in COLUMNS if k not in ("seed", "min", "max")]
+    shown = [k for k in columns() if k not in ("seed", "min", "max")]
     lines = ["| " + " | ".join(shown) + " |", "|" + "---|" * len(shown)]
     for r in result.rows:
-        lines.append("| " + " | ".join(_fmt(k, r[k]) if not isinstance(r[k], float) or k in ("discount", "beta",
-                                                                                             "goal_reward")
+        lines.append("| " + " | ".join(_fmt(k, r[k]) if not isinstance(r[k], float) or _free_format(k)
                                        else f"{r[k]:.2f}" for k in shown) + " |")
     return "\n".join(lines) + "\n"
 
@@ -321,7 +370,7 @@ def _write_parquet(result: SweepResult, path: Path) -> bool:
         import pyarrow.parquet as pq
     except ImportError:
         return False
-    table = pa.Table.from_pylist([{k: r[k] for k in COLUMNS} for r in result.rows])
+    table = pa.Table.from_pylist([{k: r[k] for k in columns()} for r in result.rows])
     with atomic_output(path, "wb", encoding=None) as f:
         pq.write_table(table, f)
     return True
@@ -347,7 +396,7 @@ def _plot_variants(result: SweepResult, path: Path) -> None:
     at their first value)."""
     plt = _pyplot()
     rows = result.rows
-    first = {k: rows[0][k] for k in (*AXES, "target_model")}
+    first = {k: rows[0][k] for k in (*axes(), "target_model")}
     keep = [r for r in rows if all(r[k] == first[k] for k in first)]
     domains = list(dict.fromkeys(r["domain"] for r in keep))
     fig, axes = plt.subplots(1, len(domains), figsize=(4.2 * len(domains), 3.4), squeeze=False)
@@ -365,8 +414,8 @@ def _plot_variants(result: SweepResult, path: Path) -> None:
 def _plot(result: SweepResult, axis: str, path: Path) -> None:
     plt = _pyplot()
     rows = result.rows
-    first = {k: rows[0][k] for k in AXES}
-    others = [k for k in AXES if k != axis]
+    first = {k: rows[0][k] for k in axes()}
+    others = [k for k in axes() if k != axis]
     keep = [r for r in rows if r[axis] is not None and all(r[k] == first[k] or first[k] is None for k in others)]
     domains = list(dict.fromkeys(r["domain"] for r in keep))
     fig, axes = plt.subplots(1, len(domains), figsize=(5.2 * len(domains), 3.6), squeeze=False)
@@ -401,7 +450,7 @@ def write_sweep(result: SweepResult, out: Path) -> list[Path]:
         paths.append(out / "sweep.parquet")
     paths.append(out / "sweep-variants.png")
     _plot_variants(result, paths[-1])
-    for axis in AXES:
+    for axis in axes():
         values = {r[axis] for r in result.rows if r[axis] is not None}
         if len(values) > 1:
             paths.append(out / f"sweep-{axis}.png")

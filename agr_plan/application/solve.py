@@ -26,118 +26,26 @@ the plan tree and the compiled model, with per-stage timings; its
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass
 from typing import Callable
 
 from agr_plan.compile import compile_agr
 from agr_plan.compile.model import AgrModel
-from agr_plan.compile.target_models import TARGET_MODELS, models_taking, target_model_spec
-from agr_plan.compile.variants import VARIANTS
+from agr_plan.application.options import SolveOptions
 from agr_plan.contingent.online import Policy
-from agr_plan.contingent.budget import Budget, SearchLimits, default_memory_limit_mb
-from agr_plan.contingent.plantree import PlanNode
+from agr_plan.contingent.budget import Budget
+from agr_plan.contingent.plantree import PlanExecutor, PlanNode
 from agr_plan.contingent.search import SearchStats
-from agr_plan.contingent.solver import SOLVERS, Progress, recursion_headroom, solve_model
+from agr_plan.contingent.solver import Progress, recursion_headroom, solve_model
 from agr_plan.contingent.trials import AnytimeStats, relative_gap
-from agr_plan.errors import OptionError
-from agr_plan.options import check_finite
-from agr_plan.pddl.parser import MAX_NUMBER
+from agr_plan.errors import ExecutionError
 from agr_plan.pddl.problem import AgrProblem
+from agr_plan.pomdp.bridge import solve_with_sarsop
+from agr_plan.pomdp.policy import AlphaVectorExecutor, ModelPolicy
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
-
-#: the longest horizon accepted: the search holds one stack frame chain and
-#: one belief per step, so memory grows linearly (about 55 MB per 1000 steps
-#: on the corridor); beyond this a run is a typo rather than a model
-MAX_HORIZON = 10_000
-#: the most processes one anytime search may use
-MAX_WORKERS = 64
-
-
-@dataclass(frozen=True, slots=True)
-class SolveOptions:
-    """The options of one solve.  ``beta`` is the Boltzmann target's
-    rationality (None: its default, 1.0; refused with any other target
-    model); ``goal_reward`` overrides the observer's ``(= (goal-reward) R)``;
-    ``time_limit`` (seconds, from the start of the solve), ``max_nodes`` (OR
-    nodes expanded) and ``max_memory_mb`` (peak memory of the process;
-    None: half of the machine's memory) are the budgets; ``solver`` is
-    ``auto``, ``exact`` or ``anytime`` and ``gap`` the certified relative
-    gap at which the anytime search stops (None: only when the bounds meet
-    or a budget is spent); ``workers`` the processes of the anytime search
-    (:mod:`~agr_plan.contingent.parallel`; 1: this one only);
-    ``plan_depth`` how many steps from the root the plan unrolls the
-    anytime search's policy past the nodes it explored (None: up to 5000
-    plan nodes; fewer make the plan quicker to extract, and its frontier
-    nodes run the same policy)."""
-
-    variant: str = "agr"
-    horizon: int = 30
-    discount: float = 0.95
-    target_model: str = "optimal"
-    beta: float | None = None
-    goal_reward: float | None = None
-    time_limit: float | None = None
-    max_nodes: int | None = None
-    max_memory_mb: float | None = None
-    solver: str = "auto"
-    gap: float | None = None
-    workers: int = 1
-    plan_depth: int | None = None
-
-    def check(self) -> None:
-        """Raise :class:`OptionError` (naming the parameter) on the first
-        value outside its domain."""
-        if self.variant not in VARIANTS:
-            raise OptionError(f"must be one of {', '.join(VARIANTS)}, got {self.variant!r}", parameter="variant")
-        if self.target_model not in TARGET_MODELS:
-            raise OptionError(f"must be one of {', '.join(TARGET_MODELS)}, got {self.target_model!r}",
-                              parameter="target_model")
-        h = self.horizon
-        if not isinstance(h, int) or isinstance(h, bool) or not 0 <= h <= MAX_HORIZON:
-            raise OptionError(f"must be an integer from 0 to {MAX_HORIZON} (the longest horizon accepted), "
-                              f"got {h!r}", parameter="horizon")
-        check_finite("discount", self.discount)
-        if not 0.0 < self.discount <= 1.0:
-            raise OptionError(f"must lie in (0, 1], got {self.discount}", parameter="discount")
-        spec = target_model_spec(self.target_model)
-        if self.beta is not None:
-            if not spec.takes("beta"):
-                raise OptionError(f"applies only with `target_model` {' or '.join(models_taking('beta'))}, "
-                                  f"not {self.target_model!r}", parameter="beta")
-            check_finite("beta", self.beta, minimum=0.0)
-        if self.goal_reward is not None:
-            check_finite("goal_reward", self.goal_reward, minimum=-MAX_NUMBER, maximum=MAX_NUMBER)
-        if self.time_limit is not None:
-            check_finite("time_limit", self.time_limit, positive=True)
-        if self.max_nodes is not None:
-            check_finite("max_nodes", self.max_nodes, integer=True, positive=True)
-        if self.max_memory_mb is not None:
-            check_finite("max_memory_mb", self.max_memory_mb, positive=True)
-        if self.solver not in SOLVERS:
-            raise OptionError(f"must be one of {', '.join(SOLVERS)}, got {self.solver!r}", parameter="solver")
-        if self.gap is not None:
-            check_finite("gap", self.gap)
-            if not 0.0 < self.gap < 1.0:
-                raise OptionError(f"must lie strictly between 0 and 1, got {self.gap}", parameter="gap")
-        check_finite("workers", self.workers, integer=True, minimum=1, maximum=MAX_WORKERS)
-        if self.plan_depth is not None:
-            check_finite("plan_depth", self.plan_depth, integer=True, minimum=0)
-
-    @property
-    def target_parameters(self) -> dict[str, float]:
-        """The target model's parameters, defaults filled in."""
-        params = dict(target_model_spec(self.target_model).parameters)
-        if self.beta is not None and "beta" in params:
-            params["beta"] = self.beta
-        return params
-
-    @property
-    def limits(self) -> SearchLimits:
-        memory = self.max_memory_mb if self.max_memory_mb is not None else default_memory_limit_mb()
-        return SearchLimits(self.max_nodes, self.time_limit, memory, self.gap)
-
 
 @dataclass(frozen=True, slots=True)
 class Solution:
@@ -148,7 +56,11 @@ class Solution:
     ``exact`` when they meet (else ``stopped_by`` says why the search
     stopped: a budget, or ``"gap"`` when the requested gap was reached);
     ``solver`` is the search that produced it and ``nodes`` the OR nodes it
-    expanded.  ``plan`` is the root of the plan tree,
+    expanded.  ``plan`` is the root of the plan tree (None for SARSOP,
+    whose policy is ``alpha_policy``: its alpha vectors applied to AGR
+    beliefs; then ``value`` is that policy's exact H-step value, ``exact``
+    says whether it could be evaluated, and ``[lower, upper]`` are
+    SARSOP's own bounds),
     ``model`` the compiled P_AGR, ``task`` its grounding, ``problem`` the
     lifted input it was solved for, ``timings`` the seconds per stage
     (ground, compile, search, plan)."""
@@ -157,8 +69,8 @@ class Solution:
     lower: float
     upper: float
     exact: bool
-    stats: SearchStats | AnytimeStats
-    plan: PlanNode
+    stats: SearchStats | AnytimeStats | None
+    plan: PlanNode | None
     model: AgrModel
     task: GroundTask
     problem: AgrProblem
@@ -167,6 +79,7 @@ class Solution:
     solver: str = "exact"
     stopped_by: str | None = None
     nodes: int = 0
+    alpha_policy: ModelPolicy | None = None
 
     @property
     def gap(self) -> float:
@@ -180,7 +93,19 @@ class Solution:
     def policy(self) -> Policy:
         """A fresh online executor of the plan at ``t = 0`` (see
         :class:`~agr_plan.contingent.online.Policy`)."""
+        if self.plan is None:
+            raise ExecutionError(f"the {self.solver} solution has no plan tree to run online; use executor_factory()")
         return Policy(self.model, self.plan, self.problem.predicates, self.problem.objects)
+
+    def executor_factory(self) -> Callable[[], PlanExecutor | AlphaVectorExecutor]:
+        """A picklable function that makes a fresh executor on model indices
+        at ``t = 0``, as the simulator drives it (``action()``,
+        ``update(action, observation)``): the plan tree's, or SARSOP's alpha
+        vectors on the exact belief.  It carries the model and the plan
+        only, so it travels cheaply to worker processes."""
+        if self.alpha_policy is not None:
+            return functools.partial(AlphaVectorExecutor, self.model, self.alpha_policy)
+        return functools.partial(PlanExecutor, self.model, self.plan)
 
 
 def with_goal_reward(problem: AgrProblem, options: SolveOptions) -> AgrProblem:
@@ -201,9 +126,8 @@ def build_model(problem: AgrProblem, options: SolveOptions, task: GroundTask | N
     if task is None:
         task = ground(problem)
     t1 = time.perf_counter()
-    params = options.target_parameters
     model = compile_agr(problem, options.variant, options.horizon, options.discount, options.target_model,
-                        params.get("beta", 1.0), task=task)
+                        task=task, target_parameters=options.parameters)
     t2 = time.perf_counter()
     timings["ground"], timings["compile"] = t1 - t0, t2 - t1
     return model, task
@@ -226,6 +150,8 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
         for w in model.warnings if warn is not None else ():
             warn(w)
         t0 = time.perf_counter()
+        if options.solver == "sarsop":
+            return _solve_with_sarsop(problem, options, model, task, timings, t0)
         result = solve_model(model, budget.limits, options.solver, progress, budget, workers=options.workers,
                              plan_depth=options.plan_depth)
         t1 = time.perf_counter()
@@ -233,3 +159,15 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
     return Solution(result.value, result.lower, result.upper, result.exact, result.stats, result.plan, model,
                     task, with_goal_reward(problem, options), options, timings, result.solver,
                     result.stopped_by, result.nodes)
+
+
+def _solve_with_sarsop(problem: AgrProblem, options: SolveOptions, model: AgrModel, task: GroundTask,
+                       timings: dict[str, float], t0: float) -> Solution:
+    """The ``sarsop`` solver: SARSOP on the time-indexed export (exactly the
+    H-step problem), its policy evaluated exactly on the model."""
+    sol = solve_with_sarsop(model, True, options.pomdpsol, options.sarsop_timeout, options.precision)
+    timings["search"], timings["plan"] = time.perf_counter() - t0, 0.0
+    value = sol.value if sol.value is not None else float("nan")
+    return Solution(value, sol.result.lower, sol.result.upper, sol.value is not None, None, None, model, task,
+                    with_goal_reward(problem, options), options, timings, "sarsop", sol.result.stopped_by, 0,
+                    sol.policy)

@@ -1,10 +1,11 @@
-"""The POMDP export and SARSOP run that ``agr-plan solve`` offers
-(``--export-pomdp`` / ``--sarsop``; docs/design.md §6).
+"""The POMDP export, and the SARSOP run beside a search, that ``agr-plan
+solve`` and ``agr-plan export`` offer (docs/design.md §6).
 
-:class:`PomdpOptions` holds the options (``cli.py`` builds it from its
-flags); ``run(options, model, search_value)`` exports the already compiled
-model and, with ``sarsop``, solves the export with SARSOP's ``pomdpsol`` and
-reads its policy back.  It returns a plain dict (JSON-ready;
+:class:`PomdpOptions` holds the options (the command layer builds it from
+its flags); ``run(options, model, search_value, sarsop=...)`` exports the
+already compiled model and, with ``sarsop``, solves the export with SARSOP's
+``pomdpsol`` (its settings: :class:`SarsopSettings`) and reads its policy
+back.  It returns a plain dict (JSON-ready;
 :func:`render_text` formats it) and raises :class:`OptionError` (naming the
 parameter) for bad option values, :class:`ExportError` when the export or
 the solver fails.
@@ -20,7 +21,6 @@ comparable with the search's value in both modes.
 
 from __future__ import annotations
 
-import math
 import tempfile
 import time
 from dataclasses import dataclass
@@ -39,20 +39,27 @@ DEFAULT_TIMEOUT = 60.0
 POLICY_EVAL_SECONDS = 30.0
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SarsopSettings:
+    """How SARSOP runs: the binary ``pomdpsol`` (None: the one on PATH),
+    its time limit in seconds and its target gap ``precision`` (None:
+    SARSOP's own)."""
+
+    pomdpsol: str | None = None
+    sarsop_timeout: float = DEFAULT_TIMEOUT
+    precision: float | None = None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class PomdpOptions:
     """``export_pomdp``: the file to write (format from its suffix, one of
     :data:`WRITERS`), or None; ``time_indexed``: export the H-step problem
     exactly instead of the stationary one; ``sarsop``: solve the export with
-    ``pomdpsol`` (the binary ``pomdpsol``, default the one on PATH) within
-    ``sarsop_timeout`` seconds to gap ``precision`` (default SARSOP's)."""
+    SARSOP (:class:`SarsopSettings`) beside the search."""
 
     export_pomdp: str | None = None
     time_indexed: bool = False
     sarsop: bool = False
-    pomdpsol: str | None = None
-    sarsop_timeout: float = DEFAULT_TIMEOUT
-    precision: float | None = None
 
     @property
     def requested(self) -> bool:
@@ -66,21 +73,12 @@ class PomdpOptions:
         if path is not None and Path(path).suffix.lower() not in WRITERS:
             raise OptionError(f"{path}: unknown format {Path(path).suffix!r}; use one of {', '.join(WRITERS)}",
                               parameter="export_pomdp")
-        timeout = self.sarsop_timeout
-        if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
-            raise OptionError(f"must be a positive number of seconds, got {timeout}", parameter="sarsop_timeout")
-        precision = self.precision
-        if precision is not None and not (math.isfinite(precision) and precision > 0):
-            raise OptionError(f"must be positive, got {precision}", parameter="precision")
-        if not self.sarsop:
-            if path is None and self.time_indexed:
-                raise OptionError("needs `export_pomdp` or `sarsop`", parameter="time_indexed")
-            for name, value in (("pomdpsol", self.pomdpsol), ("precision", precision)):
-                if value is not None:
-                    raise OptionError("needs `sarsop`", parameter=name)
+        if not self.sarsop and path is None and self.time_indexed:
+            raise OptionError("needs `export_pomdp` or `sarsop`", parameter="time_indexed")
 
 
-def run(options: PomdpOptions, model: AgrModel, search_value: float | None) -> dict:
+def run(options: PomdpOptions, model: AgrModel, search_value: float | None,
+        sarsop: SarsopSettings = SarsopSettings()) -> dict:
     """Export ``model`` / run SARSOP as the options ask; ``{}`` when they ask
     for neither.  ``search_value`` is the AND-OR search's value (or None),
     reported next to SARSOP's bounds."""
@@ -88,7 +86,7 @@ def run(options: PomdpOptions, model: AgrModel, search_value: float | None) -> d
     if not options.requested:
         return {}
     time_indexed = options.time_indexed
-    exe = find_pomdpsol(options.pomdpsol) if options.sarsop else None  # fail before the export
+    exe = find_pomdpsol(sarsop.pomdpsol) if options.sarsop else None  # fail before the export
     with tempfile.TemporaryDirectory(prefix="agr-plan-pomdp-") as tmp:
         path = Path(options.export_pomdp) if options.export_pomdp is not None else Path(tmp) / "model.pomdp"
         t0 = time.perf_counter()
@@ -106,7 +104,7 @@ def run(options: PomdpOptions, model: AgrModel, search_value: float | None) -> d
         if not options.sarsop:
             return out
         policy_path = path.with_suffix(".policy") if options.export_pomdp is not None else Path(tmp) / "model.policy"
-        res = run_sarsop(path, policy_path, exe, timeout=options.sarsop_timeout, precision=options.precision)
+        res = run_sarsop(path, policy_path, exe, timeout=sarsop.sarsop_timeout, precision=sarsop.precision)
         if res.policy.n_states != len(flat.states):
             raise ExportError(f"SARSOP's policy has {res.policy.n_states} states, the export {len(flat.states)}")
         start = list(flat.start)

@@ -1,0 +1,173 @@
+"""``agr-plan solve`` (the default subcommand): compile and solve P_AGR,
+print the plan, write its pictures, optionally export the POMDP and run
+SARSOP beside the search."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from agr_plan import application
+from agr_plan.application import SolveOptions
+from agr_plan.commands import exits
+from agr_plan.commands.flags import add_declared, target_parameter_declarations
+from agr_plan.commands.common import (add_input, add_solve_options, input_paths, load_problem, print_warnings,
+                                      progress_text, solve_options)
+from agr_plan.contingent.compact import STYLES
+from agr_plan.errors import OptionError
+from agr_plan.jsonout import dumps
+from agr_plan.options import declarations
+from agr_plan.outfiles import check_output_path
+from agr_plan.pomdp import export as pomdp_export
+from agr_plan.pomdp.sarsop import find_pomdpsol
+from agr_plan.progress import ProgressLine
+from agr_plan.viz import FORMATS, PICTURES, PlanMeta, render_text, write_tree
+
+NAME = "solve"
+HELP = "compile and solve P_AGR (the default subcommand)"
+#: the solve options shown under "POMDP export and SARSOP"
+SARSOP_FIELDS = ("pomdpsol", "sarsop_timeout", "precision")
+
+
+def add_pomdp(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+    g = p.add_argument_group("POMDP export and SARSOP")
+    g.add_argument("--export-pomdp", metavar="FILE",
+                   help="write the flat POMDP of the model; format from the suffix: .pomdp (Cassandra) or .pomdpx")
+    g.add_argument("--time-indexed", action="store_true",
+                   help="export the finite-horizon problem exactly (the state carries t) instead of the "
+                        "stationary infinite-horizon one")
+    g.add_argument("--sarsop", action="store_true",
+                   help="solve the export with SARSOP's pomdpsol beside the search and read its policy back")
+    return g
+
+
+def add_parser(sub) -> None:
+    s = sub.add_parser(NAME, help=HELP)
+    add_input(s)
+    add_solve_options(s, search_workers_flag="--workers", skip=SARSOP_FIELDS)
+    s.add_argument("--tree", action="append", default=[], metavar="FILE",
+                   help="write the plan; format from the suffix: " + "/".join(FORMATS) + " (repeatable)")
+    s.add_argument("--tree-style", default="compact", choices=STYLES,
+                   help="pictures (" + "/".join(PICTURES) + "): the compact policy graph (default) or the full tree")
+    s.add_argument("--steps", type=int, default=4,
+                   help="time steps of the plan shown (default 4); without --tree and --plan-depth the anytime "
+                        "search's policy is unrolled past the nodes it explored only this deep")
+    s.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    g = add_pomdp(s)
+    add_declared(g, SolveOptions, skip=[d.name for d in declarations(SolveOptions) if d.name not in SARSOP_FIELDS])
+
+
+def _plan_depth(args: argparse.Namespace) -> int | None:
+    """How far ``solve`` unrolls the plan past the nodes the search explored:
+    as given (``--plan-depth``), else as deep as the text shows
+    (``--steps``), only the root for ``--json``, all of it (the default cap)
+    for ``--tree``."""
+    if args.plan_depth is not None:
+        return args.plan_depth
+    if args.tree:
+        return None
+    return 0 if args.json else args.steps
+
+
+def run(args: argparse.Namespace) -> int:
+    started = time.perf_counter()  # the budgets count from here
+    if args.steps < 1:
+        raise OptionError(f"--steps must be at least 1, got {args.steps}")
+    options = solve_options(args, plan_depth=_plan_depth(args))
+    pomdp = pomdp_export.PomdpOptions(export_pomdp=args.export_pomdp, time_indexed=args.time_indexed,
+                                      sarsop=args.sarsop)
+    pomdp.check()
+    uses_sarsop = pomdp.sarsop or options.solver == "sarsop"
+    if not uses_sarsop:
+        for name, value in (("pomdpsol", options.pomdpsol), ("precision", options.precision)):
+            if value is not None:
+                raise OptionError("needs `sarsop`", parameter=name)
+    if uses_sarsop:
+        find_pomdpsol(options.pomdpsol)  # fail before solving anything
+    inputs = input_paths(args)
+    for path in args.tree:
+        check_output_path(path, option="--tree", formats=FORMATS, inputs=inputs)
+    if args.export_pomdp is not None:
+        check_output_path(args.export_pomdp, option="--export-pomdp", formats=pomdp_export.WRITERS,
+                          inputs=inputs + args.tree)
+    t0 = time.perf_counter()
+    problem = load_problem(args)
+    parse_seconds = time.perf_counter() - t0
+    line = ProgressLine(sys.stderr)  # redrawn on a terminal, a line every 10 s in a log
+    sol = application.solve(problem, options, progress=None if args.json else (lambda p: line.show(progress_text(p))),
+                            warn=lambda w: print_warnings([w]), started=started)
+    line.close()
+    timings = {"parse": parse_seconds, **sol.timings}
+    model, task, tree = sol.model, sol.task, sol.plan
+    meta = PlanMeta(Path(args.domain).parent.name, options.variant, options.horizon, options.discount)
+    if tree is not None:
+        for path in args.tree:
+            write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
+    if pomdp.requested:
+        t0 = time.perf_counter()
+        settings = pomdp_export.SarsopSettings(pomdpsol=options.pomdpsol, sarsop_timeout=options.sarsop_timeout,
+                                               precision=options.precision)
+        pomdp_out = pomdp_export.run(pomdp, model, sol.value if sol.exact else None, settings)
+        timings["pomdp"] = time.perf_counter() - t0
+    else:
+        pomdp_out = {}
+    n_states, n_observations = model.explored()
+    sizes = {"states": n_states, "actions": len(model.actions), "observations": n_observations,
+             "goals": model.n_goals, "atoms": len(task.atoms), "target_operators": len(task.target_operators),
+             "initial_hypotheses": len(model.initial_belief().entries)}
+    kinds = model.counts()
+    params = options.parameters
+    first_action = tree.first_action(model) if tree is not None else \
+        model.actions[sol.alpha_policy.action(model.initial_belief(), 0)].name
+    stats = sol.stats
+    if args.json:
+        out = {
+            "value": sol.value, "lower": sol.lower, "upper": sol.upper, "exact": sol.exact,
+            "variant": options.variant, "horizon": options.horizon, "discount": options.discount,
+            "target_model": options.target_model,
+            **{name: params.get(name) for name in target_parameter_declarations()},
+            "nodes": sol.nodes, "seconds": sum(timings.values()), "solver": sol.solver, "gap": sol.gap,
+            "workers": getattr(stats, "workers", 1),
+            "exact_seconds": getattr(stats, "exact_seconds", 0.0),
+            "stage_seconds": timings, "stopped_by": sol.stopped_by, "sizes": sizes,
+            "action_kinds": kinds, "first_action": first_action, "warnings": list(model.warnings),
+        }
+        out.update(pomdp_out)
+        print(dumps(out))
+    else:
+        print(f"agr-plan: {args.domain} + {args.observer}, goals {args.goals}")
+        print(f"  model    {sizes['goals']} goals, {sizes['atoms']} atoms, {len(task.target_operators)} target "
+              f"operators, {len(model.actions)} observer actions ({kinds['P']} A_P / {kinds['O']} A_O / "
+              f"{kinds['D']} A_D), {len(task.sensors)} sensor groundings")
+        shown_params = "".join(f" ({k} {v})" for k, v in params.items())
+        print(f"  variant  {options.variant}, horizon {options.horizon}, discount {options.discount}, "
+              f"target {options.target_model}{shown_params}")
+        print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
+        for why in getattr(stats, "helper_errors", ()):
+            print(f"agr-plan: warning: the search went on without a helper process ({why})", file=sys.stderr)
+        workers = getattr(stats, "workers", 1)
+        helpers = (f" (+ {workers - 1} helper process{'es' if workers > 2 else ''}, "
+                   f"{stats.helper_trials} trials)" if workers > 1 else "")
+        exact_first = getattr(stats, "exact_seconds", 0.0)
+        after = f" (after {exact_first:.1f} s of exact search)" if exact_first else ""
+        print(f"  search   {sol.solver}{after}: {sol.nodes} nodes expanded{helpers}, {sizes['states']} hypothesis "
+              f"states, {sizes['observations']} observations seen")
+        if sol.exact:
+            print(f"  value    {sol.value:.4f} (exact)")
+        else:
+            why = "within the requested gap" if sol.stopped_by == "gap" else f"stopped by {sol.stopped_by}"
+            print(f"  value    in [{sol.lower:.4f}, {sol.upper:.4f}] (gap {100 * sol.gap:.2f} %) -- {why}; "
+                  "the plan below earns at least the lower bound")
+        if tree is None:
+            print(f"  first    {first_action} (SARSOP's alpha-vector policy; {len(sol.alpha_policy.policy)} vectors)")
+        elif tree.action is None and tree.status == "frontier":
+            print(f"  first    {first_action} (the alpha-vector policy; no node was expanded)")
+        for text_line in pomdp_export.render_text(pomdp_out):
+            print(text_line)
+        if tree is not None:
+            print(f"  plan (first {args.steps} steps):")
+            text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
+            print("\n".join("    " + text_line for text_line in text.splitlines()))
+    return exits.OK if sol.exact or sol.stopped_by == "gap" else exits.BUDGET
