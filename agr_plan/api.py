@@ -66,35 +66,29 @@ def load_text(domain_text: str, observer_text: str, goals_text: str, *, target_p
                             prior=src("<prior>", prior_text))
 
 
-def solve(problem: Problem, *, variant: str = "agr", horizon: int = 30, discount: float = 0.95,
-          target_model: str = "optimal", beta: float | None = None, goal_reward: float | None = None,
-          time_limit: float | None = None, max_nodes: int | None = None, max_memory_mb: float | None = None,
-          solver: str = "auto", gap: float | None = None, workers: int = 1, plan_depth: int | None = None,
-          progress: Callable[[Progress], None] | None = None) -> Solution:
-    """Solve ``problem``: the expected discounted return over ``horizon``
-    steps, maximised over beliefs (docs/design.md §5) by the exact branch
-    and bound or the anytime search with certified bounds (``solver``:
-    ``auto``, ``exact``, ``anytime``; ``gap`` stops the anytime search at
-    that relative gap; ``workers`` > 1 runs the anytime search's trials
-    in that many processes sharing their bounds; ``plan_depth`` unrolls
-    the anytime search's policy past the nodes it explored only that many
-    steps from the root, None: up to 5000 plan nodes).
+def solve(problem: Problem, options: SolveOptions | None = None, *,
+          progress: Callable[[Progress], None] | None = None, **settings: Any) -> Solution:
+    """Solve ``problem``: the expected discounted return over the horizon,
+    maximised over beliefs (docs/design.md §5), by the exact branch and
+    bound, the anytime search with certified bounds, or SARSOP.
 
-    ``variant``: ``agr`` (the model), ``ub``, ``lb-a``, ``lb-t`` (the
-    paper's bounds); ``target_model``: ``optimal`` or ``boltzmann`` (with
-    ``beta``, default 1.0; ``beta`` with another model is refused);
-    ``goal_reward`` overrides the observer's ``(= (goal-reward) R)``.
-    Budgets ``time_limit`` (s, from this call on), ``max_nodes`` (OR nodes
-    expanded) and ``max_memory_mb`` (default: half of the machine's
-    memory): when one is hit, ``Solution.exact`` is False and
-    ``[lower, upper]`` brackets the optimum; the plan returned earns
-    at least ``value == lower``.  ``progress(p)`` is called about once a
-    second with a :class:`~agr_plan.contingent.solver.Progress`.
-    Bad options raise :class:`~agr_plan.errors.OptionError` naming the
-    parameter, before any work."""
-    options = SolveOptions(variant, horizon, discount, target_model, beta, goal_reward, time_limit, max_nodes,
-                           max_memory_mb, solver, gap, workers, plan_depth)
-    return _solve(problem, options, progress=progress)
+    The settings are the fields of :class:`SolveOptions`, by keyword
+    (``solve(problem, horizon=20, target_model="boltzmann",
+    target_parameters={"beta": 2.0}, gap=0.01)``), or one ``options``
+    object; each field's declaration (``agr_plan.options.declarations``)
+    gives its meaning, default and check.  When a budget (``time_limit``,
+    ``max_nodes``, ``max_memory_mb``) is hit, ``Solution.exact`` is False
+    and ``[lower, upper]`` brackets the optimum; the plan returned earns at
+    least ``value == lower``.  ``progress(p)`` is called about once a second
+    with a :class:`~agr_plan.contingent.solver.Progress`.  An unknown
+    setting is a ``TypeError``; a bad value an
+    :class:`~agr_plan.errors.OptionError` naming the parameter, before any
+    work."""
+    if options is not None and settings:
+        raise TypeError("give either `options` or settings by keyword, not both")
+    if options is not None and not isinstance(options, SolveOptions):
+        raise TypeError(f"options must be a SolveOptions, got {type(options).__name__}")
+    return _solve(problem, options if options is not None else SolveOptions(**settings), progress=progress)
 
 
 def from_unified_planning(target: Any, observer: Any, goals: Any, **kwargs: Any) -> Problem:

@@ -48,7 +48,7 @@ spec = json.loads(sys.stdin.read())
 f = spec["files"]
 p = load_text(f["domain.pddl"], f["observer.pddl"], f["goals.txt"])
 opts = SolveOptions(horizon=spec["horizon"], discount=spec["discount"], target_model=spec["target"],
-                    beta=spec.get("beta"), time_limit=spec["time_limit"], gap=spec.get("gap"),
+                    target_parameters={"beta": spec["beta"]} if spec.get("beta") else {}, time_limit=spec["time_limit"], gap=spec.get("gap"),
                     workers=spec.get("workers", 1))
 t0 = time.perf_counter()
 sol = solve(p, opts)

@@ -35,9 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from agr_plan import load_text  # noqa: E402
-from agr_plan.application import SolveOptions, build_model  # noqa: E402
-from agr_plan.contingent.budget import Budget, SearchLimits  # noqa: E402
-from agr_plan.contingent.trials import AnytimeSearch  # noqa: E402
+from agr_plan.application import SolveOptions, solve  # noqa: E402
 
 
 def ratio_neighbours(nodes) -> np.ndarray:
@@ -83,9 +81,9 @@ def main() -> int:
     args = ap.parse_args()
     d = ROOT / "domains" / args.domain
     problem = load_text(*((d / f).read_text() for f in ("domain.pddl", "observer.pddl", "goals.txt")))
-    model, _ = build_model(problem, SolveOptions(target_model="boltzmann", beta=args.beta))
-    search = AnytimeSearch(model, Budget(SearchLimits(time_limit=args.seconds)))
-    r = search.solve()
+    r = solve(problem, SolveOptions(target_model="boltzmann", target_parameters={"beta": args.beta},
+                                    solver="anytime", time_limit=args.seconds))
+    model, search = r.model, r.search
     print(f"{args.domain}, beta {args.beta:g}, {args.seconds:g} s: bounds [{r.lower:.3f}, {r.upper:.3f}], "
           f"{len(search.memo)} nodes\n")
     header = ["step", "nodes", "c >= 0.99", "c >= 0.95", "c >= 0.9", "median L1 to the nearest (same support)"]

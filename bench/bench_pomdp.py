@@ -28,6 +28,7 @@ from tables import markdown_table
 
 from agr_plan import application, load
 from agr_plan.application import SolveOptions
+from agr_plan.contingent.solver import recursion_headroom
 from agr_plan.pomdp.cassandra import write_cassandra
 from agr_plan.pomdp.evaluate import optimal_value, policy_value
 from agr_plan.pomdp.flat import flatten
@@ -78,7 +79,7 @@ def run(domain: str, time_indexed: bool, repeat: int, tmp: Path) -> list[str]:
     path = tmp / f"{domain}-{'ti' if time_indexed else 'st'}.pomdp"
     t_write, _ = best_of(repeat, lambda: write_cassandra(flat, path))
     t_read, back = best_of(repeat, lambda: read_pomdp(path))
-    with application.recursion_headroom(horizon):
+    with recursion_headroom(horizon):
         t_opt, value = best_of(repeat, lambda: optimal_value(back, horizon))
         policy = synthetic_policy(len(flat.states), len(flat.actions))
         counting = CountingPolicy(policy)

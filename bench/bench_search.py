@@ -25,6 +25,7 @@ WORKER = r"""
 import json, resource, sys, time
 from agr_plan import application, load_text
 from agr_plan.application import SolveOptions
+from agr_plan.contingent.solver import recursion_headroom
 from agr_plan.contingent.baseline import naive_value
 from agr_plan.errors import SearchError
 files, cap = json.loads(sys.stdin.read()), float(sys.argv[1])
@@ -39,7 +40,7 @@ if cap > 0:
     m2, _ = application.build_model(p, options)
     t0 = time.perf_counter()
     try:
-        with application.recursion_headroom(options.horizon):
+        with recursion_headroom(options.horizon):
             v, n = naive_value(m2, time_limit=cap)
         out["naive_seconds"] = time.perf_counter() - t0
         out["naive_value"] = v

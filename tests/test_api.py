@@ -12,7 +12,7 @@ import sys
 import pytest
 
 import agr_plan
-from agr_plan import application
+from agr_plan.application import pipeline as application
 from agr_plan.application import MAX_HORIZON, SolveOptions
 from agr_plan.errors import GoalsError, OptionError, PddlSemanticError, PddlSyntaxError
 from agr_plan.generators.corridor import corridor_files
@@ -90,9 +90,9 @@ def test_prior_text_errors_name_the_prior():
     ({"discount": 1.5}, "discount", r"\(0, 1\]"),
     ({"variant": "lb"}, "variant", "one of agr, ub, lb-a, lb-t"),
     ({"target_model": "greedy"}, "target_model", "one of optimal, boltzmann"),
-    ({"beta": 2.0}, "beta", "only with `target_model` boltzmann"),
-    ({"target_model": "boltzmann", "beta": -1.0}, "beta", "at least 0"),
-    ({"target_model": "boltzmann", "beta": math.inf}, "beta", "finite"),
+    ({"target_parameters": {"beta": 2.0}}, "beta", "only with `target_model` boltzmann"),
+    ({"target_model": "boltzmann", "target_parameters": {"beta": -1.0}}, "beta", "at least 0"),
+    ({"target_model": "boltzmann", "target_parameters": {"beta": math.inf}}, "beta", "finite"),
     ({"goal_reward": math.nan}, "goal_reward", "finite"),
     ({"goal_reward": -math.inf}, "goal_reward", "finite"),
     ({"time_limit": 0}, "time_limit", "positive"),
@@ -127,10 +127,10 @@ def test_goal_reward_overrides_the_file():
 def test_boltzmann_beta_reaches_the_target_model():
     problem = agr_plan.load_text(*texts(1))
     for beta in (0.5, 2.0):
-        sol = agr_plan.solve(problem, horizon=5, target_model="boltzmann", beta=beta)
+        sol = agr_plan.solve(problem, horizon=5, target_model="boltzmann", target_parameters={"beta": beta})
         assert sol.model.target.parameters == {"beta": beta}
         assert sol.value == pytest.approx(CorridorSpec(1, "agr", "boltzmann", beta).value(5, 0.95), abs=1e-9)
-    assert SolveOptions(target_model="boltzmann").target_parameters == {"beta": 1.0}
+    assert SolveOptions(target_model="boltzmann").parameters == {"beta": 1.0}
     assert SolveOptions().target_parameters == {}
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from agr_plan.cli import main
+from agr_plan.commands import main
 from agr_plan.generators.corridor import corridor_files
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,7 +159,7 @@ def test_generate_corridor_matches_the_bundled_domain(tmp_path, capsys):
 
 
 def test_console_script_runs_in_a_fresh_process():
-    proc = subprocess.run([sys.executable, "-m", "agr_plan.cli", *CORRIDOR, "--variant", "lb-a", "--json"],
+    proc = subprocess.run([sys.executable, "-m", "agr_plan", *CORRIDOR, "--variant", "lb-a", "--json"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["value"] == pytest.approx(157.0722, abs=1e-3)
@@ -226,7 +226,7 @@ def test_plan_outputs_do_not_depend_on_the_hash_seed(tmp_path):
     outs = []
     for seed in ("0", "12345"):
         files = [tmp_path / f"plan-{seed}.{ext}" for ext in ("txt", "json", "dot", "graphml", "svg", "html")]
-        argv = [sys.executable, "-m", "agr_plan.cli", str(d / "domain.pddl"), str(d / "observer.pddl"),
+        argv = [sys.executable, "-m", "agr_plan", str(d / "domain.pddl"), str(d / "observer.pddl"),
                 "--goals", str(d / "goals.txt")]
         for f in files:
             argv += ["--tree", str(f)]
@@ -296,7 +296,7 @@ def test_a_large_boltzmann_model_stops_on_time_with_a_first_action(tmp_path):
     import time
     argv = write(tmp_path, corridor_files(320))
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "agr_plan.cli", *argv, "--target-model", "boltzmann",
+    proc = subprocess.run([sys.executable, "-m", "agr_plan", *argv, "--target-model", "boltzmann",
                            "--time-limit", "2", "--json"], capture_output=True, text=True, timeout=120)
     wall = time.perf_counter() - t0
     out = json.loads(proc.stdout)

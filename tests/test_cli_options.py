@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-import agr_plan.evaluate.reproduce as reproduce_module
-from agr_plan.cli import main
+import agr_plan.commands.reproduce as reproduce_module
+from agr_plan.commands import main
 from tests.helpers import DOMAINS
 
 INPUTS = [str(DOMAINS / "corridor" / f) for f in ("domain.pddl", "observer.pddl")]

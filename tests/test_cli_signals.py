@@ -14,14 +14,14 @@ from pathlib import Path
 
 import pytest
 
-from agr_plan import cli
-from agr_plan.cli import main
+from agr_plan.commands import solve as solve_command
+from agr_plan.commands import main
 from agr_plan.generators.corridor import corridor_files
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = [str(ROOT / "domains/corridor/domain.pddl"), str(ROOT / "domains/corridor/observer.pddl"),
             "--goals", str(ROOT / "domains/corridor/goals.txt")]
-COMMAND = [sys.executable, "-m", "agr_plan.cli"]
+COMMAND = [sys.executable, "-m", "agr_plan"]
 
 
 def write(tmp_path: Path, files: dict[str, str]) -> list[str]:
@@ -124,7 +124,7 @@ def test_a_closed_stdout_exits_quietly():
 def test_a_broken_pipe_that_is_not_stdout_is_still_a_bug(monkeypatch, capsys):
     def broken(args):
         raise BrokenPipeError(32, "Broken pipe")  # e.g. a worker's pipe; stdout (captured here) is fine
-    monkeypatch.setattr(cli, "cmd_solve", broken)
+    monkeypatch.setattr(solve_command, "run", broken)
     assert main(CORRIDOR) == 1
     assert "internal error: BrokenPipeError" in capsys.readouterr().err
 
@@ -133,7 +133,7 @@ def test_interrupted_is_not_glued_to_the_progress_line(monkeypatch, capsys):
     def interrupted(args):
         print("\r  searching: 512 nodes expanded", end="", file=sys.stderr, flush=True)
         raise KeyboardInterrupt
-    monkeypatch.setattr(cli, "cmd_solve", interrupted)
+    monkeypatch.setattr(solve_command, "run", interrupted)
     before = signal.getsignal(signal.SIGTERM)
     assert main(CORRIDOR) == 130
     assert capsys.readouterr().err == "\r  searching: 512 nodes expanded\nagr-plan: interrupted\n"

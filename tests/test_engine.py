@@ -77,7 +77,7 @@ def test_scheduler_option():
 
 
 def test_the_command_names_the_flag(capsys):
-    from agr_plan.cli import main
+    from agr_plan.commands import main
     c = ROOT / "domains" / "corridor"
     argv = ["evaluate", str(c / "domain.pddl"), str(c / "observer.pddl"), "--goals", str(c / "goals.txt")]
     assert main(argv + ["--scheduler", "udp://x:1"]) == 2
@@ -118,7 +118,7 @@ def evaluate_then_signal(tmp_path, scheduler: str, sig: int, to_group: bool):
     whole process group, as a terminal's Ctrl-C does, or to agr-plan alone,
     as `kill` does)."""
     c = ROOT / "domains" / "corridor"
-    cmd = [sys.executable, "-m", "agr_plan.cli", "evaluate", str(c / "domain.pddl"), str(c / "observer.pddl"),
+    cmd = [sys.executable, "-m", "agr_plan", "evaluate", str(c / "domain.pddl"), str(c / "observer.pddl"),
            "--goals", str(c / "goals.txt"), "--episodes", "200000", "--workers", "2", "--scheduler", scheduler,
            "--variants", "agr", "--out", str(tmp_path / "out")]
     p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -1,7 +1,8 @@
 """The one application layer (issue #10): library errors name *parameters*
 (``OptionError.parameter``, or the parameter quoted in backticks), never
-the command line's flags; ``cli.py`` alone knows argparse and maps
-parameters to flags, so the command still names the flag and exits 2."""
+the command line's flags; the command layer (``agr_plan/commands/``) alone
+knows argparse and maps parameters to flags, so the command still names the
+flag and exits 2."""
 
 from __future__ import annotations
 
@@ -12,11 +13,13 @@ from pathlib import Path
 
 import pytest
 
-from agr_plan.cli import _flag, _option_names, build_parser, main, name_flags
+from agr_plan.commands import build_parser, main
+from agr_plan.commands.flags import FlagNames
+from agr_plan.commands.sweep import SWEEP_FILES
+from agr_plan.engine import check_scheduler
 from agr_plan.errors import AgrError, OptionError
-from agr_plan.evaluate.sweep_command import SweepOptions
 from agr_plan.generators.corridor import corridor_files
-from agr_plan.evaluate.sweep_command import run as run_sweep_command
+from agr_plan.outfiles import check_output_dir
 from agr_plan.recognize.batch import ResultsLog
 from agr_plan.recognize.command import RecognizeOptions
 from agr_plan.recognize.command import run as run_recognize
@@ -28,8 +31,10 @@ from tests.recognize.builders import grid_instance
 PACKAGE = Path(__file__).resolve().parents[1] / "agr_plan"
 
 
-#: every flag of the command (its options' destinations, as cli.py names them)
-FLAGS = {_flag(name) for name in _option_names(build_parser())}
+#: every flag of the command, over all its subcommands
+FLAGS = set(FlagNames(build_parser()).flags.values())
+COMMANDS = PACKAGE / "commands"
+name_flags = FlagNames(build_parser()).name_flags
 
 
 def _strings(node: ast.AST) -> list[str]:
@@ -55,7 +60,7 @@ def _messages(tree: ast.AST):
 def test_no_library_message_names_a_command_line_flag():
     found: set[str] = set()
     for path in sorted(PACKAGE.rglob("*.py")):
-        if path == PACKAGE / "cli.py":
+        if COMMANDS in path.parents:
             continue
         for line, text in _messages(ast.parse(path.read_text(encoding="utf-8"))):
             named = sorted(set(re.findall(r"--[a-z][a-z0-9-]*", text)) & FLAGS)
@@ -67,7 +72,7 @@ def test_no_library_message_names_a_command_line_flag():
 
 def test_nothing_below_the_cli_uses_argparse():
     users = [str(p.relative_to(PACKAGE.parent)) for p in sorted(PACKAGE.rglob("*.py"))
-             if p != PACKAGE / "cli.py" and re.search(r"\bargparse\b|\bNamespace\b|getattr\(args",
+             if COMMANDS not in p.parents and re.search(r"\bargparse\b|\bNamespace\b|getattr\(args",
                                                       p.read_text(encoding="utf-8"))]
     assert users == []
 
@@ -169,10 +174,10 @@ def test_sweep_options_name_the_parameter(tmp_path):
     config = tmp_path / "s.toml"
     config.write_text("")
     with pytest.raises(OptionError) as info:
-        run_sweep_command(SweepOptions(str(config), scheduler="threads"))
+        check_scheduler("threads")
     assert _names_parameter(info.value, "scheduler")
     with pytest.raises(OptionError) as info:
-        run_sweep_command(SweepOptions(str(config), out=str(config)))
+        check_output_dir(config, option="`out`", files=SWEEP_FILES, inputs=(str(config),))
     assert _names_parameter(info.value, "out") and "is a file" in str(info.value)
 
 

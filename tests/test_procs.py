@@ -180,7 +180,7 @@ def test_no_fast_downward_process_survives_a_stopped_dataset_run(tmp_path, sched
     work = tmp_path / "work"
     work.mkdir()
     env = {**os.environ, "PYTHONPATH": str(ROOT), "TMPDIR": str(work)}  # the planner's call folders go here
-    p = subprocess.Popen([sys.executable, "-m", "agr_plan.cli", "recognize", "--dataset", str(tmp_path / "data"),
+    p = subprocess.Popen([sys.executable, "-m", "agr_plan", "recognize", "--dataset", str(tmp_path / "data"),
                           "--planner", "fast-downward", "--workers", "2", "--scheduler", scheduler, "--no-progress"],
                          cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-from agr_plan.cli import main
+from agr_plan.commands import main
 from agr_plan.progress import ProgressLine, is_terminal
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Callable
 
 from agr_plan.application.options import EvalOptions
-from agr_plan.application.solve import solve
+from agr_plan.application.pipeline import solve
 from agr_plan.engine import Engine
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import RETURNS_FILES, ReturnsRow, returns_row, write_entropy_csv, write_returns

@@ -62,12 +62,11 @@ def _gap(parameter: str, value: object) -> None:
 
 def _seconds(parameter: str, value: object) -> None:
     if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0):
-        raise OptionError(f"must be a positive number of seconds, got {value}", parameter=parameter)
+        raise OptionError(f"must be a positive, finite number of seconds, got {value}", parameter=parameter)
 
 
 def _precision(parameter: str, value: object) -> None:
-    check_finite(parameter, value)
-    if not value > 0:  # type: ignore[operator]
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0):
         raise OptionError(f"must be positive, got {value}", parameter=parameter)
 
 

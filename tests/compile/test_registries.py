@@ -10,12 +10,12 @@ import math
 import pytest
 
 import agr_plan
-from agr_plan.cli import build_parser
+from agr_plan.commands import build_parser
 from agr_plan.compile import target_models, variants
 from agr_plan.compile.target_models import TARGET_MODELS, TargetModelSpec
 from agr_plan.compile.variants import PENALTY, VARIANTS, Variant
-from agr_plan.evaluate.run import EvalConfig
-from agr_plan.evaluate.sweep import load_sweep
+from agr_plan.application import EvalOptions
+from agr_plan.application.sweep import load_sweep
 from agr_plan.generators.corridor import corridor_files
 from tests.helpers import CorridorSpec
 
@@ -43,7 +43,7 @@ def test_the_command_line_offers_exactly_the_registered_names():
     choices = {a.dest: a.choices for a in solve._actions if a.choices}
     assert tuple(choices["variant"]) == tuple(VARIANTS)
     assert tuple(choices["target_model"]) == tuple(TARGET_MODELS)
-    assert EvalConfig().variants == tuple(VARIANTS)
+    assert EvalOptions().variants == tuple(VARIANTS)
 
 
 def test_penalty_rules():
@@ -77,7 +77,7 @@ def test_a_variant_registered_in_one_place_works_everywhere(monkeypatch):
     assert lb_a <= sol.value <= agr_plan.solve(corridor(), horizon=6).value + 1e-9
     args = build_parser().parse_args(["solve", "d", "o", "--goals", "g", "--variant", "no-doors"])
     assert args.variant == "no-doors"
-    EvalConfig(variants=("no-doors",)).check()
+    EvalOptions(variants=("no-doors",)).check()
 
 
 def test_a_target_model_registered_in_one_place_works_everywhere(monkeypatch):

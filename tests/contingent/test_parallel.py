@@ -23,7 +23,7 @@ from agr_plan.contingent.parallel import Ledger, ParallelTrials, fork_available
 from agr_plan.contingent.solver import solve_model
 from agr_plan.contingent.sparse import SparseModel
 from agr_plan.contingent.trials import AnytimeSearch, Branch
-from agr_plan.cli import main
+from agr_plan.commands import main
 from tests.helpers import brute_force, bundled_paths, compile_corridor
 
 needs_fork = pytest.mark.skipif(not fork_available(), reason="helper processes are forked (POSIX only)")

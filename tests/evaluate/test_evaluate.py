@@ -12,7 +12,7 @@ import pytest
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.search import AndOrSearch
-from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
+from agr_plan.application import EvalOptions, SolveOptions, evaluate, write_outputs
 from agr_plan.contingent.plantree import PlanExecutor
 from agr_plan.evaluate.simulate import simulate
 from agr_plan.generators.corridor import corridor_files
@@ -35,7 +35,7 @@ def corridor():
 @pytest.fixture(scope="module")
 def corridor_eval(corridor):
     p, task = corridor
-    return evaluate(p, task, EvalConfig(episodes=1000, seed=7, workers=2))
+    return evaluate(p, EvalOptions(episodes=1000, seed=7, workers=2), task=task)
 
 
 def test_sample_means_lie_within_four_standard_errors_of_the_exact_values(corridor_eval):
@@ -71,9 +71,10 @@ def test_bit_identical_with_one_and_two_workers(tmp_path):
         (tmp_path / k).write_text(v)
     p = load_dir(tmp_path)
     task = ground(p)
-    cfg = dict(variants=("agr",), episodes=300, seed=11, target_model="boltzmann", beta=1.0, horizon=8)
-    one = evaluate(p, task, EvalConfig(workers=1, **cfg))
-    two = evaluate(p, task, EvalConfig(workers=2, **cfg))
+    cfg = dict(variants=("agr",), episodes=300, seed=11,
+               solve=SolveOptions(target_model="boltzmann", target_parameters={"beta": 1.0}, horizon=8))
+    one = evaluate(p, EvalOptions(workers=1, **cfg), task=task)
+    two = evaluate(p, EvalOptions(workers=2, **cfg), task=task)
     assert one.episodes["agr"] == two.episodes["agr"]
     # the Boltzmann target is really stochastic: the same goal gives different returns
     by_goal: dict[int, set[float]] = {}
@@ -99,7 +100,7 @@ def test_mean_goal_entropy_is_non_increasing_and_converges_where_the_paper_says(
 
 def test_map_entropy_is_non_increasing():
     p = load_dir(ROOT / "domains/map")
-    res = evaluate(p, ground(p), EvalConfig(variants=("agr", "ub"), episodes=200, seed=3, workers=1))
+    res = evaluate(p, EvalOptions(variants=("agr", "ub"), episodes=200, seed=3, workers=1), task=ground(p))
     for v, eps in res.episodes.items():
         h = _mean_entropy(eps)
         assert all(b <= a + 1e-9 for a, b in zip(h, h[1:])), v

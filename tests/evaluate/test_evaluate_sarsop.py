@@ -8,7 +8,9 @@ import shutil
 
 import pytest
 
-from agr_plan.evaluate.run import EvalConfig, evaluate
+import dataclasses
+
+from agr_plan.application import EvalOptions, SolveOptions, evaluate
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.task.ground import ground
@@ -21,9 +23,9 @@ def test_sarsop_policy_matches_the_exact_plan_on_a_small_corridor(tmp_path):
         (tmp_path / k).write_text(v)
     p = load_agr_problem(tmp_path / "domain.pddl", tmp_path / "observer.pddl", tmp_path / "goals.txt")
     task = ground(p)
-    cfg = dict(variants=("agr", "lb-t"), episodes=200, seed=5, workers=1, horizon=12)
-    ours = evaluate(p, task, EvalConfig(**cfg))
-    theirs = evaluate(p, task, EvalConfig(policy="sarsop", **cfg))
+    cfg = EvalOptions(solve=SolveOptions(horizon=12), variants=("agr", "lb-t"), episodes=200, seed=5, workers=1)
+    ours = evaluate(p, cfg, task=task)
+    theirs = evaluate(p, dataclasses.replace(cfg, solve=SolveOptions(horizon=12, solver="sarsop")), task=task)
     for a, b in zip(ours.rows, theirs.rows):
         # a time-indexed export solved to SARSOP's precision: the same value
         assert b.exact == pytest.approx(a.exact, abs=2e-3)

@@ -10,8 +10,8 @@ import pytest
 
 from agr_plan.engine import ProcessEngine
 from agr_plan.errors import InputError
-from agr_plan.evaluate.run import EvalConfig, evaluate
-from agr_plan.evaluate.sweep import load_sweep, run_sweep, sweep_csv, write_sweep
+from agr_plan.application import EvalOptions, SolveOptions, evaluate
+from agr_plan.application.sweep import load_sweep, run_sweep, sweep_csv, write_sweep
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.task.ground import ground
 from tests.helpers import bundled_paths
@@ -45,7 +45,7 @@ def test_cells_in_grid_order(config):
     assert len(cfg.cells) == 8
     assert [(c.variant, c.horizon, c.goal_reward) for c in cfg.cells[:3]] == [("agr", 10, 150), ("agr", 10, 200),
                                                                              ("agr", 14, 150)]
-    assert all(c.beta is None and c.target_model == "optimal" for c in cfg.cells)
+    assert all(c.target_parameters == () and c.target_model == "optimal" for c in cfg.cells)
 
 
 def test_a_cell_is_the_evaluate_pipeline(config):
@@ -53,7 +53,8 @@ def test_a_cell_is_the_evaluate_pipeline(config):
     rows = run_sweep(cfg).rows
     d, o, g = bundled_paths("corridor")
     problem = load_agr_problem(d, o, g, goal_reward=200)
-    res = evaluate(problem, ground(problem), EvalConfig(("lb-a",), 14, 0.95, "optimal", None, 30, 5, 1))
+    res = evaluate(problem, EvalOptions(solve=SolveOptions(horizon=14, discount=0.95, target_model="optimal"),
+                                        variants=("lb-a",), episodes=30, seed=5, workers=1), task=ground(problem))
     row = next(r for r in rows if (r["variant"], r["horizon"], r["goal_reward"]) == ("lb-a", 14, 200))
     [want] = res.rows
     assert (row["mean"], row["std"], row["exact_value"], row["episodes"]) == (want.mean, want.std, want.exact, 30)
@@ -98,7 +99,7 @@ def test_generated_domains_and_boltzmann_cells(tmp_path):
                     '[grid]\nvariants = ["agr"]\nhorizon = [4]\ntarget_model = ["optimal", "boltzmann"]\n'
                     'beta = [0.5, 2.0]\n')
     cfg = load_sweep(path)
-    assert [(c.target_model, c.beta) for c in cfg.cells] == [("optimal", None), ("boltzmann", 0.5),
+    assert [(c.target_model, dict(c.target_parameters).get("beta")) for c in cfg.cells] == [("optimal", None), ("boltzmann", 0.5),
                                                              ("boltzmann", 2.0)]
     rows = run_sweep(cfg).rows
     assert [r["beta"] for r in rows] == [None, 0.5, 2.0]

@@ -10,7 +10,7 @@ import pytest
 
 from agr_plan import load_text
 from agr_plan.application import SolveOptions, solve
-from agr_plan.cli import main
+from agr_plan.commands import main
 from agr_plan.generators.map import generate_layout
 from agr_plan.generators.scale import SLACK, longest_tour, scaled_corridor, scaled_map
 from tests.helpers import bfs_distances

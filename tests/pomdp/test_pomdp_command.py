@@ -1,4 +1,4 @@
-"""The POMDP export / SARSOP options (agr_plan.pomdp.command.PomdpOptions):
+"""The POMDP export / SARSOP options (agr_plan.pomdp.export.PomdpOptions):
 option checks, the export it writes, and the SARSOP report (with a stand-in
 pomdpsol, and with the real one when it is on PATH)."""
 
@@ -12,11 +12,14 @@ import pytest
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch
 from agr_plan.errors import ExportError, OptionError
-from agr_plan.pomdp import command
-from agr_plan.pomdp.command import PomdpOptions
+from agr_plan.pomdp import export as command
+from agr_plan.pomdp.export import PomdpOptions, SarsopSettings
 from agr_plan.pomdp.evaluate import optimal_value
 from agr_plan.pomdp.reader import read_pomdp
+from agr_plan.application import SolveOptions
+from agr_plan.commands import main
 from tests.helpers import corridor_problem
+from tests.test_cli import CORRIDOR
 from tests.pomdp.pomdp_cases import fake_pomdpsol
 
 
@@ -27,17 +30,13 @@ def model(tmp_path_factory):
 
 def test_defaults_ask_for_nothing(model):
     options = PomdpOptions()
-    assert not options.requested and options.sarsop_timeout == command.DEFAULT_TIMEOUT
+    assert not options.requested and SarsopSettings().sarsop_timeout == command.DEFAULT_TIMEOUT
     assert command.run(options, model, None) == {}
 
 
 @pytest.mark.parametrize("kwargs, parameter, message", [
     ({"export_pomdp": "out.txt"}, "export_pomdp", "unknown format '.txt'"),
     ({"time_indexed": True}, "time_indexed", "needs `export_pomdp` or `sarsop`"),
-    ({"export_pomdp": "a.pomdp", "precision": 0.1}, "precision", "needs `sarsop`"),
-    ({"sarsop": True, "sarsop_timeout": 0}, "sarsop_timeout", "must be a positive"),
-    ({"sarsop": True, "sarsop_timeout": float("nan")}, "sarsop_timeout", "must be a positive"),
-    ({"sarsop": True, "precision": -1}, "precision", "must be positive"),
 ])
 def test_bad_options(model, kwargs, parameter, message):
     with pytest.raises(OptionError, match=message) as e:
@@ -45,11 +44,28 @@ def test_bad_options(model, kwargs, parameter, message):
     assert e.value.parameter == parameter
 
 
+@pytest.mark.parametrize("kwargs, parameter, message", [
+    ({"sarsop_timeout": 0}, "sarsop_timeout", "must be a positive"),
+    ({"sarsop_timeout": float("nan")}, "sarsop_timeout", "must be a positive"),
+    ({"precision": -1}, "precision", "must be positive"),
+])
+def test_bad_sarsop_settings_are_solve_options(kwargs, parameter, message):
+    # SARSOP's settings are declared once, with the solve options (the sarsop solver and --sarsop share them)
+    with pytest.raises(OptionError, match=message) as e:
+        SolveOptions(**kwargs).check()
+    assert e.value.parameter == parameter
+
+
+def test_sarsop_settings_need_sarsop(capsys):
+    assert main([*CORRIDOR, "--export-pomdp", "a.pomdp", "--precision", "0.1"]) == 2
+    assert "--precision needs --sarsop" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("suffix", [".pomdp", ".pomdpx"])
 @pytest.mark.parametrize("time_indexed", [False, True])
 def test_export_writes_the_file_and_reports_its_sizes(tmp_path, model, suffix, time_indexed):
     path = tmp_path / f"out{suffix}"
-    out = command.run(PomdpOptions(str(path), time_indexed), model, 1.0)
+    out = command.run(PomdpOptions(export_pomdp=str(path), time_indexed=time_indexed), model, 1.0)
     json.dumps(out)  # JSON-ready
     p = out["pomdp"]
     assert p["file"] == str(path) and p["format"] == suffix[1:]
@@ -72,7 +88,7 @@ def test_sarsop_with_a_missing_binary(tmp_path, model, monkeypatch):
 
 def test_sarsop_report_with_a_stand_in_binary(tmp_path, model):
     exe = fake_pomdpsol(tmp_path / "bin")
-    out = command.run(PomdpOptions(sarsop=True, pomdpsol=str(exe), precision=0.5), model, 123.0)
+    out = command.run(PomdpOptions(sarsop=True), model, 123.0, SarsopSettings(pomdpsol=str(exe), precision=0.5))
     s = out["sarsop"]
     assert (s["lower"], s["upper"], s["stopped_by"], s["search_value"]) == (204.805, 204.806, "precision", 123.0)
     assert s["policy_file"] is None and out["pomdp"]["file"] is None  # temporary files
@@ -82,14 +98,15 @@ def test_sarsop_report_with_a_stand_in_binary(tmp_path, model):
     text = command.render_text(out)
     assert "sarsop   [204.8050, 204.8060]" in text[1] and "search: 123.0000" in text[2]
     kept = tmp_path / "kept.pomdp"
-    out = command.run(PomdpOptions(str(kept), time_indexed=True, sarsop=True, pomdpsol=str(exe)), model, None)
+    out = command.run(PomdpOptions(export_pomdp=str(kept), time_indexed=True, sarsop=True), model, None,
+                      SarsopSettings(pomdpsol=str(exe)))
     assert out["sarsop"]["policy_file"] == str(tmp_path / "kept.policy") and out["sarsop"]["objective"] == "30-step"
 
 
 @pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")
 def test_sarsop_report_with_the_real_binary(tmp_path, model):
     exact = AndOrSearch(model).solve().value
-    out = command.run(PomdpOptions(time_indexed=True, sarsop=True, sarsop_timeout=60), model, exact)
+    out = command.run(PomdpOptions(time_indexed=True, sarsop=True), model, exact, SarsopSettings(sarsop_timeout=60))
     s = out["sarsop"]
     assert s["lower"] - 1e-2 <= exact <= s["upper"] + 1e-2
     assert s["policy_value"] <= exact + 1e-9 and s["policy_value"] >= s["lower"] - 1e-2

@@ -88,7 +88,7 @@ def dataset(tmp_path):
 
 
 def run_cli(args: list[str], **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "agr_plan.cli", *args], cwd=ROOT, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "agr_plan", *args], cwd=ROOT, capture_output=True, text=True,
                           env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300, **kw)
 
 
@@ -103,7 +103,7 @@ def test_resume_after_a_killed_run_gives_the_same_table(dataset, tmp_path):
     args = ["recognize", "--dataset", str(dataset), "--method", "rg2010,landmarks-gc", "--heuristic", "hmax",
             "--workers", "1", "--no-progress"]
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "agr_plan.cli", *args, "--out", str(out)], cwd=ROOT,
+    p = subprocess.Popen([sys.executable, "-m", "agr_plan", *args, "--out", str(out)], cwd=ROOT,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                          env={**os.environ, "PYTHONPATH": str(ROOT)}, start_new_session=True)
     results = out / "results.jsonl"

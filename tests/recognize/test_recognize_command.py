@@ -1,7 +1,7 @@
 """``agr-plan recognize`` end to end: text and JSON output, option checks,
 one-line errors, and ``--dataset`` scoring (accuracy with ties split,
 spread, failures recorded) over directories and .tar.bz2 archives, through
-``agr_plan.cli.main``."""
+``agr_plan.commands.main``."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from tests.recognize.builders import blocks_instance, dijkstra_plan, grid_instan
 
 
 def cli(argv: list[str]) -> int:
-    from agr_plan.cli import main
+    from agr_plan.commands import main
     return main(argv)
 
 

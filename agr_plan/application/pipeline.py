@@ -80,6 +80,8 @@ class Solution:
     stopped_by: str | None = None
     nodes: int = 0
     alpha_policy: ModelPolicy | None = None
+    #: the search object itself (its memo and bounds), for inspection and benchmarks
+    search: object | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def gap(self) -> float:
@@ -158,7 +160,7 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
     timings["search"], timings["plan"] = t1 - t0 - result.plan_seconds, result.plan_seconds
     return Solution(result.value, result.lower, result.upper, result.exact, result.stats, result.plan, model,
                     task, with_goal_reward(problem, options), options, timings, result.solver,
-                    result.stopped_by, result.nodes)
+                    result.stopped_by, result.nodes, search=result.search)
 
 
 def _solve_with_sarsop(problem: AgrProblem, options: SolveOptions, model: AgrModel, task: GroundTask,
