@@ -32,6 +32,8 @@ class EvalResult:
     rows: tuple[ReturnsRow, ...]
     episodes: dict[str, list[Episode]]
     exact: dict[str, bool]
+    #: per variant: solved exactly or within the requested gap (not stopped by a budget)
+    solved: dict[str, bool]
     #: the compiled models' warnings (``AgrModel.warnings``), each once, in order
     warnings: tuple[str, ...] = ()
 
@@ -44,7 +46,7 @@ def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task:
     (default: ``options.workers`` local processes, :mod:`agr_plan.engine`)."""
     options.check()
     task = task if task is not None else ground(problem)
-    rows, per_variant, exact = [], {}, {}
+    rows, per_variant, exact, solved = [], {}, {}, {}
     warnings: dict[str, None] = {}
     for v in options.variants:
         solution = solve(problem, options.solve_options(v), task=task)
@@ -53,8 +55,9 @@ def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task:
                        progress(v) if progress else None, engine)
         per_variant[v] = eps
         exact[v] = solution.exact
+        solved[v] = solution.solved
         rows.append(returns_row(v, eps, solution.value))
-    return EvalResult(tuple(rows), per_variant, exact, tuple(warnings))
+    return EvalResult(tuple(rows), per_variant, exact, solved, tuple(warnings))
 
 
 def write_outputs(result: EvalResult, out: Path, domain: str = "") -> list[Path]:

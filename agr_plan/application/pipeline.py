@@ -89,6 +89,12 @@ class Solution:
         return relative_gap(self.lower, self.upper)
 
     @property
+    def solved(self) -> bool:
+        """Whether the run did what was asked: solved exactly, or stopped
+        within the requested gap (not by a budget)."""
+        return self.exact or self.stopped_by == "gap"
+
+    @property
     def goal_names(self) -> tuple[str, ...]:
         return self.task.goal_names
 

@@ -6,6 +6,9 @@ The configuration (TOML)::
     seed = 0                  # every cell's episodes use this seed (common random numbers)
     max_nodes = 200000        # optional search budget per cell
     time_limit = 60           # optional, seconds per cell's search
+    # any other solve option (solver, gap, max_memory_mb, ...) likewise: the
+    # same names, values and checks as SolveOptions; it overrides the base
+    # options given on the command line (agr-plan sweep --gap 0.02 ...)
 
     [[domains]]               # files, relative to the configuration file ...
     name = "corridor"
@@ -44,6 +47,7 @@ variant and target model); the other axes at their first value.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 import tomllib
@@ -57,11 +61,20 @@ from agr_plan.compile import TARGET_MODELS, VARIANTS
 from agr_plan.compile.target_models import models_taking
 from agr_plan.engine import Engine
 from agr_plan.errors import ExportError, InputError, Location, OptionError
+from agr_plan.options import declaration, declarations
 from agr_plan.outfiles import atomic_output, write_bytes, write_text
 from agr_plan.pddl.loader import load_agr_sources
 from agr_plan.pddl.source import Source
 
-TOP_KEYS = {"episodes", "seed", "max_nodes", "time_limit", "domains", "grid"}
+#: the solve options a cell takes from its grid coordinates, not from the top level
+CELL_FIELDS = ("variant", "horizon", "discount", "target_model", "target_parameters", "goal_reward")
+
+
+def _top_keys() -> set[str]:
+    """The configuration's top-level keys: its own and every solve option
+    that is not a grid axis."""
+    return {"episodes", "seed", "domains", "grid"} | {d.name for d in declarations(SolveOptions)
+                                                      if d.name not in CELL_FIELDS}
 DOMAIN_FILES = ("domain", "observer", "goals", "target_problem", "observer_problem", "prior")
 GENERATORS = {"corridor": {"size"}, "map": {"width", "height", "stations", "seed"}, "paper-map": set()}
 
@@ -118,8 +131,9 @@ class SweepConfig:
     cells: tuple[Cell, ...]
     episodes: int = 250
     seed: int = 0
-    max_nodes: int | None = None
-    time_limit: float | None = None
+    #: the options every cell starts from (its grid coordinates replace
+    #: the fields of :data:`CELL_FIELDS`)
+    base: SolveOptions = SolveOptions()
 
 
 def _err(path: Path, message: str) -> InputError:
@@ -189,8 +203,9 @@ def _domain(path: Path, d: Any, i: int) -> DomainSpec:
     return DomainSpec(name, files)
 
 
-def load_sweep(path: str | Path) -> SweepConfig:
-    """Read and check a sweep configuration (module docstring)."""
+def load_sweep(path: str | Path, base: SolveOptions = SolveOptions()) -> SweepConfig:
+    """Read and check a sweep configuration (module docstring); ``base``
+    holds the solve options its top level does not set."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -198,20 +213,16 @@ def load_sweep(path: str | Path) -> SweepConfig:
         raise _err(path, f"cannot read the sweep configuration: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
         raise _err(path, f"not valid TOML: {e}") from None
-    bad = sorted(set(data) - TOP_KEYS)
+    top_keys = _top_keys()
+    bad = sorted(set(data) - top_keys)
     if bad:
-        raise _err(path, f"unknown key(s) {', '.join(bad)} (known: {', '.join(sorted(TOP_KEYS))})")
+        raise _err(path, f"unknown key(s) {', '.join(bad)} (known: {', '.join(sorted(top_keys))})")
     episodes, seed = data.get("episodes", 250), data.get("seed", 0)
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 2:
         raise _err(path, f"episodes must be an integer >= 2, got {episodes!r}")
     if not isinstance(seed, int) or isinstance(seed, bool):
         raise _err(path, f"seed must be an integer, got {seed!r}")
-    max_nodes, time_limit = data.get("max_nodes"), data.get("time_limit")
-    if max_nodes is not None and (not isinstance(max_nodes, int) or isinstance(max_nodes, bool) or max_nodes <= 0):
-        raise _err(path, f"max_nodes must be a positive integer, got {max_nodes!r}")
-    if time_limit is not None and (not isinstance(time_limit, (int, float)) or isinstance(time_limit, bool)
-                                   or not math.isfinite(time_limit) or time_limit <= 0):
-        raise _err(path, f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    base = _base_options(path, data, base)
     raw_domains = data.get("domains")
     if not isinstance(raw_domains, list) or not raw_domains:
         raise _err(path, "needs at least one [[domains]] table")
@@ -253,12 +264,29 @@ def load_sweep(path: str | Path) -> SweepConfig:
                         for ps in _parameter_cells(m, parameters):
                             for r in rewards:
                                 try:
-                                    SolveOptions(variant=v, horizon=h, discount=g, target_model=m,
-                                                 target_parameters=dict(ps), goal_reward=r).check()
+                                    dataclasses.replace(base, variant=v, horizon=h, discount=g, target_model=m,
+                                                        target_parameters=dict(ps), goal_reward=r).check()
                                 except OptionError as e:
                                     raise _err(path, f"[grid] {e}") from None
                                 cells.append(Cell(d.name, v, h, g, m, ps, r))
-    return SweepConfig(domains, tuple(cells), episodes, seed, max_nodes, time_limit)
+    return SweepConfig(domains, tuple(cells), episodes, seed, base)
+
+
+def _base_options(path: Path, data: dict, base: SolveOptions) -> SolveOptions:
+    """``base`` with the solve options the configuration's top level sets,
+    each checked by its declaration (the same rules as its flag)."""
+    changes = {d.name: data[d.name] for d in declarations(SolveOptions) if d.name in data}
+    for name, value in changes.items():
+        d = declaration(SolveOptions, name)
+        if d.kind is float and isinstance(value, int) and not isinstance(value, bool):
+            changes[name] = float(value)
+        try:
+            if d.kind is str and not isinstance(value, str):
+                raise OptionError(f"must be a string, got {value!r}", parameter=name)
+            d.validate(changes[name])
+        except OptionError as e:
+            raise _err(path, str(e)) from None
+    return dataclasses.replace(base, **changes)
 
 
 def _parameter_cells(model: str, grid: dict[str, list[float]]) -> list[tuple[tuple[str, float], ...]]:
@@ -278,8 +306,7 @@ class CellTask:
     cell: Cell
     episodes: int
     seed: int
-    max_nodes: int | None
-    time_limit: float | None
+    base: SolveOptions
 
 
 def run_cell(shared: None, t: CellTask) -> dict:
@@ -295,9 +322,9 @@ def run_cell(shared: None, t: CellTask) -> dict:
                                target_problem=src("target_problem", "<target-problem>"),
                                observer_problem=src("observer_problem", "<observer-problem>"),
                                prior=src("prior", "<prior>"))
-    solve = SolveOptions(variant=c.variant, horizon=c.horizon, discount=c.discount, target_model=c.target_model,
-                         target_parameters=dict(c.target_parameters), goal_reward=c.goal_reward,
-                         time_limit=t.time_limit, max_nodes=t.max_nodes)
+    solve = dataclasses.replace(t.base, variant=c.variant, horizon=c.horizon, discount=c.discount,
+                                target_model=c.target_model, target_parameters=dict(c.target_parameters),
+                                goal_reward=c.goal_reward)
     res = evaluate(problem, EvalOptions(solve=solve, variants=(c.variant,), episodes=t.episodes, seed=t.seed,
                                         workers=1))
     [row] = res.rows
@@ -308,7 +335,7 @@ def run_cell(shared: None, t: CellTask) -> dict:
             "target_model": c.target_model, **{p: set_params.get(p) for p in target_parameter_names()},
             "goal_reward": c.goal_reward, "episodes": row.episodes,
             "seed": t.seed, "mean": row.mean, "std": row.std, "stderr": row.stderr, "min": row.min, "max": row.max,
-            "exact_value": row.exact, "exact": res.exact[c.variant], "final_entropy": final}
+            "exact_value": row.exact, "exact": res.exact[c.variant], "solved": res.solved[c.variant], "final_entropy": final}
 
 
 @dataclass
@@ -321,7 +348,7 @@ def run_sweep(config: SweepConfig, engine: Engine | None = None,
     """Every cell of ``config`` on ``engine`` (default: this process)."""
     engine = engine if engine is not None else Engine(1)
     by_name = {d.name: d for d in config.domains}
-    tasks = [CellTask(by_name[c.domain], c, config.episodes, config.seed, config.max_nodes, config.time_limit)
+    tasks = [CellTask(by_name[c.domain], c, config.episodes, config.seed, config.base)
              for c in config.cells]
     rows: dict[int, dict] = {}
     for i, row in engine.map(run_cell, None, tasks):

@@ -35,7 +35,8 @@ def add_solve_options(p: argparse.ArgumentParser, *, search_workers_flag: str = 
     memory = default_memory_limit_mb()
     for action in p._actions:  # noqa: SLF001 - the default memory limit is this machine's
         if action.dest == "max_memory_mb":
-            action.help += (" -- unknown on this machine" if memory is None else f", {memory:.0f} MB on this machine")
+            here = "unknown on this machine" if memory is None else f"{memory:.0f} MB on this machine"
+            action.help = action.help.removesuffix(")") + f": {here})"
 
 
 def solve_options(args: argparse.Namespace, **overrides) -> SolveOptions:

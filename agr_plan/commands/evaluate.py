@@ -73,4 +73,4 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(returns_markdown(list(result.rows)), end="")
         print("wrote " + ", ".join(str(p) for p in paths))
-    return exits.OK if all(result.exact.values()) else exits.BUDGET
+    return exits.OK if all(result.solved.values()) else exits.BUDGET

@@ -112,14 +112,17 @@ def _parse_params(texts: list[str] | None, flag: str) -> dict[str, float]:
 
 def declared_from(options_class: type, args: argparse.Namespace, *, skip: Iterable[str] = (),
                   dests: Mapping[str, str] | None = None, **overrides: Any) -> Any:
-    """``options_class`` built from the parsed flags (fields in ``skip``
-    keep their defaults; ``overrides`` win)."""
+    """``options_class`` built from the parsed flags (fields in ``skip``,
+    and those the command offers no flag for, keep their defaults;
+    ``overrides`` win)."""
     skip, dests = set(skip), dict(dests or {})
     values: dict[str, Any] = {}
     for d in declarations(options_class):
         if d.name in skip or d.name in overrides:
             continue
         dest = dests.get(d.name, d.name)
+        if not hasattr(args, dest):
+            continue
         if d.kind is dict:
             params = _parse_params(getattr(args, dest, None), d.flag_name)
             for name in target_parameter_declarations():

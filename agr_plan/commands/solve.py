@@ -170,4 +170,4 @@ def run(args: argparse.Namespace) -> int:
             print(f"  plan (first {args.steps} steps):")
             text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
             print("\n".join("    " + text_line for text_line in text.splitlines()))
-    return exits.OK if sol.exact or sol.stopped_by == "gap" else exits.BUDGET
+    return exits.OK if sol.solved else exits.BUDGET

@@ -9,7 +9,8 @@ import json
 import time
 from pathlib import Path
 
-from agr_plan.application.sweep import load_sweep, run_sweep, sweep_markdown, write_sweep
+from agr_plan.application.sweep import CELL_FIELDS, load_sweep, run_sweep, sweep_markdown, write_sweep
+from agr_plan.commands.common import add_solve_options, solve_options
 from agr_plan.commands import exits
 from agr_plan.commands.evaluate import add_scheduler
 from agr_plan.engine import check_scheduler, make_engine
@@ -31,15 +32,19 @@ def add_parser(sub) -> None:
     p.add_argument("--workers", type=int, help="cells run in parallel (default: the cores, at most 8)")
     add_scheduler(p, "cells")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    g = p.add_argument_group("solve options of every cell (the configuration's top level and grid override them)")
+    add_solve_options(g, skip=CELL_FIELDS)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run every cell of the configuration and write the outputs; exit code
-    3 when a cell's search stopped at a budget, else 0."""
+    3 when a cell's search stopped at a budget (not at the requested gap),
+    else 0."""
+    base = solve_options(args)
     check_scheduler(args.scheduler)
     out = Path(args.out)
     check_output_dir(out, option="`out`", files=SWEEP_FILES, inputs=(args.config,))
-    config = load_sweep(args.config)
+    config = load_sweep(args.config, base)
     t0 = time.perf_counter()
     with make_engine(args.scheduler, args.workers) as engine:
         result = run_sweep(config, engine, progress_bar("cells"))
@@ -52,4 +57,4 @@ def run(args: argparse.Namespace) -> int:
               f"({engine.name}, {engine.workers} worker{'s' * (engine.workers != 1)})")
         print(sweep_markdown(result), end="")
         print("wrote " + ", ".join(str(p) for p in paths))
-    return exits.OK if all(r["exact"] for r in result.rows) else exits.BUDGET
+    return exits.OK if all(r["solved"] for r in result.rows) else exits.BUDGET

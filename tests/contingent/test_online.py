@@ -76,7 +76,8 @@ CASES = (
 @pytest.mark.parametrize("n, horizon, target_model, variant, max_nodes", CASES)
 def test_following_the_policy_earns_exactly_the_value(n, horizon, target_model, variant, max_nodes):
     beta = 1.0 if target_model == "boltzmann" else None
-    sol = agr_plan.solve(corridor(n), variant=variant, horizon=horizon, target_model=target_model, beta=beta,
+    sol = agr_plan.solve(corridor(n), variant=variant, horizon=horizon, target_model=target_model,
+                         target_parameters={} if beta is None else {"beta": beta},
                          max_nodes=max_nodes)
     assert sol.exact == (max_nodes is None)
     spec = CorridorSpec(n, variant, target_model, beta or 1.0)
