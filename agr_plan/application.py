@@ -38,9 +38,9 @@ from agr_plan.compile.variants import VARIANTS
 from agr_plan.contingent.online import Policy
 from agr_plan.contingent.budget import Budget, SearchLimits, default_memory_limit_mb
 from agr_plan.contingent.plantree import PlanNode
-from agr_plan.contingent.search import SearchStats
+from agr_plan.contingent.exact import SearchStats
 from agr_plan.contingent.solver import SOLVERS, Progress, recursion_headroom, solve_model
-from agr_plan.contingent.trials import AnytimeStats, relative_gap
+from agr_plan.contingent.anytime import AnytimeStats, relative_gap
 from agr_plan.errors import OptionError
 from agr_plan.pddl.parser import MAX_NUMBER
 from agr_plan.pddl.problem import AgrProblem

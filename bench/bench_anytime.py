@@ -43,7 +43,7 @@ import json, resource, sys, tempfile, time
 from pathlib import Path
 from agr_plan import load_text
 from agr_plan.application import SolveOptions, solve
-from agr_plan.contingent.trials import relative_gap
+from agr_plan.contingent.anytime import relative_gap
 spec = json.loads(sys.stdin.read())
 f = spec["files"]
 p = load_text(f["domain.pddl"], f["observer.pddl"], f["goals.txt"])

@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 from agr_plan import load_text  # noqa: E402
 from agr_plan.application import SolveOptions, build_model  # noqa: E402
 from agr_plan.contingent.budget import Budget, SearchLimits  # noqa: E402
-from agr_plan.contingent.trials import AnytimeSearch  # noqa: E402
+from agr_plan.contingent.anytime import AnytimeSearch  # noqa: E402
 
 
 def ratio_neighbours(nodes) -> np.ndarray:

@@ -356,7 +356,7 @@ def solve_plan(problem, variant: str = "agr", horizon: int = 30, max_nodes: int 
     """(model, search result, plan root) of ``problem`` solved by the AND-OR
     search (with a node budget when ``max_nodes`` is given)."""
     from agr_plan.contingent.plantree import build_plan_tree
-    from agr_plan.contingent.search import AndOrSearch, SearchLimits
+    from agr_plan.contingent.exact import AndOrSearch, SearchLimits
     model = compile_agr(problem, variant, horizon)
     search = AndOrSearch(model, SearchLimits(max_nodes=max_nodes))
     result = search.solve()

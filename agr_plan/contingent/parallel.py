@@ -1,6 +1,6 @@
 """Parallel trials: helper processes that share their bounds with the search.
 
-The anytime search (:mod:`~agr_plan.contingent.trials`) runs in the main
+The anytime search (:mod:`~agr_plan.contingent.anytime`) runs in the main
 process; ``workers - 1`` helpers are forked from it once its model, corners
 and root exist, and each runs trials of its own from the same root -- with
 the observation branch drawn in proportion to its weighted excess gap
@@ -49,7 +49,7 @@ import traceback
 import numpy as np
 
 from agr_plan.contingent.budget import SearchLimits, peak_memory_mb
-from agr_plan.contingent.trials import AnytimeSearch
+from agr_plan.contingent.anytime import AnytimeSearch
 
 #: origin of the vectors that existed when the helpers were forked
 SHARED = -1

@@ -92,7 +92,7 @@ class PlanNode:
 
 class FrontierPolicy(Protocol):
     """The policy a plan follows from its frontier nodes on (the solver's
-    alpha-vector policy, :class:`~agr_plan.contingent.lower.VectorPolicy`)."""
+    alpha-vector policy, :class:`~agr_plan.contingent.bounds.lower.VectorPolicy`)."""
 
     def action(self, t: int, belief: Belief) -> int: ...
     def value(self, t: int, belief: Belief) -> float: ...

@@ -2,11 +2,11 @@
 
 Two searches share one budget (:class:`~agr_plan.contingent.budget.Budget`):
 
-* ``exact`` -- depth-first branch and bound (:mod:`~agr_plan.contingent.search`):
+* ``exact`` -- depth-first branch and bound (:mod:`~agr_plan.contingent.exact`):
   fastest when beliefs stay few (a deterministic target), exact when it
   finishes; with a budget its frontier follows the alpha-vector policy.
 * ``anytime`` -- heuristic trials with certified bounds
-  (:mod:`~agr_plan.contingent.trials`): alpha vectors below, sawtooth above,
+  (:mod:`~agr_plan.contingent.anytime`): alpha vectors below, sawtooth above,
   stopping at a relative ``gap``; the tool for stochastic targets and large
   models.
 
@@ -41,8 +41,8 @@ from agr_plan.compile.model import AgrModel
 from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.parallel import ParallelTrials
 from agr_plan.contingent.plantree import PlanNode, build_plan_tree
-from agr_plan.contingent.search import AndOrSearch, SearchStats
-from agr_plan.contingent.trials import AnytimeSearch, AnytimeStats, relative_gap
+from agr_plan.contingent.exact import AndOrSearch, SearchStats
+from agr_plan.contingent.anytime import AnytimeSearch, AnytimeStats, relative_gap
 from agr_plan.errors import OptionError
 
 SOLVERS = ("auto", "exact", "anytime")

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from agr_plan.compile import compile_agr
-from agr_plan.contingent.search import AndOrSearch
+from agr_plan.contingent.exact import AndOrSearch
 from agr_plan.errors import CompileError
 from tests.helpers import action_by_name, load_files, state_of, true_atoms
 
@@ -146,7 +146,7 @@ def test_abstraction_keeps_atoms_read_by_effect_conditions(tmp_path):
     the goal in one step.  The true value: the goal first holds at step 2,
     paid 200 * 0.95 (found by a reviewer; 200 before the fix)."""
     from agr_plan.compile import compile_agr
-    from agr_plan.contingent.search import AndOrSearch
+    from agr_plan.contingent.exact import AndOrSearch
     from agr_plan.pddl.loader import load_agr_problem
     for name, text in (("domain.pddl", RELEVANCE_DOMAIN), ("observer.pddl", RELEVANCE_OBSERVER),
                        ("goals.txt", "(at-c)\n")):

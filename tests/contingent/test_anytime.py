@@ -19,7 +19,7 @@ from agr_plan.compile import compile_agr
 from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.solver import solve_model
-from agr_plan.contingent.trials import AnytimeSearch, relative_gap
+from agr_plan.contingent.anytime import AnytimeSearch, relative_gap
 from agr_plan.errors import OptionError
 from tests.helpers import (CorridorSpec, brute_force, compile_corridor, executor_value, load_bundled, load_files,
                            map_generator)
@@ -62,7 +62,7 @@ def test_new_nodes_bounds_in_one_pass_equal_one_belief_at_a_time(monkeypatch, de
     vector and sawtooth in one pass over their beliefs laid end to end
     (dense, or belief by belief when too wide); each must equal the bound
     computed for that belief alone."""
-    from agr_plan.contingent import upper as upper_module
+    from agr_plan.contingent.bounds import upper as upper_module
     if dense_cells is not None:
         monkeypatch.setattr(upper_module, "DENSE_CELLS", dense_cells)
     model = compile_agr(load_bundled("kitchen"), horizon=12, target_model="boltzmann", beta=1.0)

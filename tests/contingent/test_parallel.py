@@ -17,12 +17,12 @@ import pytest
 
 from agr_plan.contingent import parallel
 from agr_plan.contingent.budget import Budget, SearchLimits
-from agr_plan.contingent.informed import InformedCorners
-from agr_plan.contingent.lower import PointBasedLowerBound
+from agr_plan.contingent.bounds.informed import InformedCorners
+from agr_plan.contingent.bounds.lower import PointBasedLowerBound
 from agr_plan.contingent.parallel import Ledger, ParallelTrials, fork_available
 from agr_plan.contingent.solver import solve_model
 from agr_plan.contingent.sparse import SparseModel
-from agr_plan.contingent.trials import AnytimeSearch, Branch
+from agr_plan.contingent.anytime import AnytimeSearch, Branch
 from agr_plan.cli import main
 from tests.helpers import brute_force, bundled_paths, compile_corridor
 

@@ -11,7 +11,7 @@ import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.plantree import build_plan_tree
-from agr_plan.contingent.search import AndOrSearch
+from agr_plan.contingent.exact import AndOrSearch
 from agr_plan.evaluate.run import EvalConfig, evaluate, write_outputs
 from agr_plan.contingent.plantree import PlanExecutor
 from agr_plan.evaluate.simulate import simulate

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from agr_plan.compile import compile_agr
-from agr_plan.contingent.search import AndOrSearch
+from agr_plan.contingent.exact import AndOrSearch
 from agr_plan.errors import PddlSemanticError, PddlSyntaxError
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.pddl.sexpr import read_sexprs

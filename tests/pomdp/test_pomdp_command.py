@@ -10,7 +10,7 @@ import shutil
 import pytest
 
 from agr_plan.compile import compile_agr
-from agr_plan.contingent.search import AndOrSearch
+from agr_plan.contingent.exact import AndOrSearch
 from agr_plan.errors import ExportError, OptionError
 from agr_plan.pomdp import command
 from agr_plan.pomdp.command import PomdpOptions

@@ -11,7 +11,7 @@ import io
 import pytest
 
 from agr_plan.compile import VARIANTS, compile_agr
-from agr_plan.contingent.search import AndOrSearch
+from agr_plan.contingent.exact import AndOrSearch
 from agr_plan.pomdp.cassandra import write_cassandra
 from agr_plan.pomdp.evaluate import optimal_value
 from agr_plan.pomdp.flat import flatten

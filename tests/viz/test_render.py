@@ -17,7 +17,7 @@ import pytest
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.compact import compact_policy, full_policy
 from agr_plan.contingent.plantree import build_plan_tree
-from agr_plan.contingent.search import AndOrSearch
+from agr_plan.contingent.exact import AndOrSearch
 from agr_plan.errors import ExportError
 from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.viz import FORMATS, PlanMeta, render_json, render_text, write_tree

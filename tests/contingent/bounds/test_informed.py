@@ -1,4 +1,4 @@
-"""The fast informed bound (agr_plan.contingent.informed) against an
+"""The fast informed bound (agr_plan.contingent.bounds.informed) against an
 independent plain-Python FIB, the fully observable corners and brute-force
 values; the search falls back to the fully observable corners when the
 table does not fit.
@@ -18,10 +18,10 @@ import pytest
 from agr_plan.compile import compile_agr
 from agr_plan.compile.model import Belief
 from agr_plan.contingent.budget import Budget, SearchLimits
-from agr_plan.contingent.informed import InformedCorners
+from agr_plan.contingent.bounds.informed import InformedCorners
 from agr_plan.contingent.sparse import SparseModel
-from agr_plan.contingent.trials import AnytimeSearch
-from agr_plan.contingent.upper import FullyObservableCorners
+from agr_plan.contingent.anytime import AnytimeSearch
+from agr_plan.contingent.bounds.upper import FullyObservableCorners
 from tests.helpers import brute_force, compile_corridor, load_files, map_generator, reference_corners
 
 TOL = 1e-9
@@ -111,7 +111,7 @@ def test_the_search_falls_back_to_fully_observable_corners_when_the_table_does_n
     sp = SparseModel(model)
     ids, _ = sp.vector(model.initial_belief())
     assert InformedCorners.build(sp, ids, Budget(), max_entries=10) is None
-    import agr_plan.contingent.informed as informed
+    import agr_plan.contingent.bounds.informed as informed
     monkeypatch.setattr(informed, "MAX_ENTRIES", 10)
     search = AnytimeSearch(model, Budget())
     r = search.solve()

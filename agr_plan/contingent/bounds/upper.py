@@ -2,7 +2,7 @@
 
 Corners: ``C_t(h)``, an upper bound on the value of hypothesis ``h`` known
 for certain at step ``t`` -- for a stochastic target the fast informed bound
-(:mod:`~agr_plan.contingent.informed`) where it fits, else the fully
+(:mod:`~agr_plan.contingent.bounds.informed`) where it fits, else the fully
 observable value (the observer who knows the hidden state and the goal; the
 paper's UB pushed to the goal), or,
 when the budget does not leave time to compute it, the *crude* bound

@@ -1,7 +1,7 @@
 """The fast informed bound: corners for a stochastic target.
 
 For a stochastic (Boltzmann) target the fully observable corners
-(:class:`~agr_plan.contingent.upper.FullyObservableCorners`) let the
+(:class:`~agr_plan.contingent.bounds.upper.FullyObservableCorners`) let the
 observer see where the target went before it acts, so they are loose
 exactly where timing matters (opening a door while the target stands at it).
 The *fast informed bound* (FIB; Hauskrecht 2000, "Value-function

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from agr_plan.compile import compile_agr
-from agr_plan.contingent.search import AndOrSearch, SearchLimits
+from agr_plan.contingent.exact import AndOrSearch, SearchLimits
 from agr_plan.contingent.plantree import build_plan_tree
 from tests.helpers import compile_corridor, executor_value, load_bundled, load_files, map_generator
 

@@ -1,4 +1,4 @@
-"""The fully observable corners (agr_plan.contingent.upper) against a
+"""The fully observable corners (agr_plan.contingent.bounds.upper) against a
 plain-Python recursion over ``model.transitions``.
 
 ``reference_corners(model, informed=False)`` is the finite-horizon value of
@@ -17,7 +17,7 @@ import pytest
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.sparse import SparseModel
-from agr_plan.contingent.upper import FullyObservableCorners
+from agr_plan.contingent.bounds.upper import FullyObservableCorners
 from tests.helpers import compile_corridor, load_bundled, load_files, map_generator, reference_corners
 
 
@@ -61,7 +61,7 @@ def test_explored_counts_each_hypothesis_the_solve_met_once(tmp_path):
     hypothesis reachable in H - 1 steps) the model's count equals the
     sparse numbering and lies between the hypotheses reachable in H - 1 and
     in H steps, found here by breadth-first search over ``model.transitions``."""
-    from agr_plan.contingent.search import AndOrSearch
+    from agr_plan.contingent.exact import AndOrSearch
     files = map_generator().map_files(3, 3, 2, 0)
     for model in (compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", beta=1.0),
                   compile_agr(load_files(tmp_path, files), horizon=6)):

@@ -3,8 +3,8 @@
 The finite-horizon, discounted version of heuristic search value iteration
 (HSVI; Smith & Simmons 2004, 2005) on the AND-OR graph of P_AGR: nodes are
 ``(t, belief)`` (memoised, so equal beliefs meet), every node keeps an upper
-bound ``U`` (:mod:`~agr_plan.contingent.upper`: corners + sawtooth points)
-and a lower bound ``L`` (:mod:`~agr_plan.contingent.lower`: alpha vectors).
+bound ``U`` (:mod:`~agr_plan.contingent.bounds.upper`: corners + sawtooth points)
+and a lower bound ``L`` (:mod:`~agr_plan.contingent.bounds.lower`: alpha vectors).
 
 A *trial* walks down from the root: at each node it takes the action with
 the highest upper bound (optimism in the face of uncertainty) and an
@@ -69,10 +69,10 @@ import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.budget import Budget
-from agr_plan.contingent.informed import InformedCorners
-from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
+from agr_plan.contingent.bounds.informed import InformedCorners
+from agr_plan.contingent.bounds.lower import PointBasedLowerBound, VectorPolicy
 from agr_plan.contingent.sparse import Outcome, SparseModel
-from agr_plan.contingent.upper import SawtoothUpperBound
+from agr_plan.contingent.bounds.upper import SawtoothUpperBound
 
 TOL = 1e-9
 

@@ -18,11 +18,11 @@ fully observable bound is computed over the same numbering.
 
 Budgeted: when a budget runs out, unexpanded nodes take the bounds ``[LB,
 UB]`` -- the value of the alpha-vector policy of
-:mod:`~agr_plan.contingent.lower` (at first the own-task plan) and the fully
+:mod:`~agr_plan.contingent.bounds.lower` (at first the own-task plan) and the fully
 observable value -- and the root reports valid ``[lower, upper]`` bounds; the
 plan follows the alpha-vector policy from its frontier nodes on, so it earns
 at least the lower bound.  The anytime search of
-:mod:`~agr_plan.contingent.trials` is the better tool when this one cannot
+:mod:`~agr_plan.contingent.anytime` is the better tool when this one cannot
 finish; :mod:`~agr_plan.contingent.solver` chooses between them.
 """
 
@@ -36,9 +36,9 @@ import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb
-from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
+from agr_plan.contingent.bounds.lower import PointBasedLowerBound, VectorPolicy
 from agr_plan.contingent.sparse import Outcome, SparseModel
-from agr_plan.contingent.upper import FullyObservableCorners
+from agr_plan.contingent.bounds.upper import FullyObservableCorners
 
 NEG_INF = -float("inf")
 TOL = 1e-9
@@ -100,7 +100,7 @@ class AndOrSearch:
         self.limits = self.budget.limits
         self.progress = progress
         self.sparse = SparseModel(model)
-        #: the fully observable bound, vectorised (agr_plan.contingent.upper)
+        #: the fully observable bound, vectorised (agr_plan.contingent.bounds.upper)
         self.corners = FullyObservableCorners(self.sparse, self.budget)
         self.frontier = VectorPolicy(PointBasedLowerBound(self.sparse, self.budget.soft_spent))
         #: canonical key -> (sorted ids, probabilities) of every belief met

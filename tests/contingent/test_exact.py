@@ -13,7 +13,7 @@ from __future__ import annotations
 import pytest
 
 from agr_plan.compile import compile_agr
-from agr_plan.contingent.search import AndOrSearch, SearchLimits
+from agr_plan.contingent.exact import AndOrSearch, SearchLimits
 from tests.helpers import CorridorSpec, brute_force, compile_corridor, load_files, map_generator
 
 VARIANTS = ("agr", "ub", "lb-a", "lb-t")

@@ -1,0 +1,1 @@
+"""The bounds of the contingent searches: upper bounds (corners, sawtooth) and lower bounds (alpha vectors)."""
