@@ -68,6 +68,7 @@ from typing import Callable
 import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
+from agr_plan.contingent.bounds import CornerBound, LowerBound, UpperBound
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.bounds.informed import InformedCorners
 from agr_plan.contingent.bounds.lower import PointBasedLowerBound, VectorPolicy
@@ -179,7 +180,7 @@ class AnytimeSearch:
 
     def __init__(self, model: AgrModel, budget: Budget, gap: float | None = None,
                  progress: Callable[[AnytimeStats], None] | None = None,
-                 lower: PointBasedLowerBound | None = None, seed: int = 0, corners=None) -> None:
+                 lower: LowerBound | None = None, seed: int = 0, corners: CornerBound | None = None) -> None:
         self.model = model
         self.budget = budget
         self.gap = gap
@@ -189,7 +190,7 @@ class AnytimeSearch:
         if lower is None:
             lower = PointBasedLowerBound(SparseModel(model), budget.soft_spent)
         self.sparse = lower.sparse
-        self.lower = lower
+        self.lower: LowerBound = lower
         self.memo: dict[tuple[int, bytes], Node] = {}
         #: one trial in this many backs the lower bound up over every action
         #: that can beat it; the others over the made branch of highest
@@ -229,10 +230,10 @@ class AnytimeSearch:
             corners = self._corners(ids)
         elif corners.sparse is not self.sparse:
             raise ValueError("the corners must number hypotheses as the lower bound does")
-        self.upper = SawtoothUpperBound(self.sparse, budget, corners)
+        self.upper: UpperBound = SawtoothUpperBound(self.sparse, budget, corners)
         self.root = self.node(0, ids, probs, self.sparse.key(ids, probs))
 
-    def _corners(self, root: np.ndarray):
+    def _corners(self, root: np.ndarray) -> CornerBound | None:
         """The fast informed bound for a target model that spreads beliefs
         where it fits (tighter corners), else None: the fully observable
         ones (for the optimal target they differ only where optimal moves tie)."""

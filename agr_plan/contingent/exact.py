@@ -35,6 +35,7 @@ from typing import Callable
 import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
+from agr_plan.contingent.bounds import CornerBound
 from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb
 from agr_plan.contingent.bounds.lower import PointBasedLowerBound, VectorPolicy
 from agr_plan.contingent.sparse import Outcome, SparseModel
@@ -101,8 +102,9 @@ class AndOrSearch:
         self.progress = progress
         self.sparse = SparseModel(model)
         #: the fully observable bound, vectorised (agr_plan.contingent.bounds.upper)
-        self.corners = FullyObservableCorners(self.sparse, self.budget)
-        self.frontier = VectorPolicy(PointBasedLowerBound(self.sparse, self.budget.soft_spent))
+        self.corners: CornerBound = FullyObservableCorners(self.sparse, self.budget)
+        #: the alpha-vector policy (over its lower bound) that unexpanded nodes follow
+        self.frontier: VectorPolicy = VectorPolicy(PointBasedLowerBound(self.sparse, self.budget.soft_spent))
         #: canonical key -> (sorted ids, probabilities) of every belief met
         self._beliefs: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self.memo: dict[tuple[int, bytes], _Entry] = {}

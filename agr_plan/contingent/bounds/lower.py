@@ -39,6 +39,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from agr_plan.compile.model import ObserverAction
+from agr_plan.contingent.bounds import LowerBound
 from agr_plan.contingent.sparse import Grow, SparseModel
 
 NEG_INF = -math.inf
@@ -419,7 +420,7 @@ class VectorPolicy:
     least that maximum from ``b`` on (see the module docstring).  This is
     what plans follow at their frontier nodes."""
 
-    def __init__(self, lower: PointBasedLowerBound) -> None:
+    def __init__(self, lower: LowerBound) -> None:
         self.lower = lower
         self.sparse = lower.sparse
 

@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
+from agr_plan.contingent.bounds import CornerBound
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.sparse import Grow, SparseModel, ragged
 
@@ -264,8 +265,7 @@ class FullyObservableCorners:
 class SawtoothUpperBound:
     """Corner values per step and the sawtooth over backed-up points.
 
-    ``corners``: the corner bound (``values``, ``q_values``,
-    ``action_values``, ``name``); by default the fully observable one.
+    ``corners``: the corner bound; by default the fully observable one.
 
     Where the corners give ``q_b(a) = Σ_h b(h) Q(h, a)`` for every action
     (the fast informed bound), so that ``V(b) <= max_a q_b(a)`` at every
@@ -274,12 +274,12 @@ class SawtoothUpperBound:
     ``V(b) <= c v_i + (1 - c) max_a q_{b'}(a) = c v_i + max_a (q_b(a) - c q_{b_i}(a))``,
     never above the plain sawtooth (``max_a q_{b'} <= Σ_h b'(h) C(h)``)."""
 
-    def __init__(self, sparse: SparseModel, budget: Budget, corners=None) -> None:
+    def __init__(self, sparse: SparseModel, budget: Budget, corners: CornerBound | None = None) -> None:
         model = sparse.model
         self.model = model
         self.sparse = sparse
         self.budget = budget
-        self.corner_bound = FullyObservableCorners(sparse, budget) if corners is None else corners
+        self.corner_bound: CornerBound = FullyObservableCorners(sparse, budget) if corners is None else corners
         H = model.horizon
         self._scratch = [np.zeros(16) for _ in range(H)]
         self._pid = [_Buffer(np.int64) for _ in range(H)]
