@@ -1,51 +1,55 @@
-"""Choosing and running a solver for P_AGR.
+"""Solvers of P_AGR: the :class:`Solver` protocol, its implementations and their registry.
 
-Two searches share one budget (:class:`~agr_plan.contingent.budget.Budget`):
+A solver turns a compiled model into a :class:`SolveResult` -- certified
+``[lower, upper]`` on the optimal value and a plan that earns ``lower`` --
+within one :class:`~agr_plan.contingent.budget.Budget`.  The built-in ones,
+by name (:data:`SOLVERS`, the order ``--solver`` lists them in):
 
-* ``exact`` -- depth-first branch and bound (:mod:`~agr_plan.contingent.exact`):
-  fastest when beliefs stay few (a deterministic target), exact when it
-  finishes; with a budget its frontier follows the alpha-vector policy.
-* ``anytime`` -- heuristic trials with certified bounds
-  (:mod:`~agr_plan.contingent.anytime`): alpha vectors below, sawtooth above,
-  stopping at a relative ``gap``; the tool for stochastic targets and large
-  models.
+* ``exact`` (:class:`ExactSolver`) -- depth-first branch and bound
+  (:mod:`~agr_plan.contingent.exact`): fastest when beliefs stay few (a
+  deterministic target), exact when it finishes; with a budget its frontier
+  follows the alpha-vector policy.
+* ``anytime`` (:class:`AnytimeSolver`) -- heuristic trials with certified
+  bounds (:mod:`~agr_plan.contingent.anytime`): alpha vectors below,
+  sawtooth above, stopping at a relative ``gap``; the tool for stochastic
+  targets and large models.  With ``workers`` > 1 it forks helper processes
+  that run trials of their own and share their bounds
+  (:mod:`~agr_plan.contingent.parallel`).
+* ``auto`` (:class:`AutoSolver`, the default) -- the exact search for a
+  deterministic target and the anytime search for a stochastic one.  With a
+  time limit, a deterministic target's exact search gets :data:`EXACT_SHARE`
+  of the time left once its fully observable bound is computed; when it has
+  not finished by then, the anytime search continues on the rest from the
+  same sparse model, fully observable corners and alpha vectors.  The
+  reason: depth-first branch and bound certifies nothing at the root until
+  a whole subtree closes, so on a large map its gap stays where it started
+  while the trials close theirs; where it does finish it is the faster of
+  the two, hence it goes first (docs/design.md §5).  Trying the exact search
+  first on a stochastic target would only cost time: there every
+  observation history is a belief of its own and only the anytime search's
+  bounds prune them.
 
-With ``workers`` > 1 the anytime search forks helper processes that run
-trials of their own and share their bounds
-(:mod:`~agr_plan.contingent.parallel`).
-
-``auto`` (the default) runs the exact search for a deterministic target and
-the anytime search for a stochastic one.  With a time limit, a
-deterministic target's exact search gets :data:`EXACT_SHARE` of the time
-left once its fully observable bound is computed; when it has not finished
-by then, the anytime search continues on the rest from the same sparse
-model, fully observable corners and alpha vectors (on the 10^6-hypothesis
-scaled map, 40x40 with 7 stations, the exact search alone keeps an 8 % gap
-after 600 s; this way the gap is 1 % after 511 s).  (An earlier ``auto`` first tried
-the exact search on a tenth of the budget: on the bundled corridor with a
-Boltzmann target, beta 5, the anytime search alone closes the gap in 1 s
-where the exact search does not finish in 60 s, so the try only cost time.)  A run with no limit at all gets
-the default memory limit (:func:`~agr_plan.contingent.budget.default_memory_limit_mb`).
+The application gives a run without a memory limit the default one
+(:func:`~agr_plan.contingent.budget.default_memory_limit_mb`).  Other solvers (SARSOP over the exported POMDP, an online
+observer) implement the same protocol and join with :func:`register_solver`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
-from typing import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Callable, Iterator, Protocol, runtime_checkable
 
 from agr_plan.compile.model import AgrModel
-from agr_plan.contingent.budget import Budget, SearchLimits
-from agr_plan.contingent.parallel import ParallelTrials
-from agr_plan.contingent.plantree import PlanNode, build_plan_tree
-from agr_plan.contingent.exact import AndOrSearch, SearchStats
 from agr_plan.contingent.anytime import AnytimeSearch, AnytimeStats, relative_gap
+from agr_plan.contingent.bounds import CornerBound, LowerBound
+from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.exact import AndOrSearch, SearchResult, SearchStats
+from agr_plan.contingent.parallel import ParallelTrials
+from agr_plan.contingent.plantree import PlanNode, PlanSource, build_plan_tree
 from agr_plan.errors import OptionError
-
-SOLVERS = ("auto", "exact", "anytime")
 
 #: with a time limit, the share of the time left after the fully observable
 #: bound that ``auto`` gives the exact search of a deterministic target
@@ -64,11 +68,32 @@ class Progress:
     upper: float | None
 
 
+#: a progress callback (None: no reports)
+ProgressFn = Callable[[Progress], None] | None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SearchOptions:
+    """What a solve needs beyond its budget.
+
+    ``workers``: processes of the anytime search (helpers share their
+    bounds, :mod:`~agr_plan.contingent.parallel`; the exact search runs in
+    one).  ``plan_depth``: how many steps from the root the plan unrolls the
+    anytime search's policy past the nodes it explored (None: up to
+    :data:`~agr_plan.contingent.plantree.MAX_PLAN_NODES` plan nodes); below,
+    its frontier nodes run the same policy when executed."""
+
+    workers: int = 1
+    plan_depth: int | None = None
+
+
 @dataclass
 class SolveResult:
-    """The outcome of :func:`solve_model`: certified ``[lower, upper]`` on
-    the optimal value, ``value == lower`` is what ``plan`` earns (exactly
-    when ``exact``), ``solver`` the search that produced it."""
+    """The outcome of a solve: certified ``[lower, upper]`` on the optimal
+    value, ``value == lower`` is what ``plan`` earns (exactly when
+    ``exact``), ``solver`` the name of the search that produced it,
+    ``stopped_by`` the budget that stopped it (None: it finished), ``nodes``
+    the OR nodes expanded, ``seconds`` on the budget's clock."""
 
     value: float
     lower: float
@@ -80,12 +105,28 @@ class SolveResult:
     seconds: float
     plan: PlanNode
     stats: SearchStats | AnytimeStats
-    search: AndOrSearch | AnytimeSearch = dataclasses.field(repr=False)
+    search: PlanSource = field(repr=False)  # what the plan was extracted from
     plan_seconds: float = 0.0  # of ``seconds``: extracting the plan
 
     @property
     def gap(self) -> float:
         return relative_gap(self.lower, self.upper)
+
+
+@runtime_checkable
+class Solver(Protocol):
+    """A way to solve P_AGR from the model's initial belief.
+
+    :meth:`solve` stops within ``budget`` (its limits, and its ``gap`` where
+    the solver certifies one) and returns bounds that hold: ``lower`` is
+    what the returned plan earns in expectation, ``upper`` is at least the
+    optimal value.  ``progress`` is called about once a second during long
+    solves.  ``name`` is what ``--solver`` and :data:`SOLVERS` call it."""
+
+    name: str
+
+    def solve(self, model: AgrModel, options: SearchOptions, budget: Budget, *,
+              progress: ProgressFn = None) -> SolveResult: ...
 
 
 @contextmanager
@@ -104,35 +145,7 @@ def _deterministic_target(model: AgrModel) -> bool:
     return not model.target.spec.spreads
 
 
-def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: str = "auto",
-                progress: Callable[[Progress], None] | None = None,
-                budget: Budget | None = None, workers: int = 1, plan_depth: int | None = None) -> SolveResult:
-    """Solve ``model`` from its initial belief within ``limits``.
-
-    ``budget``: an account already running (e.g. started before parsing,
-    so the limits count from the first second); otherwise one starts now.
-    ``workers``: processes of the anytime search (helpers share their
-    bounds, :mod:`~agr_plan.contingent.parallel`; the exact search runs in
-    one).  ``plan_depth``: how many steps from the root the plan unrolls the
-    anytime search's policy past the nodes it explored (None: up to
-    :data:`~agr_plan.contingent.plantree.MAX_PLAN_NODES` plan nodes); below,
-    its frontier nodes run the same policy when executed."""
-    if solver not in SOLVERS:
-        raise OptionError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    if budget is None:
-        budget = Budget(limits)
-    limits = budget.limits
-    with recursion_headroom(model.horizon):
-        if solver == "auto" and _deterministic_target(model):
-            if limits.time_limit is None:
-                return _exact(model, budget, progress)
-            return _exact_then_anytime(model, budget, progress, workers, plan_depth)
-        if solver == "exact":
-            return _exact(model, budget, progress)
-        return _anytime(model, budget, progress, workers, plan_depth=plan_depth)
-
-
-def _report(progress, solver: str, budget: Budget) -> Callable:
+def _report(progress: ProgressFn, solver: str, budget: Budget) -> Callable | None:
     if progress is None:
         return None
 
@@ -146,50 +159,144 @@ def _report(progress, solver: str, budget: Budget) -> Callable:
     return exact_cb if solver == "exact" else anytime_cb
 
 
-def _exact(model: AgrModel, budget: Budget, progress) -> SolveResult:
-    search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget)
-    return _exact_result(search, search.solve(), budget)
+class ExactSolver:
+    """``exact``: the depth-first branch and bound of
+    :class:`~agr_plan.contingent.exact.AndOrSearch`; ``options`` are not
+    consulted (one process, and its plan is the whole memo)."""
+
+    name = "exact"
+
+    def solve(self, model: AgrModel, options: SearchOptions, budget: Budget, *,
+              progress: ProgressFn = None) -> SolveResult:
+        with recursion_headroom(model.horizon):
+            search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget)
+            return self.result(search, search.solve(), budget)
+
+    @staticmethod
+    def result(search: AndOrSearch, r: SearchResult, budget: Budget) -> SolveResult:
+        """The solve result of a finished (or stopped) exact search, its plan extracted."""
+        t0 = time.perf_counter()
+        plan = build_plan_tree(search)
+        return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
+                           r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 
 
-def _exact_result(search: AndOrSearch, r, budget: Budget) -> SolveResult:
-    t0 = time.perf_counter()
-    plan = build_plan_tree(search)
-    return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
-                       r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
+@dataclass(frozen=True, slots=True)
+class WarmStart:
+    """What an earlier search hands the anytime search: its alpha vectors
+    and corners (over one sparse model), and the seconds and nodes it spent."""
+
+    lower: LowerBound
+    corners: CornerBound
+    seconds: float
+    nodes: int
 
 
-def _exact_then_anytime(model: AgrModel, budget: Budget, progress, workers: int,
-                        plan_depth: int | None = None) -> SolveResult:
-    """The exact search until :data:`EXACT_SHARE` of the time its fully
-    observable bound leaves, then (when it has not finished and no budget
-    is spent) the anytime search on the rest, from the exact search's sparse
-    model, corners and alpha vectors; the exact search's nodes are let go
-    (their memory is the anytime search's)."""
-    search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget,
-                         deadline_share=EXACT_SHARE)
-    r = search.solve()
-    if r.exact or r.stats.stopped_by != "deadline":
-        return _exact_result(search, r, budget)
-    lower, corners, nodes = search.frontier.lower, search.corners, r.stats.expanded
-    del search, r
-    return _anytime(model, budget, progress, workers, lower=lower, corners=corners,
-                    exact=(budget.elapsed(), nodes), plan_depth=plan_depth)
+class AnytimeSolver:
+    """``anytime``: the trials of :class:`~agr_plan.contingent.anytime.AnytimeSearch`,
+    with ``options.workers`` processes (:mod:`~agr_plan.contingent.parallel`)
+    and its plan unrolled ``options.plan_depth`` steps."""
+
+    name = "anytime"
+
+    def solve(self, model: AgrModel, options: SearchOptions, budget: Budget, *,
+              progress: ProgressFn = None, start: WarmStart | None = None) -> SolveResult:
+        """As :meth:`Solver.solve`; ``start``: bounds to begin from instead of new ones."""
+        with recursion_headroom(model.horizon):
+            search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget),
+                                   lower=None if start is None else start.lower,
+                                   corners=None if start is None else start.corners)
+            if start is not None:
+                search.stats.exact_seconds, search.stats.exact_nodes = start.seconds, start.nodes
+            helpers = ParallelTrials(search, options.workers)
+            try:
+                r = search.solve()
+            finally:
+                helpers.close()
+            t0 = time.perf_counter()
+            plan = build_plan_tree(search, unroll_depth=options.plan_depth)
+            stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None
+            return SolveResult(r.value, r.lower, r.upper, r.exact, "anytime", stopped,
+                               r.stats.expanded + r.stats.helper_expanded + r.stats.exact_nodes, budget.elapsed(),
+                               plan, r.stats, search, time.perf_counter() - t0)
 
 
-def _anytime(model: AgrModel, budget: Budget, progress, workers: int = 1, lower=None, corners=None,
-             exact: tuple[float, int] = (0.0, 0), plan_depth: int | None = None) -> SolveResult:
-    search = AnytimeSearch(model, budget, gap=budget.limits.gap, progress=_report(progress, "anytime", budget),
-                           lower=lower, corners=corners)
-    search.stats.exact_seconds, search.stats.exact_nodes = exact
-    helpers = ParallelTrials(search, workers)
-    try:
-        r = search.solve()
-    finally:
-        helpers.close()
-    t0 = time.perf_counter()
-    plan = build_plan_tree(search, unroll_depth=plan_depth)
-    stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None
-    return SolveResult(r.value, r.lower, r.upper, r.exact, "anytime", stopped,
-                       r.stats.expanded + r.stats.helper_expanded + r.stats.exact_nodes, budget.elapsed(), plan,
-                       r.stats, search, time.perf_counter() - t0)
+class AutoSolver:
+    """``auto``: :class:`ExactSolver` for a deterministic target without a
+    time limit; with one, the exact search for :data:`EXACT_SHARE` of the
+    time its fully observable bound leaves, then (when it has not finished
+    and no budget is spent) :class:`AnytimeSolver` on the rest from its
+    bounds; the anytime search for a stochastic target (module docstring)."""
 
+    name = "auto"
+
+    def __init__(self, exact: ExactSolver, anytime: AnytimeSolver) -> None:
+        self.exact = exact
+        self.anytime = anytime
+
+    def solve(self, model: AgrModel, options: SearchOptions, budget: Budget, *,
+              progress: ProgressFn = None) -> SolveResult:
+        if not _deterministic_target(model):
+            return self.anytime.solve(model, options, budget, progress=progress)
+        if budget.limits.time_limit is None:
+            return self.exact.solve(model, options, budget, progress=progress)
+        return self._exact_then_anytime(model, options, budget, progress)
+
+    def _exact_then_anytime(self, model: AgrModel, options: SearchOptions, budget: Budget,
+                            progress: ProgressFn) -> SolveResult:
+        """The exact search's nodes are let go before the anytime search
+        starts (their memory is the anytime search's)."""
+        with recursion_headroom(model.horizon):
+            search = AndOrSearch(model, progress=_report(progress, "exact", budget), budget=budget,
+                                 deadline_share=EXACT_SHARE)
+            r = search.solve()
+            if r.exact or r.stats.stopped_by != "deadline":
+                return self.exact.result(search, r, budget)
+            lower, corners, nodes = search.frontier.lower, search.corners, r.stats.expanded
+            del search, r
+            start = WarmStart(lower, corners, budget.elapsed(), nodes)
+            return self.anytime.solve(model, options, budget, progress=progress, start=start)
+
+
+#: the solvers by name, in the order they are offered (the first is the default)
+SOLVERS: dict[str, Solver] = {}
+
+
+def register_solver(solver: Solver) -> Solver:
+    """Add ``solver`` to :data:`SOLVERS` under its name; a name already
+    taken is refused (OptionError naming ``solver``)."""
+    if solver.name in SOLVERS:
+        raise OptionError(f"{solver.name!r} is registered already", parameter="solver")
+    SOLVERS[solver.name] = solver
+    return solver
+
+
+def solver_named(name: str) -> Solver:
+    """The registered solver called ``name``; an unknown name is an
+    OptionError naming ``solver`` and listing the known ones."""
+    solver = SOLVERS.get(name)
+    if solver is None:
+        raise OptionError(f"must be one of {', '.join(SOLVERS)}, got {name!r}", parameter="solver")
+    return solver
+
+
+_EXACT, _ANYTIME = ExactSolver(), AnytimeSolver()
+for _solver in (AutoSolver(_EXACT, _ANYTIME), _EXACT, _ANYTIME):
+    register_solver(_solver)
+del _solver
+
+
+def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: str = "auto",
+                progress: ProgressFn = None, budget: Budget | None = None, workers: int = 1,
+                plan_depth: int | None = None) -> SolveResult:
+    """Solve ``model`` from its initial belief within ``limits`` with the
+    solver registered as ``solver`` (:func:`solver_named`).
+
+    ``budget``: an account already running (e.g. started before parsing,
+    so the limits count from the first second); otherwise one starts now
+    (and ``limits`` are its limits).  ``workers``, ``plan_depth``: the
+    :class:`SearchOptions`."""
+    chosen = solver_named(solver)
+    if budget is None:
+        budget = Budget(limits)
+    return chosen.solve(model, SearchOptions(workers=workers, plan_depth=plan_depth), budget, progress=progress)
