@@ -69,11 +69,12 @@ import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.bounds import CornerBound, LowerBound, UpperBound
-from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.bounds.informed import InformedCorners
 from agr_plan.contingent.bounds.lower import PointBasedLowerBound, VectorPolicy
-from agr_plan.contingent.sparse import Outcome, SparseModel
 from agr_plan.contingent.bounds.upper import SawtoothUpperBound
+from agr_plan.contingent.budget import Budget
+from agr_plan.contingent.plantree import PlanStep
+from agr_plan.contingent.sparse import Outcome, SparseModel
 
 TOL = 1e-9
 
@@ -91,15 +92,41 @@ def _tol(x: float) -> float:
 
 
 class Node:
-    """An OR node ``(t, belief)`` with its bounds: ``ids``/``probs`` the
-    belief over numbered hypotheses, ``loc`` their step-``t`` numbering.
-
-    ``lb_seen`` / ``ub_seen``: how many alpha vectors and sawtooth points of
-    step ``t`` the bounds have been checked against (both families only
-    grow, so a refresh looks at the new ones only)."""
+    """An OR node ``(t, belief)`` with its bounds.  A slotted class rather
+    than a dataclass: the search holds one per belief met, and updates the
+    bounds in place (they only tighten)."""
 
     __slots__ = ("t", "ids", "probs", "loc", "own", "sig", "q", "corner", "ub", "ub_seen", "lb", "lb_row",
-                 "lb_seen", "actions")
+                 "lb_seen", "choices")
+
+    #: the step
+    t: int
+    #: the belief: sorted global hypothesis ids and their probabilities
+    ids: np.ndarray
+    probs: np.ndarray
+    #: the same hypotheses in step ``t``'s local numbering (the bounds' tables)
+    loc: np.ndarray
+    #: the observer's own state, which every hypothesis of the belief shares
+    own: int
+    #: the support's summary for the sawtooth (:meth:`SawtoothUpperBound.signature
+    #: <agr_plan.contingent.bounds.upper.SawtoothUpperBound.signature>`)
+    sig: np.uint64
+    #: the corners' ``Σ_h b(h) Q(h, a)`` for every action, where they give it (else None)
+    q: np.ndarray | None
+    #: the corner value ``Σ_h b(h) C_t(h)``: the bound the sawtooth corrects
+    corner: float
+    #: the upper bound on the node's value
+    ub: float
+    #: sawtooth points of step ``t`` ``ub`` has been checked against
+    ub_seen: int
+    #: the lower bound: what alpha vector ``lb_row`` of step ``t`` earns here
+    lb: float
+    lb_row: int
+    #: alpha vectors of step ``t`` ``lb`` has been checked against
+    lb_seen: int
+    #: None until the node is expanded; then its candidate actions that can
+    #: still beat ``lb``, each a :class:`Branch` once made, else :class:`Pending`
+    choices: list[Branch | Pending] | None
 
     def __init__(self, t: int, ids: np.ndarray, probs: np.ndarray, loc: np.ndarray, own: int,
                  sig: np.uint64) -> None:
@@ -108,32 +135,38 @@ class Node:
         self.probs = probs
         self.loc = loc
         self.own = own
-        self.sig = sig  # the support's summary for the sawtooth (SawtoothUpperBound.signature)
-        self.q = None  # the corners' Σ_h b(h) Q(h, a) per action, where they give it
+        self.sig = sig
+        self.q = None
         self.corner = 0.0
         self.ub = 0.0
         self.ub_seen = 0
         self.lb = 0.0
         self.lb_row = 0
         self.lb_seen = 0
-        #: per candidate action: a Branch, or (action, Q_FO bound) before it is made
-        self.actions: list[Branch | tuple[ObserverAction, float]] | None = None
+        self.choices = None
 
     @property
     def gap(self) -> float:
         return self.ub - self.lb
 
 
+@dataclass(frozen=True, slots=True)
+class Pending:
+    """A candidate action at an expanded node whose branch is not made yet:
+    ``bound`` is the corners' upper bound on its Q-value."""
+
+    action: ObserverAction
+    bound: float
+
+
+@dataclass(frozen=True, slots=True, eq=False)
 class Branch:
     """An AND node: an action at a node, its observation ``outcomes`` and
-    their child nodes."""
+    their child nodes (``children[k]`` is the node of ``outcomes[k]``)."""
 
-    __slots__ = ("action", "outcomes", "children")
-
-    def __init__(self, action: ObserverAction, outcomes: list[Outcome], children: list[Node]) -> None:
-        self.action = action
-        self.outcomes = outcomes
-        self.children = children
+    action: ObserverAction
+    outcomes: list[Outcome]
+    children: list[Node]
 
 
 @dataclass
@@ -320,27 +353,27 @@ class AnytimeSearch:
         if n.ub < n.lb:  # floating-point noise only: both are valid bounds
             n.ub = n.lb
 
-    def expand(self, n: Node) -> list:
-        """The node's candidate actions, each bounded by its fully
-        observable Q-value until its branch is made."""
-        if n.actions is None:
+    def expand(self, n: Node) -> list[Branch | Pending]:
+        """The node's candidate actions, each bounded by its corners'
+        Q-value until its branch is made."""
+        if n.choices is None:
             sp = self.sparse
             corners = self.upper.corner_bound
             acts = sp.candidate_actions(n.ids, n.probs)
-            n.actions = list(zip(acts, corners.q_values(n.t, acts, n.ids, n.probs).tolist()))
+            n.choices = [Pending(a, q) for a, q in zip(acts, corners.q_values(n.t, acts, n.ids, n.probs).tolist())]
             self.stats.expanded += 1
             self.budget.nodes += 1
-        return n.actions
+        return n.choices
 
     def branch(self, n: Node, k: int) -> Branch:
         """Action ``k``'s branch at ``n``: made (with its child nodes) if
         it is not yet, else with its children refreshed."""
-        entry = n.actions[k]
+        entry = n.choices[k]
         if isinstance(entry, Branch):
             for c in entry.children:
                 self.refresh(c)
             return entry
-        b = n.actions[k] = self._make_branch(n, entry[0])
+        b = n.choices[k] = self._make_branch(n, entry.action)
         return b
 
     def _make_branch(self, n: Node, a: ObserverAction) -> Branch:
@@ -349,11 +382,11 @@ class AnytimeSearch:
         return Branch(a, outs, children)
 
     # -- bounds of an action -----------------------------------------------
-    def q_upper(self, b) -> float:
+    def q_upper(self, b: Branch | Pending) -> float:
         """Upper bound on Q(b, a): the corners' until the branch is made,
         then from the children's bounds."""
         if not isinstance(b, Branch):
-            return b[1]
+            return b.bound
         g = self.gamma
         total = 0.0
         for o, c in zip(b.outcomes, b.children):
@@ -368,9 +401,9 @@ class AnytimeSearch:
     def _prune(self, n: Node) -> None:
         """Drop actions whose upper bound cannot reach the node's lower
         bound any more (sound: bounds only tighten)."""
-        keep = [b for b in n.actions if self.q_upper(b) >= n.lb - _tol(n.lb)]
-        if len(keep) < len(n.actions):
-            n.actions = keep
+        keep = [b for b in n.choices if self.q_upper(b) >= n.lb - _tol(n.lb)]
+        if len(keep) < len(n.choices):
+            n.choices = keep
 
     def _best_upper(self, n: Node) -> int:
         """Index of the action with the highest upper bound, with its
@@ -378,16 +411,16 @@ class AnytimeSearch:
         again until the best one is made)."""
         while True:
             best, best_hi = -1, -math.inf
-            for k, b in enumerate(n.actions):
+            for k, b in enumerate(n.choices):
                 hi = self.q_upper(b)
                 if best < 0 or hi > best_hi + _tol(best_hi):
                     best, best_hi = k, hi
-            if isinstance(n.actions[best], Branch):
+            if isinstance(n.choices[best], Branch):
                 return best
             self.branch(n, best)
 
     # -- backups -----------------------------------------------------------
-    def _max_upper(self, actions: list) -> float:
+    def _max_upper(self, actions: list[Branch | Pending]) -> float:
         """``max_a`` of the actions' upper bounds with their children's
         bounds up to date -- refreshing only the branches that can attain
         it: a stale child bound is still an upper bound, so a branch whose
@@ -463,7 +496,7 @@ class AnytimeSearch:
             path.append(n)
             if not self.expand(n):
                 break
-            best = n.actions[self._best_upper(n)]
+            best = n.choices[self._best_upper(n)]
             nxt = self._descend(best, g, threshold)
             if nxt is None:
                 break
@@ -557,16 +590,15 @@ class AnytimeSearch:
         """The AND node of ``action`` at ``n`` with its children made (made
         now if the search has none: e.g. an own-task action that the
         dominance merge dropped, or a node it never expanded)."""
-        for k, entry in enumerate(n.actions or ()):
-            if (entry.action if isinstance(entry, Branch) else entry[0]).index == action.index:
+        for k, entry in enumerate(n.choices or ()):
+            if entry.action.index == action.index:
                 return self.branch(n, k)
         return self._make_branch(n, action)
 
-    def plan_step(self, n: Node, expand: bool = True):
+    def plan_step(self, n: Node, expand: bool = True) -> PlanStep:
         """The alpha-vector policy at ``n``: its action and branches where
         the search expanded the node (or, with ``expand``, anywhere), else a
         frontier node (the executor runs the same policy from there)."""
-        from agr_plan.contingent.plantree import PlanStep
         sp = self.sparse
         belief = sp.belief(n.ids, n.probs)
         if n.t >= self.horizon:
@@ -575,7 +607,7 @@ class AnytimeSearch:
         # beyond the nodes the search expanded, the policy is unrolled only
         # when the search ended on its own (not by a budget)
         expand = expand and self.budget.stopped_by is None
-        if n is not self.root and ((n.actions is None and not expand) or self.budget.overrun()):
+        if n is not self.root and ((n.choices is None and not expand) or self.budget.overrun()):
             return PlanStep(n.t, belief, None, n.lb, n.ub, "frontier")
         action = self.lower.action_of(n.t, n.lb_row, n.own)
         b = self._branch_for(n, action)

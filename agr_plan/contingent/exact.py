@@ -36,10 +36,11 @@ import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.bounds import CornerBound
-from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb
 from agr_plan.contingent.bounds.lower import PointBasedLowerBound, VectorPolicy
-from agr_plan.contingent.sparse import Outcome, SparseModel
 from agr_plan.contingent.bounds.upper import FullyObservableCorners
+from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb
+from agr_plan.contingent.plantree import PlanStep
+from agr_plan.contingent.sparse import Outcome, SparseModel
 
 NEG_INF = -float("inf")
 TOL = 1e-9
@@ -56,15 +57,17 @@ class SearchStats:
     stopped_by: str | None = None  # "max-nodes" / "time-limit" / "max-memory" / "deadline"
 
 
-@dataclass
+@dataclass(slots=True)
 class _Entry:
-    """Bounds of one OR node: ``lo`` is earned by ``action`` (or, when it is
-    None at an expanded node, by the frontier policy's continuation)."""
+    """Bounds of one OR node, updated in place as the search learns more:
+    ``lo`` is earned by ``action`` (or, when it is None at an expanded node,
+    by the frontier policy's continuation); ``hi`` bounds the node's value
+    from above."""
 
     lo: float
     hi: float
     action: int | None  # index of the best action found (None: the frontier policy)
-    expanded: bool = False
+    expanded: bool = False  # counted as an expansion (its actions tried at least once)
 
     @property
     def exact(self) -> bool:
@@ -82,7 +85,7 @@ class SearchResult:
     upper: float
     exact: bool
     stats: SearchStats
-    memo: dict = field(repr=False)
+    memo: dict[tuple[int, bytes], _Entry] = field(repr=False)
 
 
 class AndOrSearch:
@@ -315,10 +318,9 @@ class AndOrSearch:
     def plan_root(self) -> tuple[int, bytes]:
         return 0, self._root()
 
-    def plan_step(self, key: tuple[int, bytes], expand: bool = True):
+    def plan_step(self, key: tuple[int, bytes], expand: bool = True) -> PlanStep:
         """The memo's decision at (t, belief); the plan of an exact search
         is the whole memo, so ``expand`` is not consulted."""
-        from agr_plan.contingent.plantree import PlanStep
         t, b = key
         m = self.model
         belief = self.sparse.belief(*self._beliefs[b])

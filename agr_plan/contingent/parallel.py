@@ -48,8 +48,8 @@ import traceback
 
 import numpy as np
 
-from agr_plan.contingent.budget import SearchLimits, peak_memory_mb
 from agr_plan.contingent.anytime import AnytimeSearch
+from agr_plan.contingent.budget import SearchLimits, peak_memory_mb
 
 #: origin of the vectors that existed when the helpers were forked
 SHARED = -1

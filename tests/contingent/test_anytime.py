@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from agr_plan.compile import compile_agr
+from agr_plan.contingent.anytime import AnytimeSearch, relative_gap
 from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.solver import solve_model
-from agr_plan.contingent.anytime import AnytimeSearch, relative_gap
 from agr_plan.errors import OptionError
 from tests.helpers import (CorridorSpec, brute_force, compile_corridor, executor_value, load_bundled, load_files,
                            map_generator)

@@ -8,8 +8,8 @@ from __future__ import annotations
 import pytest
 
 from agr_plan.compile import compile_agr
-from agr_plan.contingent.exact import AndOrSearch, SearchLimits
 from agr_plan.contingent import plantree
+from agr_plan.contingent.exact import AndOrSearch, SearchLimits
 from tests.helpers import compile_corridor, executor_value, load_bundled, load_files
 
 

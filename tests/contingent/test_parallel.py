@@ -15,15 +15,15 @@ import os
 import numpy as np
 import pytest
 
+from agr_plan.cli import main
 from agr_plan.contingent import parallel
-from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.anytime import AnytimeSearch, Branch
 from agr_plan.contingent.bounds.informed import InformedCorners
 from agr_plan.contingent.bounds.lower import PointBasedLowerBound
+from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.parallel import Ledger, ParallelTrials, fork_available
 from agr_plan.contingent.solver import solve_model
 from agr_plan.contingent.sparse import SparseModel
-from agr_plan.contingent.anytime import AnytimeSearch, Branch
-from agr_plan.cli import main
 from tests.helpers import brute_force, bundled_paths, compile_corridor
 
 needs_fork = pytest.mark.skipif(not fork_available(), reason="helper processes are forked (POSIX only)")
@@ -146,7 +146,7 @@ def test_lanes_send_the_processes_down_different_children(small):
     search = AnytimeSearch(model, Budget())
     run_trials(search, 20)
     g = search.gamma
-    branches = [b for n in search.memo.values() for b in (n.actions or ())
+    branches = [b for n in search.memo.values() for b in (n.choices or ())
                 if isinstance(b, Branch) and sum(c.gap > 0 for c in b.children) >= 2]
     assert branches, "no branch with two open children to draw from"
     search.draw_floor = 0.0

@@ -17,11 +17,11 @@ import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.compile.model import Belief
-from agr_plan.contingent.budget import Budget, SearchLimits
-from agr_plan.contingent.bounds.informed import InformedCorners
-from agr_plan.contingent.sparse import SparseModel
 from agr_plan.contingent.anytime import AnytimeSearch
+from agr_plan.contingent.bounds.informed import InformedCorners
 from agr_plan.contingent.bounds.upper import FullyObservableCorners
+from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.sparse import SparseModel
 from tests.helpers import brute_force, compile_corridor, load_files, map_generator, reference_corners
 
 TOL = 1e-9

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from agr_plan.compile import compile_agr
+from agr_plan.contingent.bounds.upper import FullyObservableCorners
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.sparse import SparseModel
-from agr_plan.contingent.bounds.upper import FullyObservableCorners
 from tests.helpers import compile_corridor, load_bundled, load_files, map_generator, reference_corners
 
 
