@@ -33,14 +33,19 @@ are ranges over the occurrences.
 per plan node, nothing merged), so renderers draw either.
 :class:`PolicyRunner` executes a policy graph on observations; the tests
 check that it chooses the plan's actions on every observation history.
+:func:`policy_to_networkx` gives the graph as a ``networkx.MultiDiGraph``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from agr_plan.compile.model import Observation
 from agr_plan.contingent.plantree import PlanNode
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 STYLES = ("compact", "full")
 
@@ -116,9 +121,31 @@ class PolicyGraph:
                 out[e.child].append(s.id)
         return out
 
-    def to_networkx(self):
-        from agr_plan.contingent.graph import policy_to_networkx
+    def to_networkx(self) -> "nx.MultiDiGraph":
+        """The policy graph as a ``networkx.MultiDiGraph`` (see :func:`policy_to_networkx`)."""
         return policy_to_networkx(self)
+
+
+def policy_to_networkx(graph: PolicyGraph, goal_names: tuple[str, ...] | None = None) -> "nx.MultiDiGraph":
+    """A policy graph as a ``MultiDiGraph`` (two observations of one state
+    may lead to one merged state): node attributes ``t``, ``t_last``,
+    ``steps``, ``action``, ``status``, ``value`` / ``entropy`` / ``goals`` of
+    the first occurrence, ``value_min``, ``value_max``, ``plan_nodes`` (the
+    merged plan node ids); edge attributes ``observation``, ``p_min``,
+    ``p_max``.  :func:`~agr_plan.contingent.graph.graphml_bytes` writes it
+    as GraphML."""
+    import networkx as nx  # the graph library only when a graph is asked for
+
+    g = nx.MultiDiGraph(root=graph.root.id, style=graph.style)
+    for s in graph.states:
+        lo, hi = s.value_range
+        g.add_node(s.id, t=s.t, t_last=s.t_last, steps=s.steps, action=s.action, status=s.status,
+                   value=s.first.value, entropy=s.first.entropy, goals=s.first.goals(goal_names),
+                   value_min=lo, value_max=hi, plan_nodes=[n.id for n in s.nodes])
+    for s in graph.states:
+        for e in s.edges:
+            g.add_edge(s.id, e.child, observation=e.label, p_min=e.p_min, p_max=e.p_max)  # keys 0, 1, ...
+    return g
 
 
 def policy_graph(root: PlanNode, style: str = "compact") -> PolicyGraph:

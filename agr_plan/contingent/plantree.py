@@ -7,7 +7,7 @@ goal marginal and entropy), the chosen action and the node's value; its
 pairs are one node, so identical subtrees are shared.  ``walk()`` visits each
 node once, in a deterministic breadth-first order (the order of ``id``);
 ``goals()`` gives the goal marginal by goal text and ``to_networkx()`` the
-plan as a ``networkx.DiGraph`` (:mod:`agr_plan.contingent.graph`).
+plan as a ``networkx.DiGraph`` (:func:`plan_to_networkx`).
 
 Leaves: the horizon (``status == "horizon"``), or a ``"frontier"`` node
 (after a budgeted or anytime search: not expanded, or one where the
@@ -20,9 +20,12 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Hashable, Iterator, Protocol
+from typing import TYPE_CHECKING, Hashable, Iterator, Protocol
 
 from agr_plan.compile.model import AgrModel, Belief, Observation
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,10 +73,8 @@ class PlanNode:
         names = goal_names or self.goal_names
         return {(names[g] if g < len(names) else f"g{g}"): p for g, p in enumerate(self.goal_marginal) if p > 0}
 
-    def to_networkx(self, goal_names: tuple[str, ...] | None = None):
-        """The plan from here as a ``networkx.DiGraph`` (see
-        :func:`agr_plan.contingent.graph.plan_to_networkx`)."""
-        from agr_plan.contingent.graph import plan_to_networkx
+    def to_networkx(self, goal_names: tuple[str, ...] | None = None) -> "nx.DiGraph":
+        """The plan from here as a ``networkx.DiGraph`` (see :func:`plan_to_networkx`)."""
         return plan_to_networkx(self, goal_names)
 
     def first_action(self, model: AgrModel) -> str | None:
@@ -88,6 +89,32 @@ class PlanNode:
             if e.observation == observation:
                 return e.child
         raise KeyError(observation)
+
+
+def plan_to_networkx(root: PlanNode, goal_names: tuple[str, ...] | None = None) -> "nx.DiGraph":
+    """The plan DAG reachable from ``root`` as a ``networkx.DiGraph``: one
+    node per plan node (key: its id; graph attribute ``root``) with
+    attributes ``t``, ``action`` (``None`` at a leaf), ``value``, ``lower``,
+    ``upper``, ``entropy`` (normalised goal entropy H_g), ``goals`` (goal
+    text -> marginal probability, nonzero ones), ``hypotheses`` and
+    ``status``; one edge per observation branch with ``observation`` (its
+    text), ``probability`` and ``reward`` (the expected immediate reward of
+    the step given that observation).  Different observations of one step
+    never reach the same belief (each hypothesis produces one observation),
+    so a ``DiGraph`` holds every branch.  :func:`~agr_plan.contingent.graph.graphml_bytes`
+    writes it as GraphML."""
+    import networkx as nx  # the graph library only when a graph is asked for
+
+    g = nx.DiGraph(root=root.id)
+    nodes = sorted(root.walk(), key=lambda n: n.id)
+    for n in nodes:
+        g.add_node(n.id, t=n.time, action=n.action, value=n.value, lower=n.lower, upper=n.upper,
+                   entropy=n.entropy, goals=n.goals(goal_names), hypotheses=n.hypotheses,
+                   status=n.status)
+    for n in nodes:
+        for e in n.children:
+            g.add_edge(n.id, e.child.id, observation=e.label, probability=e.probability, reward=e.reward)
+    return g
 
 
 class FrontierPolicy(Protocol):

@@ -118,7 +118,8 @@ def write_tree(root: PlanNode, goal_names: tuple[str, ...], path: str | Path, *,
     elif suffix == ".json":
         write_text(path, render_json(root, goal_names))
     elif suffix == ".graphml":
-        from agr_plan.contingent.graph import graphml_bytes, plan_to_networkx  # networkx only when needed
+        from agr_plan.contingent.graph import graphml_bytes  # networkx only when needed
+        from agr_plan.contingent.plantree import plan_to_networkx
         write_bytes(path, graphml_bytes(plan_to_networkx(root, goal_names)))
     elif suffix == ".dot":
         from agr_plan.viz.dot import render_policy_dot
