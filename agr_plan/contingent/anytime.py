@@ -12,11 +12,10 @@ observation branch drawn with probability proportional to its *weighted
 excess gap* ``P(o) (γ (U(b_o) - L(b_o)) - ε γ^{-t})`` among those with at
 least a tenth of the largest (HSVI takes the largest; drawing, from a
 seeded generator, spreads the trials over the branches whose bounds move
-slowly: to a certified 1 % the corridor with beta 1 took 1486 trials
-against 1753, the kitchen 861 against 1161; drawing among all branches
-took 1449 -- 1465 and 847 -- 898 over three and four seeds, but fell behind
-on the larger 8x8 scaled map), and stops at a node whose gap is below
-``ε γ^{-t}`` or where no branch has excess left; walking back up it *backs
+slowly, so that, measured side by side, fewer trials reach a certified gap;
+the floor keeps the draws off branches with little excess, without which
+they fell behind on a larger map -- docs/design.md §5), and stops at a node
+whose gap is below ``ε γ^{-t}`` or where no branch has excess left; walking back up it *backs
 up* every node of the path: the upper bound by a Bellman backup over the
 children's upper bounds (recorded as a new sawtooth point), the lower
 bound by a point-based backup (a new alpha vector).  ``ε`` is a share
@@ -35,16 +34,13 @@ went down, or one made on the way: no new branch) and keep the new vector
 only if it lifts the node's lower bound by at least ``narrow_share`` (0.1)
 of the node's gap.  Any action gives a valid alpha vector, so both trade
 lower-bound progress for trials: every vector costs each later node an
-evaluation.  Against backing up over every action each trial, the first
-took the corridor with beta 1 from 1.5 % to 1.35 % at 30 s and the kitchen
-from 2.1 % to 1.8 % at 10 s; against the narrow trials keeping every
-improvement and making the branch of highest upper bound, the second took
-0.87 -- 0.93 of the time to a certified 1 % on the corridor and about 0.9 on
-the kitchen, run side by side (with 38 % and 40 % fewer nodes and vectors
-on the kitchen); leaving the narrow trials' lower bound alone took 0.83 on
-the kitchen but 1.0 on the corridor.  One full trial in 8 rather than 4
-took 0.82 -- 0.87 of the time on the kitchen and 0.95 -- 0.98 on the
-corridor (one in 16: no better on the kitchen, slower on the corridor).
+evaluation, so a vector that barely lifts a bound is not worth keeping, nor
+a branch made in a narrow trial only for its lower bound.  Measured side by
+side against backing up over every action in every trial, against narrow
+trials that keep every improvement and make the branch of highest upper
+bound, and against narrow trials that leave the lower bound alone, this mix
+reaches a certified gap sooner on the bundled models; the period of the
+full trials is the one that did best there (docs/design.md §5).
 
 Helper processes (:mod:`~agr_plan.contingent.parallel`) run these trials
 too, each with a generator of its own seed (:attr:`AnytimeSearch.rng`),
@@ -241,17 +237,18 @@ class AnytimeSearch:
         #: trials every run; helper processes get seeds of their own)
         self.rng = random.Random(seed)
         #: branches below this share of the largest excess are not drawn
-        #: (on the 8x8 scaled map with a Boltzmann target, 60 s: 16.9 %
-        #: against 19.4 % drawing among all and 17.2 % taking the largest)
+        #: (between drawing among all and taking the largest: measured on a
+        #: large map, it closes more of the gap than either; docs/design.md §5)
         self.draw_floor = 0.1
         #: with helper processes (:mod:`~agr_plan.contingent.parallel`), this
         #: search's lane: (its number, the number of processes).  At an
         #: observation branch of step ``t`` child ``j`` (in the order of the
         #: observations) is in lane ``(j + t) mod processes``; the children of
         #: other lanes are drawn with :attr:`other_lanes` of their weight, so
-        #: that the processes' trials spread over different subtrees (on the
-        #: kitchen with two processes, 0.2 took 596 + 584 trials to a certified
-        #: 1 % against 673 + 664 drawing from all alike, 0.94 of the time)
+        #: that the processes' trials spread over different subtrees and
+        #: repeat each other's less; the other lanes keep a share of their
+        #: weight so that a lane without excess can still follow them
+        #: (docs/design.md §5, parallel trials)
         self.lane = (0, 1)
         self.other_lanes = 0.2
         #: called after every trial of :meth:`solve` (the exchange of a

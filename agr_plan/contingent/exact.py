@@ -4,8 +4,8 @@ OR node = (t, belief): choose an observer action.  AND node = (belief,
 action): one branch per observation class.  The value is the expected
 discounted return over the remaining horizon (expectimax).
 
-The search is the expectimax analogue of alpha-beta with a transposition
-table: ``_or(t, b, alpha)`` returns bounds ``(lo, hi)`` that are either exact
+The search is the expectimax analogue of minimax with cut-offs and a
+transposition table: ``_or(t, b, alpha)`` returns bounds ``(lo, hi)`` that are either exact
 (``lo == hi``) or prove ``hi <= alpha`` (the node cannot beat the caller's
 best).  Actions are tried in decreasing order of an admissible upper bound
 (``Q_UB``, from the fully observable value); an action whose ``Q_UB`` does

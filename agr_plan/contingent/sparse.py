@@ -117,7 +117,7 @@ class SparseModel:
         self._applicable_at = [Grow(np.int8, -1) for _ in model.actions]  # per action, by own-state id
         # per-step local numbering for the bounds
         # global -> local, dense over every global id at every step: int32
-        # halves what is the largest table of a big map (190 steps x 10^6 ids)
+        # halves what is the largest table of a big map (every step by every global id)
         self._g2l = [Grow(np.int32, -1) for _ in range(model.horizon + 1)]
         self._l2g = [Grow(np.int64, -1) for _ in range(model.horizon + 1)]
         self._nloc = [0] * (model.horizon + 1)

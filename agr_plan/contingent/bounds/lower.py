@@ -132,9 +132,9 @@ class PointBasedLowerBound:
     def _grow(self, t: int, rows: int, cols: int) -> np.ndarray:
         """Step ``t``'s value table with room for ``rows`` vectors at
         ``cols`` local ids (indexed ``[local id, vector row]``), grown by
-        half in each dimension that needs it (doubling both left the
-        tables twice what they held on the scaled 8x8 map with a Boltzmann
-        target; by half, 991 MB after 30 s against 1306 MB)."""
+        half in each dimension that needs it (doubling both can leave twice
+        the room the values need, and these tables are among the search's
+        largest)."""
         v = self._values[t]
         c, r = v.shape
         if rows <= r and cols <= c:
