@@ -1,6 +1,15 @@
 """Where batches of independent tasks run: this process, a pool of local
 worker processes, or Dask distributed.
 
+This is the package's one executor of batches (evaluation runs, dataset
+recognition, sweeps).  Two other places start processes without it, by
+design: :mod:`agr_plan.procs` runs one external program (Fast Downward) per
+call inside a task and only guarantees that its process group dies with the
+call; the anytime search's helpers (:mod:`agr_plan.contingent.parallel`) are
+forked once for a whole search, share its memory and exchange bounds with it
+while they run, which is not a batch of independent tasks (that module's
+docstring says why in full).
+
 A batch is ``fn(shared, task)`` for every task of a list; :meth:`Engine.map`
 yields ``(index, result)`` pairs as tasks finish (completion order: callers
 that need a fixed order sort by index).  ``fn`` must be a module-level

@@ -20,6 +20,10 @@ not start the programs and at interpreter exit -- and :func:`shutdown` --
 called by worker processes that are being stopped, after which no program
 is started any more -- can end them.  A process killed with SIGKILL
 cannot clean up: its program groups run on until their own limits.
+
+This is not an executor of batches: a task run by :mod:`agr_plan.engine`
+calls :func:`run` for the programs it needs, and the engine's workers call
+:func:`shutdown` when they are stopped.
 """
 
 from __future__ import annotations

@@ -31,8 +31,25 @@ limit gives the same result every time (each side takes in the other's
 message of the round before, not the one just sent: one round of slack,
 so neither waits for the other's slowest trials); a time limit cuts trials wherever
 it falls, as in one process.  Each process gets an equal share of the node
-limit and of the memory it did not hold when the processes parted.  Processes are forked (POSIX); where ``fork`` is not
-available the search runs in one process.
+limit and of the memory it did not hold when the processes parted.
+Processes are forked (POSIX); where ``fork`` is not available the search
+runs in one process.
+
+Why the helpers are not tasks of the batch executor (:mod:`agr_plan.engine`,
+``Engine.map(fn, shared, tasks)``): that executor runs independent tasks to
+completion and hands back one pickled result each, in any order, on any
+machine.  A helper is none of that.  It starts from the main search *as it
+is at the fork* -- its sparse model, corners, alpha vectors and memo, held
+in memory shared copy-on-write, which a pickled task would have to copy
+whole (and Dask could not ship at all); it never finishes on its own, but
+runs trials until the main process stops it, however far it got; it talks
+to the main process *while it runs*, every ``sync_every`` trials in both
+directions, and the main process runs trials of its own in between
+instead of waiting for results; and what it computes is useful only to the
+search that forked it, on this machine.  A batch interface would have to
+grow a message channel, a kill in the middle and a shared-memory start --
+this module's whole content -- for its only caller, so the helpers keep
+their own small forked-process protocol here.
 """
 
 from __future__ import annotations
