@@ -41,7 +41,7 @@ completion and hands back one pickled result each, in any order, on any
 machine.  A helper is none of that.  It starts from the main search *as it
 is at the fork* -- its sparse model, corners, alpha vectors and memo, held
 in memory shared copy-on-write, which a pickled task would have to copy
-whole (and Dask could not ship at all); it never finishes on its own, but
+whole (over the network, for Dask); it never finishes on its own, but
 runs trials until the main process stops it, however far it got; it talks
 to the main process *while it runs*, every ``sync_every`` trials in both
 directions, and the main process runs trials of its own in between
