@@ -87,7 +87,7 @@ class SearchOptions:
     plan_depth: int | None = None
 
 
-@dataclass
+@dataclass(frozen=True, slots=True)
 class SolveResult:
     """The outcome of a solve: certified ``[lower, upper]`` on the optimal
     value, ``value == lower`` is what ``plan`` earns (exactly when
