@@ -39,6 +39,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from agr_plan.compile.model import ObserverAction
+from agr_plan.contingent.bounds import LowerBound
 from agr_plan.contingent.sparse import Grow, SparseModel
 
 NEG_INF = -math.inf
@@ -131,9 +132,9 @@ class PointBasedLowerBound:
     def _grow(self, t: int, rows: int, cols: int) -> np.ndarray:
         """Step ``t``'s value table with room for ``rows`` vectors at
         ``cols`` local ids (indexed ``[local id, vector row]``), grown by
-        half in each dimension that needs it (doubling both left the
-        tables twice what they held on the scaled 8x8 map with a Boltzmann
-        target; by half, 991 MB after 30 s against 1306 MB)."""
+        half in each dimension that needs it (doubling both can leave twice
+        the room the values need, and these tables are among the search's
+        largest)."""
         v = self._values[t]
         c, r = v.shape
         if rows <= r and cols <= c:
@@ -419,7 +420,7 @@ class VectorPolicy:
     least that maximum from ``b`` on (see the module docstring).  This is
     what plans follow at their frontier nodes."""
 
-    def __init__(self, lower: PointBasedLowerBound) -> None:
+    def __init__(self, lower: LowerBound) -> None:
         self.lower = lower
         self.sparse = lower.sparse
 

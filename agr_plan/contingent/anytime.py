@@ -3,8 +3,8 @@
 The finite-horizon, discounted version of heuristic search value iteration
 (HSVI; Smith & Simmons 2004, 2005) on the AND-OR graph of P_AGR: nodes are
 ``(t, belief)`` (memoised, so equal beliefs meet), every node keeps an upper
-bound ``U`` (:mod:`~agr_plan.contingent.upper`: corners + sawtooth points)
-and a lower bound ``L`` (:mod:`~agr_plan.contingent.lower`: alpha vectors).
+bound ``U`` (:mod:`~agr_plan.contingent.bounds.upper`: corners + sawtooth points)
+and a lower bound ``L`` (:mod:`~agr_plan.contingent.bounds.lower`: alpha vectors).
 
 A *trial* walks down from the root: at each node it takes the action with
 the highest upper bound (optimism in the face of uncertainty) and an
@@ -12,11 +12,10 @@ observation branch drawn with probability proportional to its *weighted
 excess gap* ``P(o) (γ (U(b_o) - L(b_o)) - ε γ^{-t})`` among those with at
 least a tenth of the largest (HSVI takes the largest; drawing, from a
 seeded generator, spreads the trials over the branches whose bounds move
-slowly: to a certified 1 % the corridor with beta 1 took 1486 trials
-against 1753, the kitchen 861 against 1161; drawing among all branches
-took 1449 -- 1465 and 847 -- 898 over three and four seeds, but fell behind
-on the larger 8x8 scaled map), and stops at a node whose gap is below
-``ε γ^{-t}`` or where no branch has excess left; walking back up it *backs
+slowly, so that, measured side by side, fewer trials reach a certified gap;
+the floor keeps the draws off branches with little excess, without which
+they fell behind on a larger map -- docs/design.md §5), and stops at a node
+whose gap is below ``ε γ^{-t}`` or where no branch has excess left; walking back up it *backs
 up* every node of the path: the upper bound by a Bellman backup over the
 children's upper bounds (recorded as a new sawtooth point), the lower
 bound by a point-based backup (a new alpha vector).  ``ε`` is a share
@@ -35,16 +34,13 @@ went down, or one made on the way: no new branch) and keep the new vector
 only if it lifts the node's lower bound by at least ``narrow_share`` (0.1)
 of the node's gap.  Any action gives a valid alpha vector, so both trade
 lower-bound progress for trials: every vector costs each later node an
-evaluation.  Against backing up over every action each trial, the first
-took the corridor with beta 1 from 1.5 % to 1.35 % at 30 s and the kitchen
-from 2.1 % to 1.8 % at 10 s; against the narrow trials keeping every
-improvement and making the branch of highest upper bound, the second took
-0.87 -- 0.93 of the time to a certified 1 % on the corridor and about 0.9 on
-the kitchen, run side by side (with 38 % and 40 % fewer nodes and vectors
-on the kitchen); leaving the narrow trials' lower bound alone took 0.83 on
-the kitchen but 1.0 on the corridor.  One full trial in 8 rather than 4
-took 0.82 -- 0.87 of the time on the kitchen and 0.95 -- 0.98 on the
-corridor (one in 16: no better on the kitchen, slower on the corridor).
+evaluation, so a vector that barely lifts a bound is not worth keeping, nor
+a branch made in a narrow trial only for its lower bound.  Measured side by
+side against backing up over every action in every trial, against narrow
+trials that keep every improvement and make the branch of highest upper
+bound, and against narrow trials that leave the lower bound alone, this mix
+reaches a certified gap sooner on the bundled models; the period of the
+full trials is the one that did best there (docs/design.md §5).
 
 Helper processes (:mod:`~agr_plan.contingent.parallel`) run these trials
 too, each with a generator of its own seed (:attr:`AnytimeSearch.rng`),
@@ -68,11 +64,13 @@ from typing import Callable
 import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
+from agr_plan.contingent.bounds import CornerBound, LowerBound, UpperBound
+from agr_plan.contingent.bounds.informed import InformedCorners
+from agr_plan.contingent.bounds.lower import PointBasedLowerBound, VectorPolicy
+from agr_plan.contingent.bounds.upper import SawtoothUpperBound
 from agr_plan.contingent.budget import Budget
-from agr_plan.contingent.informed import InformedCorners
-from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
+from agr_plan.contingent.plantree import PlanStep
 from agr_plan.contingent.sparse import Outcome, SparseModel
-from agr_plan.contingent.upper import SawtoothUpperBound
 
 TOL = 1e-9
 
@@ -90,15 +88,41 @@ def _tol(x: float) -> float:
 
 
 class Node:
-    """An OR node ``(t, belief)`` with its bounds: ``ids``/``probs`` the
-    belief over numbered hypotheses, ``loc`` their step-``t`` numbering.
-
-    ``lb_seen`` / ``ub_seen``: how many alpha vectors and sawtooth points of
-    step ``t`` the bounds have been checked against (both families only
-    grow, so a refresh looks at the new ones only)."""
+    """An OR node ``(t, belief)`` with its bounds.  A slotted class rather
+    than a dataclass: the search holds one per belief met, and updates the
+    bounds in place (they only tighten)."""
 
     __slots__ = ("t", "ids", "probs", "loc", "own", "sig", "q", "corner", "ub", "ub_seen", "lb", "lb_row",
-                 "lb_seen", "actions")
+                 "lb_seen", "choices")
+
+    #: the step
+    t: int
+    #: the belief: sorted global hypothesis ids and their probabilities
+    ids: np.ndarray
+    probs: np.ndarray
+    #: the same hypotheses in step ``t``'s local numbering (the bounds' tables)
+    loc: np.ndarray
+    #: the observer's own state, which every hypothesis of the belief shares
+    own: int
+    #: the support's summary for the sawtooth (:meth:`SawtoothUpperBound.signature
+    #: <agr_plan.contingent.bounds.upper.SawtoothUpperBound.signature>`)
+    sig: np.uint64
+    #: the corners' ``Σ_h b(h) Q(h, a)`` for every action, where they give it (else None)
+    q: np.ndarray | None
+    #: the corner value ``Σ_h b(h) C_t(h)``: the bound the sawtooth corrects
+    corner: float
+    #: the upper bound on the node's value
+    ub: float
+    #: sawtooth points of step ``t`` ``ub`` has been checked against
+    ub_seen: int
+    #: the lower bound: what alpha vector ``lb_row`` of step ``t`` earns here
+    lb: float
+    lb_row: int
+    #: alpha vectors of step ``t`` ``lb`` has been checked against
+    lb_seen: int
+    #: None until the node is expanded; then its candidate actions that can
+    #: still beat ``lb``, each a :class:`Branch` once made, else :class:`Pending`
+    choices: list[Branch | Pending] | None
 
     def __init__(self, t: int, ids: np.ndarray, probs: np.ndarray, loc: np.ndarray, own: int,
                  sig: np.uint64) -> None:
@@ -107,32 +131,38 @@ class Node:
         self.probs = probs
         self.loc = loc
         self.own = own
-        self.sig = sig  # the support's summary for the sawtooth (SawtoothUpperBound.signature)
-        self.q = None  # the corners' Σ_h b(h) Q(h, a) per action, where they give it
+        self.sig = sig
+        self.q = None
         self.corner = 0.0
         self.ub = 0.0
         self.ub_seen = 0
         self.lb = 0.0
         self.lb_row = 0
         self.lb_seen = 0
-        #: per candidate action: a Branch, or (action, Q_FO bound) before it is made
-        self.actions: list[Branch | tuple[ObserverAction, float]] | None = None
+        self.choices = None
 
     @property
     def gap(self) -> float:
         return self.ub - self.lb
 
 
+@dataclass(frozen=True, slots=True)
+class Pending:
+    """A candidate action at an expanded node whose branch is not made yet:
+    ``bound`` is the corners' upper bound on its Q-value."""
+
+    action: ObserverAction
+    bound: float
+
+
+@dataclass(frozen=True, slots=True, eq=False)
 class Branch:
     """An AND node: an action at a node, its observation ``outcomes`` and
-    their child nodes."""
+    their child nodes (``children[k]`` is the node of ``outcomes[k]``)."""
 
-    __slots__ = ("action", "outcomes", "children")
-
-    def __init__(self, action: ObserverAction, outcomes: list[Outcome], children: list[Node]) -> None:
-        self.action = action
-        self.outcomes = outcomes
-        self.children = children
+    action: ObserverAction
+    outcomes: list[Outcome]
+    children: list[Node]
 
 
 @dataclass
@@ -179,7 +209,7 @@ class AnytimeSearch:
 
     def __init__(self, model: AgrModel, budget: Budget, gap: float | None = None,
                  progress: Callable[[AnytimeStats], None] | None = None,
-                 lower: PointBasedLowerBound | None = None, seed: int = 0, corners=None) -> None:
+                 lower: LowerBound | None = None, seed: int = 0, corners: CornerBound | None = None) -> None:
         self.model = model
         self.budget = budget
         self.gap = gap
@@ -189,7 +219,7 @@ class AnytimeSearch:
         if lower is None:
             lower = PointBasedLowerBound(SparseModel(model), budget.soft_spent)
         self.sparse = lower.sparse
-        self.lower = lower
+        self.lower: LowerBound = lower
         self.memo: dict[tuple[int, bytes], Node] = {}
         #: one trial in this many backs the lower bound up over every action
         #: that can beat it; the others over the made branch of highest
@@ -207,17 +237,18 @@ class AnytimeSearch:
         #: trials every run; helper processes get seeds of their own)
         self.rng = random.Random(seed)
         #: branches below this share of the largest excess are not drawn
-        #: (on the 8x8 scaled map with a Boltzmann target, 60 s: 16.9 %
-        #: against 19.4 % drawing among all and 17.2 % taking the largest)
+        #: (between drawing among all and taking the largest: measured on a
+        #: large map, it closes more of the gap than either; docs/design.md §5)
         self.draw_floor = 0.1
         #: with helper processes (:mod:`~agr_plan.contingent.parallel`), this
         #: search's lane: (its number, the number of processes).  At an
         #: observation branch of step ``t`` child ``j`` (in the order of the
         #: observations) is in lane ``(j + t) mod processes``; the children of
         #: other lanes are drawn with :attr:`other_lanes` of their weight, so
-        #: that the processes' trials spread over different subtrees (on the
-        #: kitchen with two processes, 0.2 took 596 + 584 trials to a certified
-        #: 1 % against 673 + 664 drawing from all alike, 0.94 of the time)
+        #: that the processes' trials spread over different subtrees and
+        #: repeat each other's less; the other lanes keep a share of their
+        #: weight so that a lane without excess can still follow them
+        #: (docs/design.md §5, parallel trials)
         self.lane = (0, 1)
         self.other_lanes = 0.2
         #: called after every trial of :meth:`solve` (the exchange of a
@@ -229,10 +260,10 @@ class AnytimeSearch:
             corners = self._corners(ids)
         elif corners.sparse is not self.sparse:
             raise ValueError("the corners must number hypotheses as the lower bound does")
-        self.upper = SawtoothUpperBound(self.sparse, budget, corners)
+        self.upper: UpperBound = SawtoothUpperBound(self.sparse, budget, corners)
         self.root = self.node(0, ids, probs, self.sparse.key(ids, probs))
 
-    def _corners(self, root: np.ndarray):
+    def _corners(self, root: np.ndarray) -> CornerBound | None:
         """The fast informed bound for a target model that spreads beliefs
         where it fits (tighter corners), else None: the fully observable
         ones (for the optimal target they differ only where optimal moves tie)."""
@@ -319,27 +350,27 @@ class AnytimeSearch:
         if n.ub < n.lb:  # floating-point noise only: both are valid bounds
             n.ub = n.lb
 
-    def expand(self, n: Node) -> list:
-        """The node's candidate actions, each bounded by its fully
-        observable Q-value until its branch is made."""
-        if n.actions is None:
+    def expand(self, n: Node) -> list[Branch | Pending]:
+        """The node's candidate actions, each bounded by its corners'
+        Q-value until its branch is made."""
+        if n.choices is None:
             sp = self.sparse
             corners = self.upper.corner_bound
             acts = sp.candidate_actions(n.ids, n.probs)
-            n.actions = list(zip(acts, corners.q_values(n.t, acts, n.ids, n.probs).tolist()))
+            n.choices = [Pending(a, q) for a, q in zip(acts, corners.q_values(n.t, acts, n.ids, n.probs).tolist())]
             self.stats.expanded += 1
             self.budget.nodes += 1
-        return n.actions
+        return n.choices
 
     def branch(self, n: Node, k: int) -> Branch:
         """Action ``k``'s branch at ``n``: made (with its child nodes) if
         it is not yet, else with its children refreshed."""
-        entry = n.actions[k]
+        entry = n.choices[k]
         if isinstance(entry, Branch):
             for c in entry.children:
                 self.refresh(c)
             return entry
-        b = n.actions[k] = self._make_branch(n, entry[0])
+        b = n.choices[k] = self._make_branch(n, entry.action)
         return b
 
     def _make_branch(self, n: Node, a: ObserverAction) -> Branch:
@@ -348,11 +379,11 @@ class AnytimeSearch:
         return Branch(a, outs, children)
 
     # -- bounds of an action -----------------------------------------------
-    def q_upper(self, b) -> float:
+    def q_upper(self, b: Branch | Pending) -> float:
         """Upper bound on Q(b, a): the corners' until the branch is made,
         then from the children's bounds."""
         if not isinstance(b, Branch):
-            return b[1]
+            return b.bound
         g = self.gamma
         total = 0.0
         for o, c in zip(b.outcomes, b.children):
@@ -367,9 +398,9 @@ class AnytimeSearch:
     def _prune(self, n: Node) -> None:
         """Drop actions whose upper bound cannot reach the node's lower
         bound any more (sound: bounds only tighten)."""
-        keep = [b for b in n.actions if self.q_upper(b) >= n.lb - _tol(n.lb)]
-        if len(keep) < len(n.actions):
-            n.actions = keep
+        keep = [b for b in n.choices if self.q_upper(b) >= n.lb - _tol(n.lb)]
+        if len(keep) < len(n.choices):
+            n.choices = keep
 
     def _best_upper(self, n: Node) -> int:
         """Index of the action with the highest upper bound, with its
@@ -377,16 +408,16 @@ class AnytimeSearch:
         again until the best one is made)."""
         while True:
             best, best_hi = -1, -math.inf
-            for k, b in enumerate(n.actions):
+            for k, b in enumerate(n.choices):
                 hi = self.q_upper(b)
                 if best < 0 or hi > best_hi + _tol(best_hi):
                     best, best_hi = k, hi
-            if isinstance(n.actions[best], Branch):
+            if isinstance(n.choices[best], Branch):
                 return best
             self.branch(n, best)
 
     # -- backups -----------------------------------------------------------
-    def _max_upper(self, actions: list) -> float:
+    def _max_upper(self, actions: list[Branch | Pending]) -> float:
         """``max_a`` of the actions' upper bounds with their children's
         bounds up to date -- refreshing only the branches that can attain
         it: a stale child bound is still an upper bound, so a branch whose
@@ -462,7 +493,7 @@ class AnytimeSearch:
             path.append(n)
             if not self.expand(n):
                 break
-            best = n.actions[self._best_upper(n)]
+            best = n.choices[self._best_upper(n)]
             nxt = self._descend(best, g, threshold)
             if nxt is None:
                 break
@@ -556,16 +587,15 @@ class AnytimeSearch:
         """The AND node of ``action`` at ``n`` with its children made (made
         now if the search has none: e.g. an own-task action that the
         dominance merge dropped, or a node it never expanded)."""
-        for k, entry in enumerate(n.actions or ()):
-            if (entry.action if isinstance(entry, Branch) else entry[0]).index == action.index:
+        for k, entry in enumerate(n.choices or ()):
+            if entry.action.index == action.index:
                 return self.branch(n, k)
         return self._make_branch(n, action)
 
-    def plan_step(self, n: Node, expand: bool = True):
+    def plan_step(self, n: Node, expand: bool = True) -> PlanStep:
         """The alpha-vector policy at ``n``: its action and branches where
         the search expanded the node (or, with ``expand``, anywhere), else a
         frontier node (the executor runs the same policy from there)."""
-        from agr_plan.contingent.plantree import PlanStep
         sp = self.sparse
         belief = sp.belief(n.ids, n.probs)
         if n.t >= self.horizon:
@@ -574,7 +604,7 @@ class AnytimeSearch:
         # beyond the nodes the search expanded, the policy is unrolled only
         # when the search ended on its own (not by a budget)
         expand = expand and self.budget.stopped_by is None
-        if n is not self.root and ((n.actions is None and not expand) or self.budget.overrun()):
+        if n is not self.root and ((n.choices is None and not expand) or self.budget.overrun()):
             return PlanStep(n.t, belief, None, n.lb, n.ub, "frontier")
         action = self.lower.action_of(n.t, n.lb_row, n.own)
         b = self._branch_for(n, action)

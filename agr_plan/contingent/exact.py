@@ -4,8 +4,8 @@ OR node = (t, belief): choose an observer action.  AND node = (belief,
 action): one branch per observation class.  The value is the expected
 discounted return over the remaining horizon (expectimax).
 
-The search is the expectimax analogue of alpha-beta with a transposition
-table: ``_or(t, b, alpha)`` returns bounds ``(lo, hi)`` that are either exact
+The search is the expectimax analogue of minimax with cut-offs and a
+transposition table: ``_or(t, b, alpha)`` returns bounds ``(lo, hi)`` that are either exact
 (``lo == hi``) or prove ``hi <= alpha`` (the node cannot beat the caller's
 best).  Actions are tried in decreasing order of an admissible upper bound
 (``Q_UB``, from the fully observable value); an action whose ``Q_UB`` does
@@ -18,11 +18,11 @@ fully observable bound is computed over the same numbering.
 
 Budgeted: when a budget runs out, unexpanded nodes take the bounds ``[LB,
 UB]`` -- the value of the alpha-vector policy of
-:mod:`~agr_plan.contingent.lower` (at first the own-task plan) and the fully
+:mod:`~agr_plan.contingent.bounds.lower` (at first the own-task plan) and the fully
 observable value -- and the root reports valid ``[lower, upper]`` bounds; the
 plan follows the alpha-vector policy from its frontier nodes on, so it earns
 at least the lower bound.  The anytime search of
-:mod:`~agr_plan.contingent.trials` is the better tool when this one cannot
+:mod:`~agr_plan.contingent.anytime` is the better tool when this one cannot
 finish; :mod:`~agr_plan.contingent.solver` chooses between them.
 """
 
@@ -35,10 +35,12 @@ from typing import Callable
 import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
+from agr_plan.contingent.bounds import CornerBound
+from agr_plan.contingent.bounds.lower import PointBasedLowerBound, VectorPolicy
+from agr_plan.contingent.bounds.upper import FullyObservableCorners
 from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb
-from agr_plan.contingent.lower import PointBasedLowerBound, VectorPolicy
+from agr_plan.contingent.plantree import PlanStep
 from agr_plan.contingent.sparse import Outcome, SparseModel
-from agr_plan.contingent.upper import FullyObservableCorners
 
 NEG_INF = -float("inf")
 TOL = 1e-9
@@ -55,15 +57,17 @@ class SearchStats:
     stopped_by: str | None = None  # "max-nodes" / "time-limit" / "max-memory" / "deadline"
 
 
-@dataclass
+@dataclass(slots=True)
 class _Entry:
-    """Bounds of one OR node: ``lo`` is earned by ``action`` (or, when it is
-    None at an expanded node, by the frontier policy's continuation)."""
+    """Bounds of one OR node, updated in place as the search learns more:
+    ``lo`` is earned by ``action`` (or, when it is None at an expanded node,
+    by the frontier policy's continuation); ``hi`` bounds the node's value
+    from above."""
 
     lo: float
     hi: float
     action: int | None  # index of the best action found (None: the frontier policy)
-    expanded: bool = False
+    expanded: bool = False  # counted as an expansion (its actions tried at least once)
 
     @property
     def exact(self) -> bool:
@@ -81,7 +85,7 @@ class SearchResult:
     upper: float
     exact: bool
     stats: SearchStats
-    memo: dict = field(repr=False)
+    memo: dict[tuple[int, bytes], _Entry] = field(repr=False)
 
 
 class AndOrSearch:
@@ -100,9 +104,10 @@ class AndOrSearch:
         self.limits = self.budget.limits
         self.progress = progress
         self.sparse = SparseModel(model)
-        #: the fully observable bound, vectorised (agr_plan.contingent.upper)
-        self.corners = FullyObservableCorners(self.sparse, self.budget)
-        self.frontier = VectorPolicy(PointBasedLowerBound(self.sparse, self.budget.soft_spent))
+        #: the fully observable bound, vectorised (agr_plan.contingent.bounds.upper)
+        self.corners: CornerBound = FullyObservableCorners(self.sparse, self.budget)
+        #: the alpha-vector policy (over its lower bound) that unexpanded nodes follow
+        self.frontier: VectorPolicy = VectorPolicy(PointBasedLowerBound(self.sparse, self.budget.soft_spent))
         #: canonical key -> (sorted ids, probabilities) of every belief met
         self._beliefs: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self.memo: dict[tuple[int, bytes], _Entry] = {}
@@ -313,10 +318,9 @@ class AndOrSearch:
     def plan_root(self) -> tuple[int, bytes]:
         return 0, self._root()
 
-    def plan_step(self, key: tuple[int, bytes], expand: bool = True):
+    def plan_step(self, key: tuple[int, bytes], expand: bool = True) -> PlanStep:
         """The memo's decision at (t, belief); the plan of an exact search
         is the whole memo, so ``expand`` is not consulted."""
-        from agr_plan.contingent.plantree import PlanStep
         t, b = key
         m = self.model
         belief = self.sparse.belief(*self._beliefs[b])
