@@ -37,9 +37,9 @@ from agr_plan.application.options import SolveOptions
 from agr_plan.contingent.online import Policy
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.plantree import PlanExecutor, PlanNode
-from agr_plan.contingent.search import SearchStats
+from agr_plan.contingent.exact import SearchStats
 from agr_plan.contingent.solver import Progress, recursion_headroom, solve_model
-from agr_plan.contingent.trials import AnytimeStats, relative_gap
+from agr_plan.contingent.anytime import AnytimeStats, relative_gap
 from agr_plan.errors import ExecutionError
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pomdp.bridge import solve_with_sarsop
