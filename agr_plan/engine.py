@@ -62,7 +62,7 @@ import uuid
 import warnings
 from typing import Any, Callable, Iterator, Sequence
 
-from agr_plan import procs
+import agr_plan.procs as procs
 from agr_plan.errors import AgrError, OptionError
 
 EXTRA = "pip install 'agr-plan[distributed]' (from a checkout: pip install -e '.[distributed]')"
@@ -263,7 +263,7 @@ def _dask_call(fn, shared, task, index):
 
 #: imported by every worker of a new cluster, as part of its start-up rather
 #: than of the first task (forked pool workers inherit them already imported)
-WARM_MODULES = ("agr_plan.evaluate.run", "agr_plan.recognize.methods")
+WARM_MODULES = ("agr_plan.application.evaluate", "agr_plan.recognize.methods")
 
 
 def _warm() -> None:

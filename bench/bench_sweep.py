@@ -20,7 +20,7 @@ import sys
 import time
 
 from agr_plan.engine import Engine, have_dask, make_engine
-from agr_plan.evaluate.sweep import Cell, DomainSpec, SweepConfig, run_sweep, sweep_csv
+from agr_plan.application.sweep import Cell, DomainSpec, SweepConfig, run_sweep, sweep_csv
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.generators.map import paper_map_files
 
@@ -32,7 +32,7 @@ def config(episodes: int) -> SweepConfig:
     for name, files in (("corridor", corridor_files(10)), ("map", paper_map_files())):
         domains.append(DomainSpec(name, {"domain": files["domain.pddl"], "observer": files["observer.pddl"],
                                          "goals": files["goals.txt"]}))
-    cells = tuple(Cell(d.name, v, 30, 0.95, "optimal", None, None) for d in domains for v in VARIANTS)
+    cells = tuple(Cell(d.name, v, 30, 0.95, "optimal", (), None) for d in domains for v in VARIANTS)
     return SweepConfig(tuple(domains), cells, episodes, 0)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from agr_plan import application
 from agr_plan.application import EvalOptions
-from agr_plan.commands import exits
+from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.common import add_input, add_solve_options, input_paths, load_problem, print_warnings, solve_options
 from agr_plan.commands.flags import add_declared, declared_from
 from agr_plan.engine import check_scheduler, make_engine
@@ -73,4 +73,4 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(returns_markdown(list(result.rows)), end="")
         print("wrote " + ", ".join(str(p) for p in paths))
-    return exits.OK if all(result.solved.values()) else exits.BUDGET
+    return OK if all(result.solved.values()) else BUDGET

@@ -8,7 +8,7 @@ import argparse
 import time
 
 from agr_plan.application import build_model
-from agr_plan.commands import exits
+from agr_plan.commands.exits import OK
 from agr_plan.commands.common import add_input, add_solve_options, input_paths, load_problem, print_warnings, solve_options
 from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_path
@@ -46,4 +46,4 @@ def run(args: argparse.Namespace) -> int:
     else:
         for line in pomdp_export.render_text(out):
             print(line.strip())
-    return exits.OK
+    return OK

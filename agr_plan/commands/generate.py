@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from agr_plan.commands import exits
+from agr_plan.commands.exits import OK
 from agr_plan.commands.flags import Parser
 from agr_plan.generators import scale
 from agr_plan.generators.corridor import check_corridor_size, corridor_files
@@ -52,4 +52,4 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {', '.join(sorted(files))} to {out}")
     if inst is not None:
         print(f"solve with --horizon {inst.horizon} --discount {inst.discount} (see README.md)")
-    return exits.OK
+    return OK

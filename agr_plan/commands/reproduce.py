@@ -8,7 +8,7 @@ from pathlib import Path
 
 from agr_plan.application import EvalOptions
 from agr_plan.application.reproduce import REPRODUCE_FILES, reproduce
-from agr_plan.commands import exits
+from agr_plan.commands.exits import OK
 from agr_plan.commands.common import add_solve_options, solve_options
 from agr_plan.commands.flags import add_declared, declared_from
 from agr_plan.evaluate.simulate import progress_bar
@@ -31,4 +31,4 @@ def run(args: argparse.Namespace) -> int:
     check_output_dir(args.out, option="--out", files=REPRODUCE_FILES)
     path = reproduce(Path(args.out), options, progress=lambda v: progress_bar(v))
     print(f"wrote {path}")
-    return exits.OK
+    return OK

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from agr_plan import application
 from agr_plan.application import SolveOptions
-from agr_plan.commands import exits
+from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.flags import add_declared, target_parameter_declarations
 from agr_plan.commands.common import (add_input, add_solve_options, input_paths, load_problem, print_warnings,
                                       progress_text, solve_options)
@@ -170,4 +170,4 @@ def run(args: argparse.Namespace) -> int:
             print(f"  plan (first {args.steps} steps):")
             text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
             print("\n".join("    " + text_line for text_line in text.splitlines()))
-    return exits.OK if sol.solved else exits.BUDGET
+    return OK if sol.solved else BUDGET

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from agr_plan.application.sweep import CELL_FIELDS, load_sweep, run_sweep, sweep_markdown, write_sweep
 from agr_plan.commands.common import add_solve_options, solve_options
-from agr_plan.commands import exits
+from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.evaluate import add_scheduler
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.evaluate.simulate import progress_bar
@@ -57,4 +57,4 @@ def run(args: argparse.Namespace) -> int:
               f"({engine.name}, {engine.workers} worker{'s' * (engine.workers != 1)})")
         print(sweep_markdown(result), end="")
         print("wrote " + ", ".join(str(p) for p in paths))
-    return exits.OK if all(r["solved"] for r in result.rows) else exits.BUDGET
+    return OK if all(r["solved"] for r in result.rows) else BUDGET

@@ -9,11 +9,12 @@
   ``.pomdp`` reader and the exact finite-horizon value of a flat model;
 * :mod:`~agr_plan.pomdp.policy` and :mod:`~agr_plan.pomdp.sarsop` -- SARSOP's
   alpha-vector policy files and the ``pomdpsol`` runner;
-* :mod:`~agr_plan.pomdp.command` -- the ``--export-pomdp`` / ``--sarsop``
-  options of the ``agr-plan`` command.
+* :mod:`~agr_plan.pomdp.export` -- the export and the SARSOP run beside a
+  search (``agr-plan solve --export-pomdp / --sarsop``, ``agr-plan export``);
+* :mod:`~agr_plan.pomdp.bridge` -- SARSOP as a solver (``solver="sarsop"``):
+  its policy on AGR beliefs.
 
-Everything here is optional: nothing else in agr-plan imports it, and only
-the SARSOP runner needs an external binary.
+Only the SARSOP runner needs an external binary.
 """
 
 from agr_plan.pomdp.flat import END, FlatPomdp, IndexMaps, flatten
