@@ -37,9 +37,6 @@ MAX_HORIZON = 10_000
 MAX_WORKERS = 64
 #: SARSOP's default time limit (seconds)
 SARSOP_TIMEOUT = DEFAULT_TIMEOUT
-#: the solvers :func:`agr_plan.application.solve` runs: the searches of
-#: :mod:`agr_plan.contingent.solver` and SARSOP on a time-indexed export
-SOLVER_NAMES = (*SOLVERS, "sarsop")
 
 
 def _horizon(parameter: str, h: object) -> None:
@@ -104,7 +101,7 @@ class SolveOptions:
     max_memory_mb: float | None = option(
         None, kind=float, check=number(positive=True), flag="--max-memory", metavar="MB",
         help="stop the search when the process's peak memory reaches MB (default: half of the machine's memory)")
-    solver: str = option("auto", kind=str, choices=lambda: SOLVER_NAMES,
+    solver: str = option("auto", kind=str, choices=lambda: tuple(SOLVERS),
                          help="exact (branch and bound), anytime (trials with certified bounds), sarsop (SARSOP's "
                               "policy on a time-indexed export; needs pomdpsol), or auto (default: exact for a "
                               "deterministic target, else anytime)")

@@ -38,12 +38,11 @@ from agr_plan.contingent.online import Policy
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.plantree import PlanExecutor, PlanNode
 from agr_plan.contingent.exact import SearchStats
-from agr_plan.contingent.solver import Progress, recursion_headroom, solve_model
+from agr_plan.contingent.solver import SOLVERS, Progress, recursion_headroom, register_solver, solve_model
 from agr_plan.contingent.anytime import AnytimeStats, relative_gap
-from agr_plan.errors import ExecutionError
 from agr_plan.pddl.problem import AgrProblem
-from agr_plan.pomdp.bridge import solve_with_sarsop
-from agr_plan.pomdp.policy import AlphaVectorExecutor, ModelPolicy
+from agr_plan.options import declarations
+from agr_plan.pomdp.bridge import SarsopSolver
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
 
@@ -56,11 +55,10 @@ class Solution:
     ``exact`` when they meet (else ``stopped_by`` says why the search
     stopped: a budget, or ``"gap"`` when the requested gap was reached);
     ``solver`` is the search that produced it and ``nodes`` the OR nodes it
-    expanded.  ``plan`` is the root of the plan tree (None for SARSOP,
-    whose policy is ``alpha_policy``: its alpha vectors applied to AGR
-    beliefs; then ``value`` is that policy's exact H-step value, ``exact``
-    says whether it could be evaluated, and ``[lower, upper]`` are
-    SARSOP's own bounds),
+    expanded.  ``plan`` is the root of the plan tree (for SARSOP, its
+    alpha-vector policy unrolled; then ``value`` is that policy's exact
+    H-step value, ``exact`` says whether it could be evaluated, and
+    ``[lower, upper]`` are SARSOP's own bounds),
     ``model`` the compiled P_AGR, ``task`` its grounding, ``problem`` the
     lifted input it was solved for, ``timings`` the seconds per stage
     (ground, compile, search, plan)."""
@@ -69,8 +67,8 @@ class Solution:
     lower: float
     upper: float
     exact: bool
-    stats: SearchStats | AnytimeStats | None
-    plan: PlanNode | None
+    stats: SearchStats | AnytimeStats | object
+    plan: PlanNode
     model: AgrModel
     task: GroundTask
     problem: AgrProblem
@@ -79,7 +77,6 @@ class Solution:
     solver: str = "exact"
     stopped_by: str | None = None
     nodes: int = 0
-    alpha_policy: ModelPolicy | None = None
     #: the search object itself (its memo and bounds), for inspection and benchmarks
     search: object | None = dataclasses.field(default=None, repr=False, compare=False)
 
@@ -101,19 +98,20 @@ class Solution:
     def policy(self) -> Policy:
         """A fresh online executor of the plan at ``t = 0`` (see
         :class:`~agr_plan.contingent.online.Policy`)."""
-        if self.plan is None:
-            raise ExecutionError(f"the {self.solver} solution has no plan tree to run online; use executor_factory()")
         return Policy(self.model, self.plan, self.problem.predicates, self.problem.objects)
 
-    def executor_factory(self) -> Callable[[], PlanExecutor | AlphaVectorExecutor]:
-        """A picklable function that makes a fresh executor on model indices
-        at ``t = 0``, as the simulator drives it (``action()``,
-        ``update(action, observation)``): the plan tree's, or SARSOP's alpha
-        vectors on the exact belief.  It carries the model and the plan
-        only, so it travels cheaply to worker processes."""
-        if self.alpha_policy is not None:
-            return functools.partial(AlphaVectorExecutor, self.model, self.alpha_policy)
+    def executor_factory(self) -> Callable[[], PlanExecutor]:
+        """A picklable function that makes a fresh executor of the plan on
+        model indices at ``t = 0``, as the simulator drives it
+        (``action()``, ``update(action, observation)``).  It carries the
+        model and the plan only, so it travels cheaply to worker processes."""
         return functools.partial(PlanExecutor, self.model, self.plan)
+
+
+# the solvers of the application: the searches of agr_plan.contingent and
+# SARSOP on the export (the one solver that needs the POMDP layer)
+if SarsopSolver.name not in SOLVERS:
+    register_solver(SarsopSolver())
 
 
 def with_goal_reward(problem: AgrProblem, options: SolveOptions) -> AgrProblem:
@@ -158,24 +156,12 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
         for w in model.warnings if warn is not None else ():
             warn(w)
         t0 = time.perf_counter()
-        if options.solver == "sarsop":
-            return _solve_with_sarsop(problem, options, model, task, timings, t0)
+        settings = {d.name: getattr(options, d.name) for d in declarations(options)}
         result = solve_model(model, budget.limits, options.solver, progress, budget, workers=options.workers,
-                             plan_depth=options.plan_depth)
+                             plan_depth=options.plan_depth, settings=settings)
         t1 = time.perf_counter()
     timings["search"], timings["plan"] = t1 - t0 - result.plan_seconds, result.plan_seconds
     return Solution(result.value, result.lower, result.upper, result.exact, result.stats, result.plan, model,
                     task, with_goal_reward(problem, options), options, timings, result.solver,
                     result.stopped_by, result.nodes, search=result.search)
 
-
-def _solve_with_sarsop(problem: AgrProblem, options: SolveOptions, model: AgrModel, task: GroundTask,
-                       timings: dict[str, float], t0: float) -> Solution:
-    """The ``sarsop`` solver: SARSOP on the time-indexed export (exactly the
-    H-step problem), its policy evaluated exactly on the model."""
-    sol = solve_with_sarsop(model, True, options.pomdpsol, options.sarsop_timeout, options.precision)
-    timings["search"], timings["plan"] = time.perf_counter() - t0, 0.0
-    value = sol.value if sol.value is not None else float("nan")
-    return Solution(value, sol.result.lower, sol.result.upper, sol.value is not None, None, None, model, task,
-                    with_goal_reward(problem, options), options, timings, "sarsop", sol.result.stopped_by, 0,
-                    sol.policy)

@@ -102,9 +102,8 @@ def run(args: argparse.Namespace) -> int:
     timings = {"parse": parse_seconds, **sol.timings}
     model, task, tree = sol.model, sol.task, sol.plan
     meta = PlanMeta(Path(args.domain).parent.name, options.variant, options.horizon, options.discount)
-    if tree is not None:
-        for path in args.tree:
-            write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
+    for path in args.tree:
+        write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
     if pomdp.requested:
         t0 = time.perf_counter()
         settings = pomdp_export.SarsopSettings(pomdpsol=options.pomdpsol, sarsop_timeout=options.sarsop_timeout,
@@ -119,8 +118,7 @@ def run(args: argparse.Namespace) -> int:
              "initial_hypotheses": len(model.initial_belief().entries)}
     kinds = model.counts()
     params = options.parameters
-    first_action = tree.first_action(model) if tree is not None else \
-        model.actions[sol.alpha_policy.action(model.initial_belief(), 0)].name
+    first_action = tree.first_action(model)
     stats = sol.stats
     if args.json:
         out = {
@@ -160,14 +158,11 @@ def run(args: argparse.Namespace) -> int:
             why = "within the requested gap" if sol.stopped_by == "gap" else f"stopped by {sol.stopped_by}"
             print(f"  value    in [{sol.lower:.4f}, {sol.upper:.4f}] (gap {100 * sol.gap:.2f} %) -- {why}; "
                   "the plan below earns at least the lower bound")
-        if tree is None:
-            print(f"  first    {first_action} (SARSOP's alpha-vector policy; {len(sol.alpha_policy.policy)} vectors)")
-        elif tree.action is None and tree.status == "frontier":
+        if tree.action is None and tree.status == "frontier":
             print(f"  first    {first_action} (the alpha-vector policy; no node was expanded)")
         for text_line in pomdp_export.render_text(pomdp_out):
             print(text_line)
-        if tree is not None:
-            print(f"  plan (first {args.steps} steps):")
-            text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
-            print("\n".join("    " + text_line for text_line in text.splitlines()))
+        print(f"  plan (first {args.steps} steps):")
+        text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
+        print("\n".join("    " + text_line for text_line in text.splitlines()))
     return OK if sol.solved else BUDGET

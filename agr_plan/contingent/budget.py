@@ -90,6 +90,12 @@ class Budget:
     def elapsed(self) -> float:
         return time.perf_counter() - self.start
 
+    def time_left(self) -> float | None:
+        """Seconds until the time limit (at least 0; None without one): what
+        a solver that runs an external program may give it."""
+        lim = self.limits.time_limit
+        return None if lim is None else max(0.0, lim - self.elapsed())
+
     def spent(self) -> bool:
         """True once any limit is reached (and from then on)."""
         if self.stopped_by is not None:

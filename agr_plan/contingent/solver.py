@@ -40,7 +40,7 @@ import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Callable, Iterator, Protocol, runtime_checkable
+from typing import Any, Callable, Iterator, Mapping, Protocol, runtime_checkable
 
 from agr_plan.compile.model import AgrModel
 from agr_plan.contingent.anytime import AnytimeSearch, AnytimeStats, relative_gap
@@ -85,6 +85,10 @@ class SearchOptions:
 
     workers: int = 1
     plan_depth: int | None = None
+    #: settings of a particular solver by name, e.g. SARSOP's ``pomdpsol``;
+    #: the application passes every solve option here, and a solver reads
+    #: the ones it declares
+    settings: Mapping[str, object] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,7 +108,7 @@ class SolveResult:
     nodes: int
     seconds: float
     plan: PlanNode
-    stats: SearchStats | AnytimeStats
+    stats: SearchStats | AnytimeStats | Any  # another solver's own statistics
     search: PlanSource = field(repr=False)  # what the plan was extracted from
     plan_seconds: float = 0.0  # of ``seconds``: extracting the plan
 
@@ -288,15 +292,16 @@ del _solver
 
 def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: str = "auto",
                 progress: ProgressFn = None, budget: Budget | None = None, workers: int = 1,
-                plan_depth: int | None = None) -> SolveResult:
+                plan_depth: int | None = None, settings: Mapping[str, object] | None = None) -> SolveResult:
     """Solve ``model`` from its initial belief within ``limits`` with the
     solver registered as ``solver`` (:func:`solver_named`).
 
     ``budget``: an account already running (e.g. started before parsing,
     so the limits count from the first second); otherwise one starts now
-    (and ``limits`` are its limits).  ``workers``, ``plan_depth``: the
-    :class:`SearchOptions`."""
+    (and ``limits`` are its limits).  ``workers``, ``plan_depth``,
+    ``settings``: the :class:`SearchOptions`."""
     chosen = solver_named(solver)
     if budget is None:
         budget = Budget(limits)
-    return chosen.solve(model, SearchOptions(workers=workers, plan_depth=plan_depth), budget, progress=progress)
+    options = SearchOptions(workers=workers, plan_depth=plan_depth, settings=dict(settings or {}))
+    return chosen.solve(model, options, budget, progress=progress)

@@ -1,19 +1,28 @@
-"""Solve a compiled model with SARSOP and get back a policy on AGR beliefs.
+"""SARSOP as a solver of P_AGR, with its policy on AGR beliefs.
 
-Used by ``agr-plan evaluate --policy sarsop``: the model is flattened,
-written as ``.pomdp`` into a temporary folder, solved by ``pomdpsol``, and
-the alpha vectors are wrapped as a :class:`ModelPolicy`.  ``value`` is the
-exact H-step expected return of SARSOP's policy on the model (None when its
-belief-tree evaluation takes longer than ``eval_seconds``).
+:func:`solve_with_sarsop` flattens the model, writes it as ``.pomdp`` into
+a temporary folder, solves it with ``pomdpsol`` and wraps the alpha vectors
+as a :class:`ModelPolicy`; its ``value`` is the exact H-step expected
+return of SARSOP's policy on the model (None when its belief-tree
+evaluation takes longer than ``eval_seconds``).  :class:`SarsopSolver` is
+the ``sarsop`` entry of the solver registry (``solve --solver sarsop``,
+``evaluate --policy sarsop``): the same protocol as the exact and anytime
+searches, its policy returned as a plan tree.
 """
 
 from __future__ import annotations
 
+import math
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Hashable
 
-from agr_plan.compile.model import AgrModel
+from agr_plan.compile.model import AgrModel, Belief
+from agr_plan.contingent.budget import Budget
+from agr_plan.contingent.plantree import PlanStep, build_plan_tree
+from agr_plan.contingent.solver import ProgressFn, SearchOptions, SolveResult
 from agr_plan.errors import ExportError
 from agr_plan.pomdp.cassandra import write_cassandra
 from agr_plan.pomdp.evaluate import policy_value
@@ -45,3 +54,81 @@ def solve_with_sarsop(model: AgrModel, time_indexed: bool = True, pomdpsol: str 
     except ExportError:
         value = None
     return SarsopSolution(ModelPolicy(res.policy, index, time_indexed), res, value)
+
+
+class SarsopFrontier:
+    """SARSOP's alpha vectors as the plan's frontier policy
+    (:class:`~agr_plan.contingent.plantree.FrontierPolicy`): the action and
+    the value (SARSOP's lower bound) at a belief of step ``t``."""
+
+    def __init__(self, policy: ModelPolicy) -> None:
+        self.policy = policy
+
+    def action(self, t: int, belief: Belief) -> int:
+        return self.policy.action(belief, t)
+
+    def value(self, t: int, belief: Belief) -> float:
+        return self.policy.value(belief, t)
+
+
+class SarsopPlan:
+    """SARSOP's policy as a plan source
+    (:class:`~agr_plan.contingent.plantree.PlanSource`): each node takes the
+    alpha vectors' action at its belief, and its lower bound is their value
+    there (what following them earns at least); only the root has an upper
+    bound, SARSOP's own."""
+
+    def __init__(self, model: AgrModel, solution: SarsopSolution) -> None:
+        self.model = model
+        self.frontier = SarsopFrontier(solution.policy)
+        self._upper = solution.result.upper
+        self._beliefs: dict[tuple[int, Belief], Belief] = {}
+
+    def plan_root(self) -> Hashable:
+        return (0, self.model.initial_belief())
+
+    def plan_step(self, key: Hashable, expand: bool) -> PlanStep:
+        t, belief = key  # type: ignore[misc]
+        if t >= self.model.horizon:
+            return PlanStep(t, belief, None, 0.0, 0.0, "horizon")
+        value = self.frontier.value(t, belief)
+        upper = self._upper if t == 0 else math.inf
+        if not expand:
+            return PlanStep(t, belief, None, value, upper, "frontier")
+        a = self.frontier.action(t, belief)
+        children = tuple((o.observation, o.probability, o.reward, (t + 1, o.belief))
+                         for o in self.model.outcomes(belief, self.model.actions[a]))
+        return PlanStep(t, belief, a, value, upper, "bounded", children)
+
+
+class SarsopSolver:
+    """``sarsop``: SARSOP on the time-indexed export (exactly the H-step
+    problem), run by :func:`solve_with_sarsop`; implements
+    :class:`~agr_plan.contingent.solver.Solver`.
+
+    Its settings are read from ``options.settings``: ``pomdpsol`` (the
+    binary; None: the one on PATH), ``sarsop_timeout`` (seconds; the
+    budget's time left caps it) and ``precision`` (SARSOP's target gap).
+    ``value`` is the exact H-step value of SARSOP's policy on the model
+    (belief-tree evaluation), ``exact`` whether that evaluation finished,
+    ``[lower, upper]`` SARSOP's own bounds; the plan unrolls the policy
+    ``options.plan_depth`` steps (the executor follows the alpha vectors
+    from its frontier on)."""
+
+    name = "sarsop"
+
+    def solve(self, model: AgrModel, options: SearchOptions, budget: Budget, *,
+              progress: ProgressFn = None) -> SolveResult:
+        settings = options.settings
+        timeout = settings.get("sarsop_timeout", 60.0)
+        left = budget.time_left()
+        if left is not None:  # the run's time limit caps SARSOP's
+            timeout = max(left, 1e-3) if timeout is None else min(timeout, max(left, 1e-3))
+        sol = solve_with_sarsop(model, True, settings.get("pomdpsol"), timeout, settings.get("precision"))
+        source = SarsopPlan(model, sol)
+        t0 = time.perf_counter()
+        plan = build_plan_tree(source, unroll_depth=options.plan_depth)
+        value = sol.value if sol.value is not None else float("nan")
+        return SolveResult(value, sol.result.lower, sol.result.upper, sol.value is not None, self.name,
+                           sol.result.stopped_by, 0, budget.elapsed(), plan, sol.result, source,
+                           time.perf_counter() - t0)

@@ -31,7 +31,7 @@ from typing import IO, Mapping, Sequence
 
 import numpy as np
 
-from agr_plan.compile.model import AgrModel, Belief, Observation
+from agr_plan.compile.model import Belief
 from agr_plan.errors import ExportError
 from agr_plan.pomdp.flat import IndexMaps
 
@@ -268,29 +268,3 @@ class ModelPolicy:
         stationary export, the remaining ``H - t`` steps for a time-indexed one)."""
         return self.policy.value(self.flat_belief(belief, t))
 
-
-class AlphaVectorExecutor:
-    """The simulator's observer following a SARSOP policy: it tracks the
-    exact belief through the model and asks the alpha vectors for the
-    action at each step (of a time-indexed export: the vectors of step t)."""
-
-    def __init__(self, model: AgrModel, policy: ModelPolicy) -> None:
-        self.model = model
-        self.policy = policy
-        self.reset()
-
-    def reset(self) -> None:
-        self._belief = self.model.initial_belief()
-        self.time = 0
-
-    @property
-    def belief(self) -> Belief:
-        return self._belief
-
-    def action(self) -> int:
-        return self.policy.action(self._belief, self.time)
-
-    def update(self, action: int, observation: Observation) -> None:
-        outs = {o.observation: o for o in self.model.outcomes(self._belief, self.model.actions[action])}
-        self._belief = outs[observation].belief
-        self.time += 1

@@ -23,7 +23,8 @@ TOL = 1e-6
 
 
 def test_the_built_in_solvers_are_registered_in_order():
-    assert list(SOLVERS) == ["auto", "exact", "anytime"]
+    # the contingent layer's three first; the application adds SARSOP after them
+    assert list(SOLVERS)[:3] == ["auto", "exact", "anytime"]
     for name, solver in SOLVERS.items():
         assert isinstance(solver, Solver) and solver.name == name and solver_named(name) is solver
     assert isinstance(SOLVERS["auto"], AutoSolver)
@@ -35,7 +36,8 @@ def test_an_unknown_solver_names_the_parameter_and_the_known_ones():
     with pytest.raises(OptionError) as info:
         solver_named("sarsop-but-misspelt")
     assert info.value.parameter == "solver"
-    assert str(info.value) == "solver must be one of auto, exact, anytime, got 'sarsop-but-misspelt'"
+    assert str(info.value) == f"solver must be one of {', '.join(SOLVERS)}, got 'sarsop-but-misspelt'"
+    assert ", ".join(SOLVERS).startswith("auto, exact, anytime")
     with pytest.raises(OptionError) as info:
         solve_model(None, solver="dfs")  # refused before the model is looked at
     assert info.value.parameter == "solver"
@@ -63,7 +65,7 @@ def test_register_solver_refuses_a_taken_name_and_adds_a_new_one(monkeypatch, tm
     mine = _Constant("mine")
     assert isinstance(mine, Solver)
     assert register_solver(mine) is mine
-    assert list(solver_module.SOLVERS) == ["auto", "exact", "anytime", "mine"]
+    assert list(solver_module.SOLVERS) == [*SOLVERS, "mine"]
     with pytest.raises(OptionError):
         register_solver(_Constant("mine"))
     m = compile_corridor(tmp_path, 1, horizon=5)
@@ -126,3 +128,9 @@ def test_auto_picks_as_solve_model_always_did(tmp_path):
         again = solve_model(m)
         assert (again.solver, again.value, again.upper, again.nodes) == (r.solver, r.value, r.upper, r.nodes)
 
+
+
+def test_the_application_registers_sarsop_as_one_more_solver():
+    import agr_plan.application  # noqa: F401 - registers the solvers the application layer adds
+    from agr_plan.pomdp.bridge import SarsopSolver
+    assert isinstance(SOLVERS["sarsop"], SarsopSolver) and isinstance(SOLVERS["sarsop"], Solver)

@@ -158,7 +158,7 @@ Writing out policy ...
 _FAKE = '''\
 #!{python}
 """A stand-in for pomdpsol: prints SARSOP's table and writes a policy of one
-zero vector (action 0) over the model's states."""
+zero vector (one action) over the model's states."""
 import re, sys
 args = sys.argv[1:]
 model = args[0]
@@ -171,18 +171,19 @@ else:
 with open(out, "w") as f:
     f.write('<?xml version="1.0" encoding="ISO-8859-1"?>\\n<Policy version="0.1" type="value" model="m">\\n')
     f.write('<AlphaVector vectorLength="%d" numObsValue="1" numVectors="1">\\n' % n)
-    f.write('<Vector action="0" obsValue="0">' + "0 " * n + '</Vector>\\n</AlphaVector> </Policy>\\n')
+    f.write('<Vector action="{action}" obsValue="0">' + "0 " * n + '</Vector>\\n</AlphaVector> </Policy>\\n')
 with open(out + ".args", "w") as f:
     f.write(" ".join(args))
 sys.stdout.write({stdout!r})
 '''
 
 
-def fake_pomdpsol(directory: Path) -> Path:
-    """An executable stand-in for ``pomdpsol`` in ``directory``; it records
-    its arguments next to the policy file (``<policy>.args``)."""
+def fake_pomdpsol(directory: Path, action: int = 0) -> Path:
+    """An executable stand-in for ``pomdpsol`` in ``directory`` whose policy
+    always takes the export's action ``action``; it records its arguments
+    next to the policy file (``<policy>.args``)."""
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / "pomdpsol"
-    path.write_text(_FAKE.format(python=sys.executable, stdout=SARSOP_STDOUT))
+    path.write_text(_FAKE.format(python=sys.executable, stdout=SARSOP_STDOUT, action=action))
     path.chmod(path.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
     return path
