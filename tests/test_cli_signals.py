@@ -122,7 +122,7 @@ def test_a_closed_stdout_exits_quietly():
 
 
 def test_a_broken_pipe_that_is_not_stdout_is_still_a_bug(monkeypatch, capsys):
-    def broken(args):
+    def broken(args, names):
         raise BrokenPipeError(32, "Broken pipe")  # e.g. a worker's pipe; stdout (captured here) is fine
     monkeypatch.setattr(solve_command, "run", broken)
     assert main(CORRIDOR) == 1
@@ -130,7 +130,7 @@ def test_a_broken_pipe_that_is_not_stdout_is_still_a_bug(monkeypatch, capsys):
 
 
 def test_interrupted_is_not_glued_to_the_progress_line(monkeypatch, capsys):
-    def interrupted(args):
+    def interrupted(args, names):
         print("\r  searching: 512 nodes expanded", end="", file=sys.stderr, flush=True)
         raise KeyboardInterrupt
     monkeypatch.setattr(solve_command, "run", interrupted)

@@ -163,7 +163,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.print_help()
             return exits.INPUT
         module = SUBCOMMANDS[args.command]
-        return module.run(args, names) if module is recognize else module.run(args)
+        return module.run(args, names)
     except AgrError as e:
         _say(err, f"agr-plan: error: {names.error_text(e)}")
         return e.exit_code

@@ -9,9 +9,9 @@ from pathlib import Path
 
 from agr_plan import application
 from agr_plan.application import EvalOptions
+from agr_plan.commands.flags import FlagNames, add_declared, declared_from
 from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.common import add_input, add_solve_options, input_paths, load_problem, print_warnings, solve_options
-from agr_plan.commands.flags import add_declared, declared_from
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
 from agr_plan.evaluate.simulate import progress_bar
@@ -57,7 +57,7 @@ def eval_options(args: argparse.Namespace) -> EvalOptions:
     return options
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, names: FlagNames) -> int:
     options = eval_options(args)
     check_scheduler(args.scheduler)
     check_output_dir(args.out, option="--out", files=RETURNS_FILES, inputs=input_paths(args))

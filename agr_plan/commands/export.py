@@ -8,6 +8,7 @@ import argparse
 import time
 
 from agr_plan.application import build_model
+from agr_plan.commands.flags import FlagNames
 from agr_plan.commands.exits import OK
 from agr_plan.commands.common import add_input, add_solve_options, input_paths, load_problem, print_warnings, solve_options
 from agr_plan.jsonout import dumps
@@ -31,7 +32,7 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, names: FlagNames) -> int:
     options = solve_options(args)
     pomdp = pomdp_export.PomdpOptions(export_pomdp=args.out, time_indexed=args.time_indexed)
     pomdp.check()

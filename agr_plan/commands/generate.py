@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from agr_plan.commands.flags import FlagNames, Parser
 from agr_plan.commands.exits import OK
-from agr_plan.commands.flags import Parser
 from agr_plan.generators import scale
 from agr_plan.generators.corridor import check_corridor_size, corridor_files
 from agr_plan.generators.map import check_map_options, map_files
@@ -34,7 +34,7 @@ def add_parser(sub) -> None:
                             "and discount that keep it non-trivial (observing and helping still pay)")
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, names: FlagNames) -> int:
     out = Path(args.out)
     if args.domain_kind == "corridor":
         check_corridor_size(args.size)

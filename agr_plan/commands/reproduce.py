@@ -8,9 +8,9 @@ from pathlib import Path
 
 from agr_plan.application import EvalOptions
 from agr_plan.application.reproduce import REPRODUCE_FILES, reproduce
+from agr_plan.commands.flags import FlagNames, add_declared, declared_from
 from agr_plan.commands.exits import OK
 from agr_plan.commands.common import add_solve_options, solve_options
-from agr_plan.commands.flags import add_declared, declared_from
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.outfiles import check_output_dir
 
@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
     r.add_argument("--out", default="docs", help="folder for reproduction.md and figures (default docs)")
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, names: FlagNames) -> int:
     options = declared_from(EvalOptions, args, skip=("variants",), solve=solve_options(args, variant="agr"))
     options.check()
     check_output_dir(args.out, option="--out", files=REPRODUCE_FILES)

@@ -11,8 +11,8 @@ from pathlib import Path
 
 from agr_plan import application
 from agr_plan.application import SolveOptions
+from agr_plan.commands.flags import FlagNames, add_declared, target_parameter_declarations
 from agr_plan.commands.exits import BUDGET, OK
-from agr_plan.commands.flags import add_declared, target_parameter_declarations
 from agr_plan.commands.common import (add_input, add_solve_options, input_paths, load_problem, print_warnings,
                                       progress_text, solve_options)
 from agr_plan.contingent.compact import STYLES
@@ -71,7 +71,7 @@ def _plan_depth(args: argparse.Namespace) -> int | None:
     return 0 if args.json else args.steps
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, names: FlagNames) -> int:
     started = time.perf_counter()  # the budgets count from here
     if args.steps < 1:
         raise OptionError(f"--steps must be at least 1, got {args.steps}")

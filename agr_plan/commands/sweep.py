@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from agr_plan.application.sweep import CELL_FIELDS, load_sweep, run_sweep, sweep_markdown, write_sweep
+from agr_plan.commands.flags import FlagNames
 from agr_plan.commands.common import add_solve_options, solve_options
 from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.evaluate import add_scheduler
@@ -36,7 +37,7 @@ def add_parser(sub) -> None:
     add_solve_options(g, skip=CELL_FIELDS)
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, names: FlagNames) -> int:
     """Run every cell of the configuration and write the outputs; exit code
     3 when a cell's search stopped at a budget (not at the requested gap),
     else 0."""
