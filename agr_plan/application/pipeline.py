@@ -31,20 +31,21 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+from agr_plan.application.options import SolveOptions
 from agr_plan.compile import compile_agr
 from agr_plan.compile.model import AgrModel
-from agr_plan.application.options import SolveOptions
-from agr_plan.contingent.online import Policy
-from agr_plan.contingent.budget import Budget
-from agr_plan.contingent.plantree import PlanExecutor, PlanNode
-from agr_plan.contingent.exact import SearchStats
-from agr_plan.contingent.solver import SOLVERS, Progress, recursion_headroom, register_solver, solve_model
 from agr_plan.contingent.anytime import AnytimeStats, relative_gap
-from agr_plan.pddl.problem import AgrProblem
+from agr_plan.contingent.budget import Budget
+from agr_plan.contingent.exact import SearchStats
+from agr_plan.contingent.online import Policy
+from agr_plan.contingent.plantree import PlanExecutor, PlanNode
+from agr_plan.contingent.solver import SOLVERS, Progress, recursion_headroom, register_solver, solve_model
 from agr_plan.options import declarations
+from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pomdp.bridge import SarsopSolver
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
+
 
 @dataclass(frozen=True, slots=True)
 class Solution:

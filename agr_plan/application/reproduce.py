@@ -9,10 +9,9 @@ directory.  Writes ``reproduction.md``, ``corridor-entropy.png``,
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Callable
-
-import dataclasses
 
 from agr_plan.application.evaluate import EvalResult, evaluate
 from agr_plan.application.options import EvalOptions

@@ -89,7 +89,7 @@ def grid_keys() -> tuple[str, ...]:
     return ("variants", "horizon", "discount", "target_model", *target_parameter_names(), "goal_reward")
 
 
-def axes() -> tuple[str, ...]:
+def plotted_axes() -> tuple[str, ...]:
     """The numeric axes plotted."""
     return ("horizon", "discount", *target_parameter_names(), "goal_reward")
 
@@ -423,7 +423,7 @@ def _plot_variants(result: SweepResult, path: Path) -> None:
     at their first value)."""
     plt = _pyplot()
     rows = result.rows
-    first = {k: rows[0][k] for k in (*axes(), "target_model")}
+    first = {k: rows[0][k] for k in (*plotted_axes(), "target_model")}
     keep = [r for r in rows if all(r[k] == first[k] for k in first)]
     domains = list(dict.fromkeys(r["domain"] for r in keep))
     fig, axes = plt.subplots(1, len(domains), figsize=(4.2 * len(domains), 3.4), squeeze=False)
@@ -441,8 +441,8 @@ def _plot_variants(result: SweepResult, path: Path) -> None:
 def _plot(result: SweepResult, axis: str, path: Path) -> None:
     plt = _pyplot()
     rows = result.rows
-    first = {k: rows[0][k] for k in axes()}
-    others = [k for k in axes() if k != axis]
+    first = {k: rows[0][k] for k in plotted_axes()}
+    others = [k for k in plotted_axes() if k != axis]
     keep = [r for r in rows if r[axis] is not None and all(r[k] == first[k] or first[k] is None for k in others)]
     domains = list(dict.fromkeys(r["domain"] for r in keep))
     fig, axes = plt.subplots(1, len(domains), figsize=(5.2 * len(domains), 3.6), squeeze=False)
@@ -477,7 +477,7 @@ def write_sweep(result: SweepResult, out: Path) -> list[Path]:
         paths.append(out / "sweep.parquet")
     paths.append(out / "sweep-variants.png")
     _plot_variants(result, paths[-1])
-    for axis in axes():
+    for axis in plotted_axes():
         values = {r[axis] for r in result.rows if r[axis] is not None}
         if len(values) > 1:
             paths.append(out / f"sweep-{axis}.png")

@@ -9,9 +9,16 @@ from pathlib import Path
 
 from agr_plan import application
 from agr_plan.application import EvalOptions
-from agr_plan.commands.flags import FlagNames, add_declared, declared_from
+from agr_plan.commands.common import (
+    add_input,
+    add_solve_options,
+    input_paths,
+    load_problem,
+    print_warnings,
+    solve_options,
+)
 from agr_plan.commands.exits import BUDGET, OK
-from agr_plan.commands.common import add_input, add_solve_options, input_paths, load_problem, print_warnings, solve_options
+from agr_plan.commands.flags import FlagNames, add_declared, declared_from
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
 from agr_plan.evaluate.simulate import progress_bar

@@ -8,9 +8,16 @@ import argparse
 import time
 
 from agr_plan.application import build_model
-from agr_plan.commands.flags import FlagNames
+from agr_plan.commands.common import (
+    add_input,
+    add_solve_options,
+    input_paths,
+    load_problem,
+    print_warnings,
+    solve_options,
+)
 from agr_plan.commands.exits import OK
-from agr_plan.commands.common import add_input, add_solve_options, input_paths, load_problem, print_warnings, solve_options
+from agr_plan.commands.flags import FlagNames
 from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_path
 from agr_plan.pomdp import export as pomdp_export

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from agr_plan.commands.flags import FlagNames, Parser
 from agr_plan.commands.exits import OK
+from agr_plan.commands.flags import FlagNames, Parser
 from agr_plan.generators import scale
 from agr_plan.generators.corridor import check_corridor_size, corridor_files
 from agr_plan.generators.map import check_map_options, map_files

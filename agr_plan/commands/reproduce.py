@@ -8,9 +8,9 @@ from pathlib import Path
 
 from agr_plan.application import EvalOptions
 from agr_plan.application.reproduce import REPRODUCE_FILES, reproduce
-from agr_plan.commands.flags import FlagNames, add_declared, declared_from
-from agr_plan.commands.exits import OK
 from agr_plan.commands.common import add_solve_options, solve_options
+from agr_plan.commands.exits import OK
+from agr_plan.commands.flags import FlagNames, add_declared, declared_from
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.outfiles import check_output_dir
 

@@ -11,10 +11,17 @@ from pathlib import Path
 
 from agr_plan import application
 from agr_plan.application import SolveOptions
-from agr_plan.commands.flags import FlagNames, add_declared, target_parameter_declarations
+from agr_plan.commands.common import (
+    add_input,
+    add_solve_options,
+    input_paths,
+    load_problem,
+    print_warnings,
+    progress_text,
+    solve_options,
+)
 from agr_plan.commands.exits import BUDGET, OK
-from agr_plan.commands.common import (add_input, add_solve_options, input_paths, load_problem, print_warnings,
-                                      progress_text, solve_options)
+from agr_plan.commands.flags import FlagNames, add_declared, target_parameter_declarations
 from agr_plan.contingent.compact import STYLES
 from agr_plan.errors import OptionError
 from agr_plan.jsonout import dumps

@@ -10,10 +10,10 @@ import time
 from pathlib import Path
 
 from agr_plan.application.sweep import CELL_FIELDS, load_sweep, run_sweep, sweep_markdown, write_sweep
-from agr_plan.commands.flags import FlagNames
 from agr_plan.commands.common import add_solve_options, solve_options
-from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.evaluate import add_scheduler
+from agr_plan.commands.exits import BUDGET, OK
+from agr_plan.commands.flags import FlagNames
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.outfiles import check_output_dir
