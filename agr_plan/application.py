@@ -128,7 +128,7 @@ class SolveOptions:
     @property
     def target_parameters(self) -> dict[str, float]:
         """The target model's parameters, defaults filled in."""
-        params = dict(target_model_spec(self.target_model).parameters)
+        params = dict(target_model_spec(self.target_model).defaults)
         if self.beta is not None and "beta" in params:
             params["beta"] = self.beta
         return params
@@ -201,9 +201,8 @@ def build_model(problem: AgrProblem, options: SolveOptions, task: GroundTask | N
     if task is None:
         task = ground(problem)
     t1 = time.perf_counter()
-    params = options.target_parameters
     model = compile_agr(problem, options.variant, options.horizon, options.discount, options.target_model,
-                        params.get("beta", 1.0), task=task)
+                        task=task, target_parameters=options.target_parameters)
     t2 = time.perf_counter()
     timings["ground"], timings["compile"] = t1 - t0, t2 - t1
     return model, task

@@ -16,6 +16,7 @@ from pathlib import Path
 
 
 from agr_plan.compile import compile_agr
+from agr_plan.compile.target_models import target_model_spec
 from agr_plan.generators import map as map_module
 from agr_plan.generators.corridor import corridor_files, position_name
 from agr_plan.pddl.loader import load_agr_problem
@@ -53,6 +54,12 @@ def corridor_problem(directory: Path, n: int):
     """The AGR problem of a corridor with positions -n..n, written into
     ``directory / f"corridor{n}"``."""
     return load_files(directory / f"corridor{n}", corridor_files(n))
+
+
+def beta_parameters(target_model: str, beta: float) -> dict[str, float] | None:
+    """The ``target_parameters`` that set ``beta`` on ``target_model``
+    (None, its defaults, for a model without a ``beta``)."""
+    return {"beta": beta} if target_model_spec(target_model).takes("beta") else None
 
 
 def compile_corridor(directory: Path, n: int, **kw):

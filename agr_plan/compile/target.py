@@ -24,7 +24,7 @@ from typing import Mapping
 
 import numpy as np
 
-from agr_plan.compile.target_models import INF, TARGET_MODELS
+from agr_plan.compile.target_models import INF, SUM_TOLERANCE, Distribution, target_model_spec
 from agr_plan.errors import CompileError
 from agr_plan.task.successors import SuccessorGenerator
 from agr_plan.task.task import Condition, GroundTask, Operator, state_key
@@ -43,22 +43,25 @@ class TargetModel:
 
     ``policy(state, g)`` returns ``((probability, successor_state), ...)``
     for a full joint state; the table is extended lazily and cached.
-    ``model`` names a registered target model; its parameters are its
-    defaults, updated by ``parameters`` (and ``beta``, when it has one)."""
+    ``model`` names a registered target model (an unknown one raises
+    :class:`~agr_plan.errors.OptionError`); ``target_parameters`` are its
+    parameter values (None: its defaults), checked against its declared
+    parameters (:meth:`~agr_plan.compile.target_models.TargetModelSpec.check_parameters`).
+    A distribution the rule returns that is not one over the options it was
+    given raises :class:`~agr_plan.errors.CompileError` naming the model,
+    the state and the goal (:meth:`action_distribution`)."""
 
-    def __init__(self, task: GroundTask, model: str = "optimal", beta: float = 1.0,
-                 max_states: int = 5_000_000, *, parameters: Mapping[str, float] | None = None) -> None:
-        if model not in TARGET_MODELS:
-            raise ValueError(model)
+    def __init__(self, task: GroundTask, model: str = "optimal", max_states: int = 5_000_000, *,
+                 target_parameters: Mapping[str, float] | None = None, check_rule: bool | None = None) -> None:
         self.task = task
         self.model = model
-        self.spec = TARGET_MODELS[model]
-        params = dict(self.spec.parameters)
-        if "beta" in params:
-            params["beta"] = beta
-        params.update(parameters or {})
-        self.parameters = params
-        self.beta = params.get("beta", beta)
+        self.spec = target_model_spec(model)
+        #: the model's parameter values, checked, defaults filled in
+        self.parameters = self.spec.check_parameters(target_parameters)
+        #: whether each distribution the rule returns is checked (default:
+        #: for every model the registry does not trust, see
+        #: :class:`~agr_plan.compile.target_models.TargetModelSpec`)
+        self.check_rule = (not self.spec.trusted) if check_rule is None else bool(check_rule)
         self.max_states = max_states
         self.goals = task.goals
         target_written = 0
@@ -200,9 +203,36 @@ class TargetModel:
         if not self.goals[g].holds(x) and hx < INF:
             index = self._index
             q = [(i, self.relaxed[i].op.cost + float(hcol[index[y]])) for i, y in self._succ[x]]
-            out = self.spec.distribution(q, hx, self.parameters)
+            out = self.spec.rule(q, hx, self.parameters)
+            if self.check_rule:
+                self._check_distribution(out, q, x, g)
         self._policy[key] = out
         return out
+
+    def _check_distribution(self, dist: Distribution, q: list[tuple[int, float]], x: int, g: int) -> None:
+        """Raise :class:`CompileError` unless ``dist`` is a distribution
+        over the action indices of ``q``: pairs ``(probability, index)``
+        with finite probabilities >= 0 summing to 1 within
+        :data:`~agr_plan.compile.target_models.SUM_TOLERANCE`."""
+        def fail(what: str) -> CompileError:
+            state = " ".join(self.task.state_atoms(x, self.mask)) or "(no atom true)"
+            return CompileError(f"target model {self.model!r} {what} in the state {state} for the goal "
+                                f"{self.task.goal_names[g]}")
+        options = {i for i, _ in q}
+        total = 0.0
+        try:
+            pairs = [(p, i) for p, i in dist]
+        except (TypeError, ValueError):
+            raise fail(f"returned {dist!r}, not ((probability, action index), ...)") from None
+        for p, i in pairs:
+            if isinstance(i, bool) or not isinstance(i, int) or i not in options:
+                raise fail(f"gave probability to the action index {i!r}, not among the options "
+                           f"{sorted(options)}")
+            if isinstance(p, bool) or not isinstance(p, (int, float)) or not p >= 0 or p == INF:
+                raise fail(f"gave the action index {i} the probability {p!r} (not a number >= 0)")
+            total += p
+        if not abs(total - 1.0) <= SUM_TOLERANCE:
+            raise fail(f"returned probabilities summing to {total!r}, not 1")
 
     def policy(self, state: int, g: int) -> list[tuple[float, int]]:
         """Distribution over the full successor state after the target's move:

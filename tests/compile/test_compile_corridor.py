@@ -10,7 +10,7 @@ from collections import deque
 import pytest
 
 from agr_plan.compile import compile_agr
-from tests.helpers import (CorridorSpec, action_by_name, compile_corridor, goal_index,
+from tests.helpers import (beta_parameters, CorridorSpec, action_by_name, compile_corridor, goal_index,
                            load_bundled, positions, state_of, true_atoms)
 
 
@@ -93,7 +93,7 @@ def test_exactly_23_observation_classes(agr):
 
 
 def test_23_observations_under_boltzmann_too(bundled):
-    m = compile_agr(bundled, target_model="boltzmann", beta=1.0)
+    m = compile_agr(bundled, target_model="boltzmann", target_parameters={"beta": 1.0})
     hyps, observations = reachable_hypotheses(m)
     # a Boltzmann target can be anywhere, with its door closed or (opened
     # while it stood there, then walked away) open; or it has passed
@@ -262,7 +262,8 @@ CASES += [(10, "agr", "optimal", 1.0), (4, "lb-t", "boltzmann", 1.0)]
 
 @pytest.mark.parametrize("n,variant,target_model,beta", CASES)
 def test_every_transition_matches_the_hand_model(tmp_path, n, variant, target_model, beta):
-    m = compile_corridor(tmp_path, n, variant=variant, target_model=target_model, beta=beta)
+    m = compile_corridor(tmp_path, n, variant=variant, target_model=target_model,
+                         target_parameters=beta_parameters(target_model, beta))
     spec = CorridorSpec(n, variant, target_model, beta)
     hyps, _ = reachable_hypotheses(m)
     assert len(hyps) >= 2 * n + 1
@@ -280,7 +281,7 @@ def test_every_transition_matches_the_hand_model(tmp_path, n, variant, target_mo
 def test_outcomes_are_bayes_updates_of_transitions(tmp_path):
     """model.outcomes(b, a) groups model.transitions by observation: branch
     probabilities, normalised beliefs and conditional expected rewards."""
-    m = compile_corridor(tmp_path, 2, target_model="boltzmann", beta=1.0)
+    m = compile_corridor(tmp_path, 2, target_model="boltzmann", target_parameters={"beta": 1.0})
     frontier = [m.initial_belief()]
     for _ in range(3):
         nxt = []

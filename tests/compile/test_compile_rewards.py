@@ -64,7 +64,7 @@ def test_cost_based_h_star(problem):
 
 @pytest.mark.parametrize("beta", [1.0, 0.3])
 def test_boltzmann_uses_action_costs(problem, beta):
-    m = compile_agr(problem, target_model="boltzmann", beta=beta)
+    m = compile_agr(problem, target_model="boltzmann", target_parameters={"beta": beta})
     t = m.task
     got = {t.target_operators[k].name: p for p, k in m.target.action_distribution(state_of(t, ["(at a)"]), 0)}
     # walk a b: c = 2, h(b) = 2, h(a) = 3 -> delta 1; jump a c: 3 + 0 - 3 = 0

@@ -11,8 +11,8 @@ from collections import deque
 import pytest
 
 from agr_plan.compile import compile_agr
-from tests.helpers import (bfs_distances, bfs_distances_from, compile_corridor, facts, goal_index, grid_files,
-                           load_files, map_generator, positions, state_of, true_atoms)
+from tests.helpers import (beta_parameters, bfs_distances, bfs_distances_from, compile_corridor, facts, goal_index,
+                           grid_files, load_files, map_generator, positions, state_of, true_atoms)
 
 MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
@@ -87,7 +87,7 @@ def test_grid_optimal_policy_uniform_over_shortest_moves(grid_model):
 def test_grid_boltzmann_matches_formula(tmp_path, beta):
     walls = walls_for(6, 5, 7, 7)
     files, free = grid_files(6, 5, walls, goal_cells=((5, 4),))
-    m = compile_agr(load_files(tmp_path, files), target_model="boltzmann", beta=beta)
+    m = compile_agr(load_files(tmp_path, files), target_model="boltzmann", target_parameters={"beta": beta})
     adj = grid_adj(free)
     dist = bfs_distances(adj, (5, 4))
     t = m.task
@@ -108,7 +108,7 @@ def test_grid_boltzmann_matches_formula(tmp_path, beta):
 @pytest.mark.parametrize("beta", [0.5, 1.0])
 def test_corridor_boltzmann_formula(tmp_path, beta):
     n = 3
-    m = compile_corridor(tmp_path, n, target_model="boltzmann", beta=beta)
+    m = compile_corridor(tmp_path, n, target_model="boltzmann", target_parameters={"beta": beta})
     t = m.task
     names = positions(n)
     for gi, gname in enumerate(names):
@@ -157,7 +157,7 @@ def test_corridor_optimal_policy(tmp_path):
 @pytest.mark.parametrize("n", [2, 10])
 def test_high_beta_approaches_optimal(tmp_path, n):
     opt = compile_corridor(tmp_path / "o", n)
-    hot = compile_corridor(tmp_path / "b", n, target_model="boltzmann", beta=50.0)
+    hot = compile_corridor(tmp_path / "b", n, target_model="boltzmann", target_parameters={"beta": 50.0})
     t = opt.task
     for g in range(opt.n_goals):
         for p in positions(n):
@@ -168,7 +168,7 @@ def test_high_beta_approaches_optimal(tmp_path, n):
             l1 = sum(abs(a.get(k, 0.0) - b.get(k, 0.0)) for k in set(a) | set(b))
             assert l1 < 1e-30 + 4 * math.exp(-50 * 2), (g, p, a, b)
     # beta = 1 is far from optimal (a real test of the limit)
-    cold = compile_corridor(tmp_path / "c", n, target_model="boltzmann", beta=1.0)
+    cold = compile_corridor(tmp_path / "c", n, target_model="boltzmann", target_parameters={"beta": 1.0})
     s = state_of(t, ["(at p0)"])
     assert max(q for q, _ in cold.target.action_distribution(s, 0)) < 0.9
 
@@ -283,7 +283,7 @@ def test_map_boltzmann_formula_and_limit(tmp_path):
         graph, stations, station_at, start = map_state_space(files["domain.pddl"])
         opt = compile_agr(problem)
         for beta in (1.0, 50.0):
-            m = compile_agr(problem, target_model="boltzmann", beta=beta)
+            m = compile_agr(problem, target_model="boltzmann", target_parameters={"beta": beta})
             t = m.task
             for g, gname in enumerate(t.goal_names):
                 goal_station = gname.split("(helped ")[1].rstrip(")")
@@ -337,9 +337,11 @@ def test_cached_moves_equal_the_direct_policy(tmp_path, target_model):
     state met within a few steps -- with the corridor's doors and the map's
     offered help, which only the observer provides, both closed and open --
     it equals the direct definition."""
-    corridor = compile_corridor(tmp_path, 2, horizon=6, target_model=target_model, beta=1.0)
+    corridor = compile_corridor(tmp_path, 2, horizon=6, target_model=target_model,
+                                target_parameters=beta_parameters(target_model, 1.0))
     files = map_generator().map_files(3, 3, 2, 0)
-    grid = compile_agr(load_files(tmp_path, files), horizon=6, target_model=target_model, beta=1.0)
+    grid = compile_agr(load_files(tmp_path, files), horizon=6, target_model=target_model,
+                       target_parameters=beta_parameters(target_model, 1.0))
     for model in (corridor, grid):
         frontier = {(g, s) for g, s, _ in model.initial_belief().entries}
         seen, provided_seen, checked = set(frontier), 0, 0

@@ -12,7 +12,7 @@ import pytest
 import agr_plan
 from agr_plan.cli import build_parser
 from agr_plan.compile import target_models, variants
-from agr_plan.compile.target_models import TARGET_MODELS, TargetModelSpec
+from agr_plan.compile.target_models import TARGET_MODELS, register_target_model, unregister_target_model
 from agr_plan.compile.variants import PENALTY, VARIANTS, Variant
 from agr_plan.evaluate.run import EvalConfig
 from agr_plan.evaluate.sweep import load_sweep
@@ -30,7 +30,8 @@ def test_the_paper_variants_and_target_models_are_registered():
     assert list(TARGET_MODELS) == ["optimal", "boltzmann"]
     assert [v.bound for v in VARIANTS.values()] == [None, "upper", "lower", "lower"]
     assert [v.full_sensing for v in VARIANTS.values()] == [False, True, False, False]
-    assert dict(TARGET_MODELS["boltzmann"].parameters) == {"beta": 1.0}
+    assert TARGET_MODELS["boltzmann"].defaults == {"beta": 1.0}
+    assert TARGET_MODELS["boltzmann"].parameters["beta"].kind is float
     assert dict(TARGET_MODELS["optimal"].parameters) == {}
     assert target_models.models_taking("beta") == ("boltzmann",)
     assert TARGET_MODELS["boltzmann"].takes("beta") and not TARGET_MODELS["optimal"].takes("beta")
@@ -80,14 +81,25 @@ def test_a_variant_registered_in_one_place_works_everywhere(monkeypatch):
     EvalConfig(variants=("no-doors",)).check()
 
 
-def test_a_target_model_registered_in_one_place_works_everywhere(monkeypatch):
+@pytest.fixture
+def registered():
+    """Names registered by a test, unregistered after it."""
+    names: list[str] = []
+    yield names
+    for name in names:
+        if name in TARGET_MODELS:
+            unregister_target_model(name)
+
+
+def test_a_target_model_registered_in_one_place_works_everywhere(registered):
     # the uniform random walk over the actions that can still reach the goal
     # is the Boltzmann model at beta = 0
     def uniform(q, h, params):
         live = [i for i, v in q if v < math.inf]
         return tuple((1.0 / len(live), i) for i in live)
 
-    monkeypatch.setitem(TARGET_MODELS, "uniform", TargetModelSpec("uniform", "a random walk", uniform))
+    registered.append("uniform")
+    register_target_model("uniform", uniform, description="a random walk", spreads=True)
     sol = agr_plan.solve(corridor(), target_model="uniform", horizon=5)
     assert sol.value == pytest.approx(CorridorSpec(1, "agr", "boltzmann", 0.0).value(5, 0.95), abs=1e-9)
     with pytest.raises(agr_plan.errors.OptionError, match="beta"):
@@ -95,10 +107,11 @@ def test_a_target_model_registered_in_one_place_works_everywhere(monkeypatch):
     assert target_models.target_model_spec("uniform").name == "uniform"
 
 
-def test_the_sweep_reads_which_target_models_take_a_beta_from_the_registry(monkeypatch, tmp_path):
+def test_the_sweep_reads_which_target_models_take_a_beta_from_the_registry(registered, tmp_path):
     # "soft": Boltzmann under another name; it has a beta, so the sweep's beta axis multiplies its cells
-    soft = TargetModelSpec("soft", "Boltzmann by another name", TARGET_MODELS["boltzmann"].rule, {"beta": 1.0})
-    monkeypatch.setitem(TARGET_MODELS, "soft", soft)
+    registered.append("soft")
+    register_target_model("soft", TARGET_MODELS["boltzmann"].rule, parameters={"beta": 1.0}, spreads=True,
+                          description="Boltzmann by another name")
     path = tmp_path / "s.toml"
     path.write_text('episodes = 4\n[[domains]]\nname = "c"\ngenerate = "corridor"\nsize = 1\n'
                     '[grid]\nvariants = ["agr"]\nhorizon = [4]\ntarget_model = ["optimal", "soft"]\n'

@@ -38,7 +38,7 @@ def anytime(model, **limits):
 def test_unlimited_anytime_equals_the_hand_written_corridor(tmp_path, n, horizon, beta):
     """Run to the end, the bounds meet at the value of the corridor solved
     from its description alone."""
-    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", beta=beta)
+    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", target_parameters={"beta": beta})
     _, r = anytime(m)
     want = CorridorSpec(n, "agr", "boltzmann", beta).value(horizon, 0.95)
     assert r.exact
@@ -49,7 +49,8 @@ def test_unlimited_anytime_equals_the_hand_written_corridor(tmp_path, n, horizon
 @pytest.mark.parametrize("n,horizon,beta", [(1, 6, 1.0), (2, 5, 0.5), (3, 4, 2.0)])
 @pytest.mark.parametrize("budget", [1, 6, 30])
 def test_budgeted_bounds_bracket_the_brute_force_value(tmp_path, variant, n, horizon, beta, budget):
-    m = compile_corridor(tmp_path, n, variant=variant, horizon=horizon, target_model="boltzmann", beta=beta)
+    m = compile_corridor(tmp_path, n, variant=variant, horizon=horizon, target_model="boltzmann",
+                         target_parameters={"beta": beta})
     _, r = anytime(m, max_nodes=budget)
     v = brute_force(m)
     assert r.lower <= v + TOL and v <= r.upper + TOL
@@ -65,7 +66,7 @@ def test_new_nodes_bounds_in_one_pass_equal_one_belief_at_a_time(monkeypatch, de
     from agr_plan.contingent import upper as upper_module
     if dense_cells is not None:
         monkeypatch.setattr(upper_module, "DENSE_CELLS", dense_cells)
-    model = compile_agr(load_bundled("kitchen"), horizon=12, target_model="boltzmann", beta=1.0)
+    model = compile_agr(load_bundled("kitchen"), horizon=12, target_model="boltzmann", target_parameters={"beta": 1.0})
     search, _ = anytime(model, max_nodes=400)
     up, low = search.upper, search.lower
     by_step: dict[int, list] = {}
@@ -100,7 +101,8 @@ def test_new_nodes_bounds_in_one_pass_equal_one_belief_at_a_time(monkeypatch, de
                                                  ((4, 3, 2, 1), 5, 2.0)])
 def test_tiny_maps_brute_force(tmp_path, layout, horizon, beta):
     files = map_generator().map_files(*layout)
-    m = compile_agr(load_files(tmp_path, files), horizon=horizon, target_model="boltzmann", beta=beta)
+    m = compile_agr(load_files(tmp_path, files), horizon=horizon, target_model="boltzmann",
+                    target_parameters={"beta": beta})
     v = brute_force(m)
     for budget in (2, 8, None):
         _, r = anytime(m, max_nodes=budget)
@@ -112,10 +114,11 @@ def test_tiny_maps_brute_force(tmp_path, layout, horizon, beta):
 def test_bounds_tighten_monotonically_with_the_budget(tmp_path, n, horizon, beta):
     """The search is deterministic: a larger node budget continues the same
     run, so the lower bound never falls and the upper bound never rises."""
-    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", beta=beta)
+    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", target_parameters={"beta": beta})
     last_lo, last_hi = -math.inf, math.inf
     for budget in (0, 1, 2, 4, 8, 16, 32, 64, None):
-        _, r = anytime(compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", beta=beta),
+        _, r = anytime(compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann",
+                                        target_parameters={"beta": beta}),
                        max_nodes=budget)
         assert r.lower >= last_lo - 1e-9 and r.upper <= last_hi + 1e-9
         assert r.lower <= r.upper + 1e-9
@@ -129,7 +132,7 @@ def test_budgeted_plans_earn_their_lower_bound(tmp_path, solver, n, horizon, bet
     """The plan returned, run by its executor over every branch (frontier
     nodes continue with the alpha-vector policy), earns at least the
     reported lower bound -- and never more than the optimum."""
-    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", beta=beta)
+    m = compile_corridor(tmp_path, n, horizon=horizon, target_model="boltzmann", target_parameters={"beta": beta})
     r = solve_model(m, SearchLimits(max_nodes=budget), solver=solver)
     earned = executor_value(m, r.plan)
     assert earned >= r.lower - TOL
@@ -142,7 +145,7 @@ def test_a_plan_unrolled_to_a_depth_runs_the_same_policy(tmp_path):
     root.  The cut plan is smaller, every decision it makes is the full
     plan's, and its executor (the same policy from its frontier nodes)
     earns exactly what the full plan earns -- at least the lower bound."""
-    m = compile_corridor(tmp_path, 3, horizon=8, target_model="boltzmann", beta=1.0)
+    m = compile_corridor(tmp_path, 3, horizon=8, target_model="boltzmann", target_parameters={"beta": 1.0})
     r = solve_model(m, SearchLimits(gap=0.05), solver="anytime")
     assert r.stopped_by == "gap"
     full = r.plan
@@ -169,7 +172,7 @@ def test_the_bundled_corridor_plan_observes_and_helps_under_a_budget():
     """Boltzmann target, horizon 30: a budgeted anytime run returns a plan
     that observes and opens doors and earns more than working alone
     (10 * sum 0.95^t = 157.07), with valid bounds around the optimum."""
-    m = compile_agr(load_bundled("corridor"), target_model="boltzmann", beta=1.0)
+    m = compile_agr(load_bundled("corridor"), target_model="boltzmann", target_parameters={"beta": 1.0})
     r = solve_model(m, SearchLimits(max_nodes=3000), solver="anytime")
     work_only = 10 * sum(0.95 ** t for t in range(30))
     assert r.lower > work_only + 1.0

@@ -23,12 +23,13 @@ from tests.helpers import compile_corridor, load_bundled, load_files, map_genera
 
 def models(tmp_path):
     yield compile_corridor(tmp_path, 2, horizon=5, target_model="optimal")
-    yield compile_corridor(tmp_path, 2, horizon=4, target_model="boltzmann", beta=0.5)
-    yield compile_corridor(tmp_path, 1, horizon=5, variant="lb-a", target_model="boltzmann", beta=1.0)
+    yield compile_corridor(tmp_path, 2, horizon=4, target_model="boltzmann", target_parameters={"beta": 0.5})
+    yield compile_corridor(tmp_path, 1, horizon=5, variant="lb-a", target_model="boltzmann",
+                           target_parameters={"beta": 1.0})
     files = map_generator().map_files(3, 3, 2, 0)
     yield compile_agr(load_files(tmp_path, files), horizon=6, target_model="optimal")
-    yield compile_agr(load_files(tmp_path, files), horizon=5, target_model="boltzmann", beta=1.0)
-    yield compile_agr(load_bundled("kitchen"), horizon=4, target_model="boltzmann", beta=1.0)
+    yield compile_agr(load_files(tmp_path, files), horizon=5, target_model="boltzmann", target_parameters={"beta": 1.0})
+    yield compile_agr(load_bundled("kitchen"), horizon=4, target_model="boltzmann", target_parameters={"beta": 1.0})
 
 
 def test_the_corners_equal_the_plain_recursion(tmp_path):
@@ -63,7 +64,7 @@ def test_explored_counts_each_hypothesis_the_solve_met_once(tmp_path):
     in H steps, found here by breadth-first search over ``model.transitions``."""
     from agr_plan.contingent.search import AndOrSearch
     files = map_generator().map_files(3, 3, 2, 0)
-    for model in (compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", beta=1.0),
+    for model in (compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", target_parameters={"beta": 1.0}),
                   compile_agr(load_files(tmp_path, files), horizon=6)):
         search = AndOrSearch(model)
         search.solve()

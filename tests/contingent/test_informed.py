@@ -34,11 +34,12 @@ def built(model):
 
 
 def boltzmann_models(tmp_path):
-    yield compile_corridor(tmp_path, 1, horizon=5, target_model="boltzmann", beta=1.0)
-    yield compile_corridor(tmp_path, 2, horizon=4, target_model="boltzmann", beta=0.5)
-    yield compile_corridor(tmp_path, 2, horizon=4, variant="ub", target_model="boltzmann", beta=2.0)
+    yield compile_corridor(tmp_path, 1, horizon=5, target_model="boltzmann", target_parameters={"beta": 1.0})
+    yield compile_corridor(tmp_path, 2, horizon=4, target_model="boltzmann", target_parameters={"beta": 0.5})
+    yield compile_corridor(tmp_path, 2, horizon=4, variant="ub", target_model="boltzmann",
+                           target_parameters={"beta": 2.0})
     files = map_generator().map_files(3, 3, 2, 0)
-    yield compile_agr(load_files(tmp_path, files), horizon=5, target_model="boltzmann", beta=1.0)
+    yield compile_agr(load_files(tmp_path, files), horizon=5, target_model="boltzmann", target_parameters={"beta": 1.0})
 
 
 def test_the_table_equals_the_plain_recursion(tmp_path):
@@ -107,7 +108,7 @@ def test_the_committed_bound_holds_at_the_beliefs_the_search_meets(tmp_path):
 
 
 def test_the_search_falls_back_to_fully_observable_corners_when_the_table_does_not_fit(tmp_path, monkeypatch):
-    model = compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", beta=1.0)
+    model = compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", target_parameters={"beta": 1.0})
     sp = SparseModel(model)
     ids, _ = sp.vector(model.initial_belief())
     assert InformedCorners.build(sp, ids, Budget(), max_entries=10) is None
@@ -122,7 +123,7 @@ def test_the_search_falls_back_to_fully_observable_corners_when_the_table_does_n
 
 
 def test_a_spent_budget_skips_the_table(tmp_path):
-    model = compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", beta=1.0)
+    model = compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", target_parameters={"beta": 1.0})
     sp = SparseModel(model)
     ids, _ = sp.vector(model.initial_belief())
     assert InformedCorners.build(sp, ids, Budget(SearchLimits(time_limit=0))) is None

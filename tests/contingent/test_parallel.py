@@ -32,7 +32,8 @@ needs_fork = pytest.mark.skipif(not fork_available(), reason="helper processes a
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
     """A Boltzmann corridor small enough for brute force."""
-    model = compile_corridor(tmp_path_factory.mktemp("par"), 2, horizon=6, target_model="boltzmann", beta=1.0)
+    model = compile_corridor(tmp_path_factory.mktemp("par"), 2, horizon=6, target_model="boltzmann",
+                             target_parameters={"beta": 1.0})
     return model, brute_force(model)
 
 

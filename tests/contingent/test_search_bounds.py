@@ -10,7 +10,7 @@ import pytest
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
 from agr_plan.contingent.plantree import build_plan_tree
-from tests.helpers import compile_corridor, executor_value, load_bundled, load_files, map_generator
+from tests.helpers import beta_parameters, compile_corridor, executor_value, load_bundled, load_files, map_generator
 
 GAMMA = 0.95
 H = 30
@@ -83,7 +83,7 @@ def test_value_decreases_with_corridor_size(tmp_path):
 @pytest.mark.parametrize("n,horizon,beta", [(1, 8, 1.0), (2, 6, 0.5), (3, 6, 1.0)])
 def test_variant_order_boltzmann(tmp_path, n, horizon, beta):
     v = {var: value(compile_corridor(tmp_path, n, variant=var, horizon=horizon,
-                                     target_model="boltzmann", beta=beta)).value
+                                     target_model="boltzmann", target_parameters={"beta": beta})).value
          for var in ("agr", "ub", "lb-a", "lb-t")}
     assert v["lb-a"] <= v["agr"] + 1e-9 and v["lb-t"] <= v["agr"] + 1e-9 and v["agr"] <= v["ub"] + 1e-9
 
@@ -193,8 +193,10 @@ def test_small_plans_achieve_their_value(tmp_path, n, variant, target_model):
 @pytest.mark.parametrize("n,horizon,target_model,beta", [(2, 8, "optimal", 1.0), (2, 6, "boltzmann", 1.0),
                                                          (1, 8, "boltzmann", 0.5)])
 def test_small_budgets_bracket_the_exact_value(tmp_path, budget, n, horizon, target_model, beta):
-    m = compile_corridor(tmp_path, n, horizon=horizon, target_model=target_model, beta=beta)
-    exact = value(compile_corridor(tmp_path, n, horizon=horizon, target_model=target_model, beta=beta))
+    m = compile_corridor(tmp_path, n, horizon=horizon, target_model=target_model,
+                         target_parameters=beta_parameters(target_model, beta))
+    exact = value(compile_corridor(tmp_path, n, horizon=horizon, target_model=target_model,
+                                   target_parameters=beta_parameters(target_model, beta)))
     assert exact.exact
     r = value(m, max_nodes=budget)
     assert r.lower <= exact.value + 1e-9

@@ -14,7 +14,7 @@ import pytest
 
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.search import AndOrSearch, SearchLimits
-from tests.helpers import CorridorSpec, brute_force, compile_corridor, load_files, map_generator
+from tests.helpers import beta_parameters, CorridorSpec, brute_force, compile_corridor, load_files, map_generator
 
 VARIANTS = ("agr", "ub", "lb-a", "lb-t")
 
@@ -40,7 +40,8 @@ CORRIDOR_CASES = (
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("n,horizon,target_model,beta", CORRIDOR_CASES)
 def test_corridor_search_equals_brute_force(tmp_path, n, horizon, target_model, beta, variant):
-    m = compile_corridor(tmp_path, n, variant=variant, horizon=horizon, target_model=target_model, beta=beta)
+    m = compile_corridor(tmp_path, n, variant=variant, horizon=horizon, target_model=target_model,
+                         target_parameters=beta_parameters(target_model, beta))
     assert solve(m) == pytest.approx(brute_force(m), abs=1e-6)
 
 
@@ -51,7 +52,8 @@ def test_corridor_search_equals_brute_force(tmp_path, n, horizon, target_model, 
 def test_corridor_search_equals_hand_model(tmp_path, n, horizon, target_model, beta, variant):
     """End to end: the compiled model + search against a corridor solved
     from its description alone."""
-    m = compile_corridor(tmp_path, n, variant=variant, horizon=horizon, target_model=target_model, beta=beta)
+    m = compile_corridor(tmp_path, n, variant=variant, horizon=horizon, target_model=target_model,
+                         target_parameters=beta_parameters(target_model, beta))
     want = CorridorSpec(n, variant, target_model, beta).value(horizon, 0.95)
     assert solve(m) == pytest.approx(want, abs=1e-6)
 

@@ -257,7 +257,7 @@ def test_every_probability_is_one_at_most_and_rows_sum_to_one(time_indexed):
     by several moves; a sum of floats may round above 1.  Every entry the
     writer emits lies in (0, 1], every row sums to 1 within 1e-12, and a row
     whose whole mass goes to `end` is exactly 1."""
-    m = compile_agr(load_bundled("kitchen"), target_model="boltzmann", beta=1.0, horizon=5)
+    m = compile_agr(load_bundled("kitchen"), target_model="boltzmann", target_parameters={"beta": 1.0}, horizon=5)
     flat = flatten(m, time_indexed)
     buf = io.StringIO()
     write_cassandra(flat, buf)

@@ -21,7 +21,7 @@ from agr_plan.pomdp.flat import flatten
 from agr_plan.pomdp.pomdpx import write_pomdpx
 from agr_plan.pomdp.reader import parse_pomdp
 from agr_plan.pomdp.sarsop import run_sarsop
-from tests.helpers import corridor_problem
+from tests.helpers import beta_parameters, corridor_problem
 
 needs_pomdpsol = pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")
 
@@ -42,7 +42,8 @@ def corridors(tmp_path_factory):
 
 
 def export(corridors, n, target, horizon, time_indexed):
-    model = compile_agr(corridors(n), "agr", horizon=horizon, target_model=target, beta=1.0)
+    model = compile_agr(corridors(n), "agr", horizon=horizon, target_model=target,
+                        target_parameters=beta_parameters(target, 1.0))
     flat = flatten(model, time_indexed)
     buf = io.StringIO()
     write_cassandra(flat, buf)
@@ -153,7 +154,7 @@ def test_read_back_has_the_flat_models_values(corridors, n, target, horizon, tim
 @needs_pomdpsol
 @pytest.mark.parametrize("suffix", [".pomdp", ".pomdpx"])
 def test_sarsop_brackets_the_exact_value_of_a_boltzmann_export(tmp_path, corridors, suffix):
-    model = compile_agr(corridors(1), "agr", horizon=8, target_model="boltzmann", beta=1.0)
+    model = compile_agr(corridors(1), "agr", horizon=8, target_model="boltzmann", target_parameters={"beta": 1.0})
     flat = flatten(model, time_indexed=True)
     path = tmp_path / f"boltzmann{suffix}"
     (write_cassandra if suffix == ".pomdp" else write_pomdpx)(flat, path)

@@ -117,7 +117,7 @@ def test_stochastic_target_with_rewards_that_depend_on_the_next_state(corridors,
     # a Boltzmann target may or may not pass an open door: the goal reward
     # depends on the next state; the file holds its expectation per (a, s),
     # with no next state named
-    model = compile_agr(corridors(1), "agr", horizon=horizon, target_model="boltzmann", beta=1.0)
+    model = compile_agr(corridors(1), "agr", horizon=horizon, target_model="boltzmann", target_parameters={"beta": 1.0})
     flat = flatten(model)
     assert any(len({r for _, p, r in row if p > 0}) > 1 for rows in flat.transitions for row in rows)
     buf = io.StringIO()

@@ -137,7 +137,7 @@ def test_equal_rankings_in_a_corridor(tmp_path, beta, target, steps):
     goals = ["m3", "m1", "p2", "p4"]
     domain, hyps, observer = corridor_files(tmp_path, goals)
     problem = load_agr_problem(domain, observer, hyps)
-    model = compile_agr(problem, variant="ub", target_model="boltzmann", beta=beta)
+    model = compile_agr(problem, variant="ub", target_model="boltzmann", target_parameters={"beta": beta})
     i = CORRIDOR.index("p0")
     j = CORRIDOR.index(target)
     step = 1 if j > i else -1
@@ -164,7 +164,7 @@ def test_shared_cost_difference_on_a_grid(tmp_path, beta, true):
     inst = grid_instance(tmp_path)
     (inst.dir / "observer.pddl").write_text(OBSERVER)
     problem = load_agr_problem(inst.domain, inst.dir / "observer.pddl", inst.hyps, target_problem=inst.template)
-    model = compile_agr(problem, variant="ub", target_model="boltzmann", beta=beta)
+    model = compile_agr(problem, variant="ub", target_model="boltzmann", target_parameters={"beta": beta})
     _, plan = dijkstra_plan(inst, inst.goals[true])
     goal_cells = [next(iter(g))[1] for g in inst.goals]
     for m in range(1, len(plan) + 1):
