@@ -14,9 +14,10 @@ one pipeline with its option checks) → ``pomdp`` / ``evaluate`` / ``viz`` →
 """
 
 from agr_plan.api import Policy, Problem, Solution, SolveOptions, from_unified_planning, load, load_text, solve
+from agr_plan.api import register_target_model
 from agr_plan.errors import AgrError
 
 __version__ = "0.1.0"
 
 __all__ = ["AgrError", "Policy", "Problem", "Solution", "SolveOptions", "from_unified_planning", "load",
-           "load_text", "solve", "__version__"]
+           "load_text", "register_target_model", "solve", "__version__"]

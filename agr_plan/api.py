@@ -25,6 +25,7 @@ from typing import Any, Callable
 
 from agr_plan.application import SolveOptions, Solution
 from agr_plan.application import solve as _solve
+from agr_plan.compile.target_models import register_target_model
 from agr_plan.contingent.online import Policy
 from agr_plan.contingent.solver import Progress
 from agr_plan.pddl.loader import load_agr_problem, load_agr_sources
@@ -34,7 +35,8 @@ from agr_plan.pddl.source import Source
 #: the lifted, merged and checked input (target domain, observer problem, goals)
 Problem = AgrProblem
 
-__all__ = ["Problem", "Solution", "Policy", "SolveOptions", "load", "load_text", "solve", "from_unified_planning"]
+__all__ = ["Problem", "Solution", "Policy", "SolveOptions", "load", "load_text", "solve", "from_unified_planning",
+           "register_target_model"]
 
 
 def load(domain: str | Path, observer: str | Path, goals: str | Path, *,

@@ -158,7 +158,7 @@ def check_parameters(owner: str, declared: Mapping[str, Declaration], values: Ma
     known = ", ".join(sorted(declared)) or "none"
     for name in values:
         if name not in declared:
-            raise OptionError(f"{owner} has no parameter {name!r} (its parameters: {known})", parameter=str(name))
+            raise OptionError(f"is not a parameter of {owner} (its parameters: {known})", parameter=str(name))
     out: dict[str, object] = {}
     for name, d in declared.items():
         value = values.get(name, d.default)

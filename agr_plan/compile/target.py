@@ -19,6 +19,7 @@ A target whose goal is unreachable waits.
 from __future__ import annotations
 
 import heapq
+import math
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -216,23 +217,26 @@ class TargetModel:
         :data:`~agr_plan.compile.target_models.SUM_TOLERANCE`."""
         def fail(what: str) -> CompileError:
             state = " ".join(self.task.state_atoms(x, self.mask)) or "(no atom true)"
-            return CompileError(f"target model {self.model!r} {what} in the state {state} for the goal "
-                                f"{self.task.goal_names[g]}")
+            return CompileError(f"target model {self.model!r}, in the state {state} for the goal "
+                                f"{self.task.goal_names[g]}: the rule {what}")
         options = {i for i, _ in q}
-        total = 0.0
         try:
-            pairs = [(p, i) for p, i in dist]
+            probs = [p for p, _ in dist]
+            named = {i for _, i in dist}
+            total = sum(probs)
+            ok = (options.issuperset(named) and {type(i) for i in named} <= {int}
+                  and min(probs, default=0.0) >= 0.0 and abs(total - 1.0) <= SUM_TOLERANCE)
         except (TypeError, ValueError):
             raise fail(f"returned {dist!r}, not ((probability, action index), ...)") from None
-        for p, i in pairs:
+        if ok:
+            return
+        for p, i in dist:
             if isinstance(i, bool) or not isinstance(i, int) or i not in options:
                 raise fail(f"gave probability to the action index {i!r}, not among the options "
                            f"{sorted(options)}")
-            if isinstance(p, bool) or not isinstance(p, (int, float)) or not p >= 0 or p == INF:
+            if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p < INF:
                 raise fail(f"gave the action index {i} the probability {p!r} (not a number >= 0)")
-            total += p
-        if not abs(total - 1.0) <= SUM_TOLERANCE:
-            raise fail(f"returned probabilities summing to {total!r}, not 1")
+        raise fail(f"returned probabilities summing to {math.fsum(p for p, _ in dist):.12g}, not 1")
 
     def policy(self, state: int, g: int) -> list[tuple[float, int]]:
         """Distribution over the full successor state after the target's move:
