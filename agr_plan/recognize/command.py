@@ -16,6 +16,7 @@ backticks), for ``cli.py`` to report with its flags.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from dataclasses import dataclass
@@ -28,10 +29,10 @@ from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_path, write_text
 from agr_plan.recognize.batch import ResultsLog, run_settings
 from agr_plan.recognize.dataset import DatasetResult, ProgressBar, discover, run_dataset, select
-from agr_plan.recognize.landmark_recognizer import LANDMARK_METHODS, LandmarkScores
+from agr_plan.recognize.landmark_recognizer import LandmarkScores
 from agr_plan.recognize.loader import load_recognition_problem
-from agr_plan.recognize.methods import (BETA_METHODS, METHODS, PLANNER_METHODS, MethodConfig, Outcome, parse_methods,
-                                        run_methods)
+from agr_plan.recognize.methods import (PARAMETERS, MethodConfig, Outcome, check_applicable, method_names,
+                                        parse_methods, run_methods)
 from agr_plan.recognize.recognizer import Recognition
 from agr_plan.recognize.report import FOOTNOTE, report_markdown, summary_json, summary_text
 
@@ -57,11 +58,13 @@ class RecognizeOptions:
     ``workers`` processes of ``scheduler`` (see :mod:`agr_plan.engine`) and a
     progress bar on stderr unless ``no_progress``.
 
-    The methods: ``method`` (one of
-    :data:`~agr_plan.recognize.methods.METHODS`; with ``dataset`` several,
-    comma-separated, or ``all``), with ``beta`` (rg2010's rationality),
-    ``threshold`` (the landmark methods), ``planner`` (rg2010 / rg2009's
-    optimal planner; None: ``builtin``), ``heuristic``, ``max_nodes`` and
+    The methods: ``method`` (one of the registered methods,
+    :func:`~agr_plan.recognize.methods.method_names`; with ``dataset``
+    several, comma-separated, or ``all``), with the settings the methods
+    declare (:data:`~agr_plan.recognize.methods.PARAMETERS`: ``beta``,
+    rg2010's rationality; ``threshold``, the landmark methods'; ``planner``,
+    rg2010 / rg2009's optimal planner, None: ``builtin``; a setting given
+    to no method that reads it is refused), ``heuristic``, ``max_nodes`` and
     ``time_limit`` (per planner call) for the builtin A*, ``jobs`` (parallel
     Fast Downward calls) and ``noise`` (``fail`` or ``skip`` an observation
     that matches no ground operator).  ``json``: print JSON instead of text."""
@@ -101,14 +104,8 @@ class RecognizeOptions:
         """One checked :class:`MethodConfig` per method; :class:`OptionError`
         for a setting none of the methods reads."""
         methods = self.methods
-        if self.planner is not None and not set(methods) & set(PLANNER_METHODS):
-            raise OptionError(f"applies to {' and '.join(PLANNER_METHODS)} only "
-                              f"({'rg2010-lama always runs Fast Downward; ' if 'rg2010-lama' in methods else ''}"
-                              "the landmark methods run no planner)", parameter="planner")
-        if self.threshold != 0 and not set(methods) & set(LANDMARK_METHODS):
-            raise OptionError(f"applies to {' and '.join(LANDMARK_METHODS)} only", parameter="threshold")
-        if self.beta != 1.0 and not set(methods) & set(BETA_METHODS):
-            raise OptionError(f"applies to {' and '.join(BETA_METHODS)} only", parameter="beta")
+        unset = {f.name: f.default for f in dataclasses.fields(self)}
+        check_applicable(methods, [p for p in PARAMETERS if getattr(self, p) != unset[p]])
         configs = [MethodConfig(m, self.beta, self.threshold, self.planner or "builtin", self.heuristic,
                                 self.max_nodes, self.time_limit, self.jobs, self.noise) for m in methods]
         for c in configs:
@@ -147,7 +144,7 @@ class RecognizeOptions:
         options that were given."""
         methods = self.methods
         out = [("dataset", Path(self.dataset or ".").resolve().name),
-               ("method", ",".join(methods) if len(methods) < len(METHODS) else "all")]
+               ("method", ",".join(methods) if len(methods) < len(method_names()) else "all")]
         for name in ("planner", "time_limit", "limit", "levels", "domains", "noise", "workers", "report"):
             v = getattr(self, name)
             if v is not None and not (name == "noise" and v == "fail"):
@@ -205,8 +202,9 @@ def _json_goals(out: Outcome, names: list[str], true_goal: int | None) -> list[d
 
 
 def _planner_label(rec: Recognition, config: MethodConfig) -> str:
-    if config.method == "rg2010-lama":
-        return "fast-downward (lama-first)"
+    fixed = config.spec.fixed_planner
+    if fixed is not None:
+        return f"{fixed['planner']} ({fixed['search']})" if "search" in fixed else str(fixed["planner"])
     if rec.planner == "builtin":
         used = sorted({"hmax" if rec.embedded.has_conditional_effects else config.heuristic})
         return f"builtin A* ({'/'.join(used)})"
@@ -218,11 +216,10 @@ def _print_text(out: Outcome, names: list[str], options: RecognizeOptions, true_
     files = f"{options.domain}" + (f" + {options.template}" if options.template else "")
     n_obs = out.n_observations
     rec = out.detail
+    settings = "".join(f", {p} {getattr(config, p):g}" for p in config.spec.parameters if p != "planner")
+    how = config.method + settings
     if isinstance(rec, Recognition):
-        beta = f", beta {config.beta:g}" if config.method in BETA_METHODS else ""
-        how = f"{config.method}{beta}, planner {_planner_label(rec, config)}"
-    else:
-        how = f"{config.method}, threshold {config.threshold:g}"
+        how += f", planner {_planner_label(rec, config)}"
     print(f"recognize: {files}: {len(names)} goals, {n_obs} observation{'s' * (n_obs != 1)}; {how}")
     if isinstance(rec, Recognition):
         if not rec.posterior.explained:
@@ -250,7 +247,7 @@ def _print_text(out: Outcome, names: list[str], options: RecognizeOptions, true_
         nodes = f", {expanded} nodes expanded" if expanded else ""
         print("  time: " + ", ".join(f"{k} {v:.3f} s" for k, v in rec.timings.items()) + nodes)
         print("  c(G,-O): the cost of a plan for G that does NOT embed the observations"
-              + (" (LAMA's first plans: upper bounds)" if config.method == "rg2010-lama" else " (optimal)"))
+              + f" ({config.spec.costs})")
     else:
         print(f"  time: {out.seconds:.3f} s; achieved: the goal's fact landmarks the observations show achieved")
 

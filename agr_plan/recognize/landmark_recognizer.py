@@ -36,7 +36,6 @@ from agr_plan.recognize.landmarks import LandmarkLabels, landmark_labels
 from agr_plan.task.ground import atom_name
 from agr_plan.task.task import GroundTask, Operator, bits
 
-LANDMARK_METHODS = ("landmarks-gc", "landmarks-uniq")
 TOLERANCE = 1e-9
 
 
@@ -148,6 +147,20 @@ class LandmarkScores:
     top: tuple[int, ...]
 
 
+def _goal_completion(gls: Sequence[GoalLandmarks], got: Sequence[int]) -> list[float]:
+    return [completion(g, a) for g, a in zip(gls, got)]
+
+
+def _landmark_uniqueness(gls: Sequence[GoalLandmarks], got: Sequence[int]) -> list[float]:
+    weights = uniqueness_weights(gls)
+    return [uniqueness(g, a, weights) for g, a in zip(gls, got)]
+
+
+#: the scores per goal from its landmarks and the achieved ones, by method:
+#: h_gc and h_uniq (the module docstring)
+LANDMARK_HEURISTICS = {"landmarks-gc": _goal_completion, "landmarks-uniq": _landmark_uniqueness}
+
+
 def check_threshold(threshold: float) -> None:
     if not (isinstance(threshold, (int, float)) and 0 <= threshold <= 1):
         raise OptionError(f"must be a number in [0, 1], got {threshold}", parameter="threshold")
@@ -157,18 +170,15 @@ def landmark_scores(task: GroundTask, goals: Sequence[GoalHypothesis], observed_
                     threshold: float = 0.0) -> LandmarkScores:
     """Score every goal given the observed target operators (indices into
     ``task.target_operators``, in the order observed)."""
-    if method not in LANDMARK_METHODS:
-        raise OptionError(f"must be one of {', '.join(LANDMARK_METHODS)}, got {method!r}", parameter="method")
+    heuristic = LANDMARK_HEURISTICS.get(method)
+    if heuristic is None:
+        raise OptionError(f"must be one of {', '.join(LANDMARK_HEURISTICS)}, got {method!r}", parameter="method")
     check_threshold(threshold)
     labels = landmark_labels(len(task.atoms), task.target_operators, task.init)
     gls = goal_landmarks(task, goals, labels)
     observed = [observed_facts(task.target_operators[j]) for j in observed_ops]
     got = [achieved(labels, g.mask, observed) if g.reachable else 0 for g in gls]
-    if method == "landmarks-gc":
-        scores = [completion(g, a) for g, a in zip(gls, got)]
-    else:
-        weights = uniqueness_weights(gls)
-        scores = [uniqueness(g, a, weights) for g, a in zip(gls, got)]
+    scores = heuristic(gls, got)
     best = max(scores) if scores else 0.0
     top = tuple(k for k, s in enumerate(scores) if s >= best - threshold - TOLERANCE)
     return LandmarkScores(tuple(scores), tuple(bin(g.mask).count("1") for g in gls),

@@ -1,11 +1,18 @@
-"""The recognition methods behind ``--method``, as one registry.
+"""The recognition methods behind ``method``, as one registry of
+:class:`MethodSpec`.
 
 * ``rg2010``, ``rg2009`` -- Ramírez & Geffner with an optimal planner
-  (``--planner builtin|fast-downward``, :mod:`recognizer`);
+  (``planner`` builtin or fast-downward, :mod:`recognizer`);
 * ``rg2010-lama`` -- rg2010 on the costs of Fast Downward's LAMA
   (first plan, satisficing): approximate, upper bounds on both costs;
 * ``landmarks-gc``, ``landmarks-uniq`` -- Pereira et al.'s goal completion
   and landmark uniqueness (:mod:`landmark_recognizer`): no planner at all.
+
+Each entry declares the settings it reads (``beta``, ``threshold``,
+``planner``: :class:`~agr_plan.options.Declaration`), whether it needs a
+planner, and the callable that scores the goals; the command's choices and
+its "applies to ... only" checks read them from here, and
+:func:`register_recognition_method` adds a method from a user's code.
 
 A :class:`MethodConfig` is a plain, picklable recipe (it travels to worker
 processes and Dask workers); :func:`run_methods` runs several on one problem,
@@ -18,12 +25,15 @@ even when the costs were shared.
 
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass, field, replace
-from typing import Sequence
+from types import MappingProxyType
+from typing import Callable, Mapping, Sequence
 
 from agr_plan.errors import OptionError
-from agr_plan.recognize.landmark_recognizer import LANDMARK_METHODS, LandmarkScores, check_threshold, landmark_scores
+from agr_plan.options import Declaration
+from agr_plan.recognize.landmark_recognizer import LandmarkScores, check_threshold, landmark_scores
 from agr_plan.recognize.loader import RecognitionProblem
 from agr_plan.recognize.noise import check_noise, match_observations
 from agr_plan.recognize.observations import ObservedAction
@@ -33,17 +43,177 @@ from agr_plan.recognize.recognizer import Recognition, recognize
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
 
-METHODS = ("rg2010", "rg2009", "landmarks-gc", "landmarks-uniq", "rg2010-lama")
-PLANNER_METHODS = ("rg2010", "rg2009")
-#: the methods whose likelihood reads ``beta``
-BETA_METHODS = ("rg2010", "rg2010-lama")
+#: the settings a method may read, as :class:`MethodConfig` carries them
+#: (the field of the same name), in the order the option checks name them
+PARAMETERS: Mapping[str, Declaration] = MappingProxyType({
+    "planner": Declaration(name="planner", kind=str, default="builtin", choices=lambda: tuple(PLANNERS),
+                           help="the optimal planner of c(G, O) and c(G, not O): builtin A* or fast-downward"),
+    "threshold": Declaration(name="threshold", kind=float, default=0.0, check=lambda _, v: check_threshold(v),
+                             help="the landmark methods' tolerance: the goals scoring at least the best minus it "
+                                  "are recognised (in [0, 1])"),
+    "beta": Declaration(name="beta", kind=float, default=1.0, check=lambda _, v: check_beta(v),
+                        help="the rationality of P(O | G) = 1 / (1 + exp(beta (c(G, O) - c(G, not O)))) (>= 0)"),
+})
+
+#: ``score(rp, config, task, shared) -> (outcome, planned)``: the method's
+#: answer on ``rp`` (``seconds`` and ``own_seconds``: its own stages, reading
+#: and grounding excluded) and the seconds of planning it reused from
+#: ``shared`` (the answers of earlier methods with the same planner key)
+Score = Callable[["RecognitionProblem", "MethodConfig", GroundTask, dict], tuple["Outcome", float]]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MethodSpec:
+    """One recognition method: its name (the ``method`` value), a
+    description with its source, the callable that scores the goals
+    (:data:`Score`), the settings it reads (names of :data:`PARAMETERS`),
+    and whether it ``needs_planner``.  ``fixed_planner``: the planner
+    settings a method always uses (then ``planner`` does not apply to it;
+    ``planner_note`` says why, in the option check's message);
+    ``costs``: what its planner's costs are (``optimal``, or upper bounds)."""
+
+    name: str
+    description: str
+    score: Score
+    parameters: tuple[str, ...] = ()
+    needs_planner: bool = False
+    fixed_planner: Mapping[str, object] | None = None
+    costs: str = "optimal"
+    planner_note: str = ""
+
+    def takes(self, parameter: str) -> bool:
+        """Whether the method reads the setting ``parameter``."""
+        return parameter in self.parameters
+
+    @property
+    def declarations(self) -> dict[str, Declaration]:
+        """The declarations of the settings it reads."""
+        return {p: PARAMETERS[p] for p in self.parameters}
+
+
+def _ranking(scores: Sequence[float]) -> tuple[int, ...]:
+    return tuple(sorted(range(len(scores)), key=lambda k: (-scores[k], k)))
+
+
+def _score_landmarks(rp: RecognitionProblem, config: "MethodConfig", task: GroundTask,
+                     shared: dict) -> tuple["Outcome", float]:
+    t0 = time.perf_counter()
+    matched = match_observations(task, rp.observations, config.noise)
+    sc = landmark_scores(task, rp.problem.goals, matched.operators, config.method, config.threshold)
+    dt = time.perf_counter() - t0
+    return Outcome(config.method, sc.scores, sc.top, _ranking(sc.scores), len(matched.kept), matched.skipped, dt,
+                   dt, {"landmarks": dt}, sc), 0.0
+
+
+def ramirez_geffner(likelihood: str) -> Score:
+    """The score of Ramírez & Geffner's posterior with the likelihood
+    ``likelihood`` (``rg2010`` or ``rg2009``,
+    :data:`~agr_plan.recognize.posterior.LIKELIHOODS`) on the costs of the
+    config's planner; methods with the same planner key share the costs."""
+    def score(rp: RecognitionProblem, config: "MethodConfig", task: GroundTask,
+              shared: dict) -> tuple["Outcome", float]:
+        t1 = time.perf_counter()
+        prev = shared.get(config.planner_key)
+        rec = recognize(rp, config.make_planner(), likelihood, config.beta, task, config.noise,
+                        costs=prev[0].costs if prev else None)
+        own = time.perf_counter() - t1
+        if prev is None:
+            shared[config.planner_key] = (rec, own)
+        probs = tuple(g.probability for g in rec.goals)
+        return Outcome(config.method, probs, rec.top, rec.posterior.ranking, rec.embedded.n_observations,
+                       rec.skipped, own, own, dict(rec.timings), rec), prev[1] if prev else 0.0
+    return score
+
+
+_LAMA = MappingProxyType({"planner": "fast-downward", "search": "lama-first"})
+_BUILTIN = (
+    MethodSpec(name="rg2010", score=ramirez_geffner("rg2010"), parameters=("planner", "beta"), needs_planner=True,
+               description="P(O | G) from the cost difference c(G, O) - c(G, not O), optimal costs "
+                           "(Ramírez & Geffner 2010)"),
+    MethodSpec(name="rg2009", score=ramirez_geffner("rg2009"), parameters=("planner",), needs_planner=True,
+               description="the goals with an optimal plan compatible with O (Ramírez & Geffner 2009)"),
+    MethodSpec(name="landmarks-gc", score=_score_landmarks, parameters=("threshold",),
+               planner_note="the landmark methods run no planner",
+               description="goal completion h_gc over fact landmarks (Pereira, Oren & Meneguzzi 2017)"),
+    MethodSpec(name="landmarks-uniq", score=_score_landmarks, parameters=("threshold",),
+               planner_note="the landmark methods run no planner",
+               description="landmark uniqueness h_uniq (Pereira, Oren & Meneguzzi 2017)"),
+    MethodSpec(name="rg2010-lama", score=ramirez_geffner("rg2010"), parameters=("beta",), needs_planner=True,
+               fixed_planner=_LAMA, costs="LAMA's first plans: upper bounds",
+               planner_note="rg2010-lama always runs Fast Downward",
+               description="rg2010 on the costs of Fast Downward's LAMA (first plan): approximate"),
+)
+BUILTIN_METHODS = frozenset(m.name for m in _BUILTIN)
+
+#: the registered methods by name, in registration order (the built-ins
+#: first); extend it with :func:`register_recognition_method`
+RECOGNITION_METHODS: dict[str, MethodSpec] = {m.name: m for m in _BUILTIN}
+#: the built-in methods' names (:func:`method_names` also lists the registered ones)
+METHODS = tuple(RECOGNITION_METHODS)
+
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*\Z")
+
+
+def method_names() -> tuple[str, ...]:
+    """The registered methods' names, in registry order."""
+    return tuple(RECOGNITION_METHODS)
+
+
+def method_spec(name: str) -> MethodSpec:
+    """The registered method ``name``; an unknown one raises
+    :class:`OptionError` (parameter ``method``) listing the known ones."""
+    spec = RECOGNITION_METHODS.get(name) if isinstance(name, str) else None
+    if spec is None:
+        raise OptionError(f"must be one of {', '.join(RECOGNITION_METHODS)}, got {name!r}", parameter="method")
+    return spec
+
+
+def methods_taking(parameter: str) -> tuple[str, ...]:
+    """The registered methods that read the setting ``parameter``."""
+    return tuple(m.name for m in RECOGNITION_METHODS.values() if m.takes(parameter))
+
+
+def register_recognition_method(name: str, score: Score, *, parameters: Sequence[str] = (),
+                                needs_planner: bool = False, description: str = "",
+                                replace: bool = False) -> MethodSpec:
+    """Register the method ``name`` scored by ``score`` (see :data:`Score`;
+    :func:`ramirez_geffner` builds the planning methods' scores) and return
+    its spec.  ``parameters``: the settings it reads, among
+    :data:`PARAMETERS`; ``needs_planner``: it calls ``config.make_planner()``.
+    A name that exists is refused unless ``replace`` (never a built-in)."""
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise OptionError(f"must be a name of letters, digits, '_' and '-' (not starting with a digit or '-'), "
+                          f"got {name!r}", parameter="method")
+    if name in RECOGNITION_METHODS and (not replace or name in BUILTIN_METHODS):
+        why = "a built-in method" if name in BUILTIN_METHODS else "pass replace=True to replace it"
+        raise OptionError(f"{name!r} is already registered ({why})", parameter="method")
+    if not callable(score):
+        raise OptionError(f"of method {name!r} must be callable, got {score!r}", parameter="score")
+    unknown = [p for p in parameters if p not in PARAMETERS]
+    if unknown:
+        raise OptionError(f"of method {name!r}: unknown setting(s) {', '.join(map(repr, unknown))} "
+                          f"(the settings: {', '.join(PARAMETERS)})", parameter="parameters")
+    spec = MethodSpec(name=name, description=str(description) or "(user method)", score=score,
+                      parameters=tuple(dict.fromkeys(parameters)), needs_planner=bool(needs_planner),
+                      planner_note="" if "planner" in parameters else f"{name} runs no configurable planner")
+    RECOGNITION_METHODS[name] = spec
+    return spec
+
+
+def unregister_recognition_method(name: str) -> None:
+    """Remove the user method ``name`` (for tests); a built-in is refused."""
+    if name in BUILTIN_METHODS:
+        raise OptionError(f"{name!r} is a built-in method and cannot be unregistered", parameter="method")
+    method_spec(name)
+    del RECOGNITION_METHODS[name]
 
 
 @dataclass(frozen=True, slots=True)
 class MethodConfig:
-    """One method with its settings.  ``planner`` applies to rg2010 and
-    rg2009 only (rg2010-lama always runs Fast Downward's LAMA, the landmark
-    methods no planner); ``threshold`` to the landmark methods only."""
+    """One method with its settings.  The settings of :data:`PARAMETERS`
+    (``beta``, ``threshold``, ``planner``) apply to the methods that declare
+    them (rg2010-lama always runs Fast Downward's LAMA, the landmark methods
+    no planner)."""
 
     method: str = "rg2010"
     beta: float = 1.0
@@ -55,53 +225,73 @@ class MethodConfig:
     jobs: int = 1
     noise: str = "fail"
 
+    @property
+    def spec(self) -> MethodSpec:
+        return method_spec(self.method)
+
     def check(self) -> None:
-        if self.method not in METHODS:
-            raise OptionError(f"must be one of {', '.join(METHODS)}, got {self.method!r}", parameter="method")
-        if self.planner not in PLANNERS:
-            raise OptionError(f"must be one of {', '.join(PLANNERS)}, got {self.planner!r}", parameter="planner")
-        check_beta(self.beta)
-        check_threshold(self.threshold)
+        spec = self.spec
+        for d in PARAMETERS.values():
+            d.validate(getattr(self, d.name))
         check_noise(self.noise)
-        if self.uses_planner:
+        if spec.needs_planner:
             self.make_planner()  # checks the planner's settings, and that Fast Downward is installed
 
     @property
     def uses_planner(self) -> bool:
-        return self.method not in LANDMARK_METHODS
+        return self.spec.needs_planner
 
     @property
     def planner_key(self) -> tuple:
         """What determines the planner's costs (methods with the same key
         share them)."""
-        if self.method == "rg2010-lama":
-            return ("fast-downward", "lama-first", self.time_limit, self.noise)
+        fixed = self.spec.fixed_planner
+        if fixed is not None:
+            return (fixed["planner"], fixed.get("search"), self.time_limit, self.noise)
         return (self.planner, self.heuristic, self.max_nodes, self.time_limit, self.noise)
 
     def make_planner(self):
-        if self.method == "rg2010-lama":
-            return make_planner("fast-downward", time_limit=self.time_limit, jobs=self.jobs, search="lama-first")
+        fixed = self.spec.fixed_planner
+        if fixed is not None:
+            return make_planner(str(fixed["planner"]), time_limit=self.time_limit, jobs=self.jobs,
+                                **{k: v for k, v in fixed.items() if k != "planner"})
         return make_planner(self.planner, heuristic=self.heuristic, max_nodes=self.max_nodes,
                             time_limit=self.time_limit, jobs=self.jobs)
 
     @property
     def label(self) -> str:
         """The method with what matters about its settings, for tables."""
-        if self.method in PLANNER_METHODS:
+        if self.spec.takes("planner"):
             return f"{self.method} ({self.planner})"
         return self.method
 
 
 def parse_methods(text: str) -> tuple[str, ...]:
     """``rg2010,landmarks-gc`` -> the names, checked; ``all`` -> every method."""
+    known = method_names()
     if text.strip() == "all":
-        return METHODS
+        return known
     names = tuple(dict.fromkeys(m.strip() for m in text.split(",") if m.strip()))
-    bad = [m for m in names if m not in METHODS]
+    bad = [m for m in names if m not in known]
     if bad or not names:
         raise OptionError(f"unknown method(s) {', '.join(bad) or '(none given)'}; "
-                          f"choose from {', '.join(METHODS)} (comma-separated) or all", parameter="method")
+                          f"choose from {', '.join(known)} (comma-separated) or all", parameter="method")
     return names
+
+
+def check_applicable(methods: Sequence[str], given: Sequence[str]) -> None:
+    """Raise :class:`OptionError` for the first setting in ``given`` (names
+    of :data:`PARAMETERS`) that none of ``methods`` reads, naming the
+    methods that do (and, for ``planner``, why the others do not)."""
+    specs = [method_spec(m) for m in methods]
+    for name in PARAMETERS:
+        if name not in given or any(s.takes(name) for s in specs):
+            continue
+        notes = ""
+        if name == "planner":
+            why = tuple(dict.fromkeys(s.planner_note for s in specs if s.planner_note))
+            notes = f" ({'; '.join(why)})" if why else ""
+        raise OptionError(f"applies to {' and '.join(methods_taking(name))} only{notes}", parameter=name)
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,19 +313,6 @@ class Outcome:
     detail: Recognition | LandmarkScores | None = None
 
 
-def _ranking(scores: Sequence[float]) -> tuple[int, ...]:
-    return tuple(sorted(range(len(scores)), key=lambda k: (-scores[k], k)))
-
-
-def run_landmarks(rp: RecognitionProblem, config: MethodConfig, task: GroundTask) -> Outcome:
-    t0 = time.perf_counter()
-    matched = match_observations(task, rp.observations, config.noise)
-    sc = landmark_scores(task, rp.problem.goals, matched.operators, config.method, config.threshold)
-    dt = time.perf_counter() - t0
-    return Outcome(config.method, sc.scores, sc.top, _ranking(sc.scores), len(matched.kept), matched.skipped, dt,
-                   dt, {"landmarks": dt}, sc)
-
-
 def run_methods(rp: RecognitionProblem, configs: Sequence[MethodConfig], task: GroundTask | None = None,
                 load_seconds: float = 0.0, shared: dict | None = None) -> list[Outcome]:
     """Every method of ``configs`` on ``rp`` (module docstring).  Errors
@@ -148,21 +325,6 @@ def run_methods(rp: RecognitionProblem, configs: Sequence[MethodConfig], task: G
     shared = {} if shared is None else shared
     out = []
     for cfg in configs:
-        if not cfg.uses_planner:
-            o = run_landmarks(rp, cfg, task)
-            out.append(replace(o, seconds=o.own_seconds + base))
-            continue
-        method = "rg2010" if cfg.method == "rg2010-lama" else cfg.method
-        t1 = time.perf_counter()
-        prev = shared.get(cfg.planner_key)
-        rec = recognize(rp, cfg.make_planner(), method, cfg.beta, task, cfg.noise,
-                        costs=prev[0].costs if prev else None)
-        own = time.perf_counter() - t1
-        if prev is None:
-            shared[cfg.planner_key] = (rec, own)
-        else:
-            own += prev[1]  # the planning it would have done alone
-        probs = tuple(g.probability for g in rec.goals)
-        out.append(Outcome(cfg.method, probs, rec.top, rec.posterior.ranking, rec.embedded.n_observations,
-                           rec.skipped, base + own, own, dict(rec.timings), rec))
+        o, reused = cfg.spec.score(rp, cfg, task, shared)
+        out.append(replace(o, seconds=base + o.own_seconds + reused, own_seconds=o.own_seconds + reused))
     return out

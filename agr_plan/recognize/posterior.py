@@ -25,7 +25,6 @@ from agr_plan.errors import OptionError
 
 INF = math.inf
 EPS = 1e-6
-METHODS = ("rg2010", "rg2009")
 TIE = 1e-9  # relative tolerance for "top-ranked"
 
 
@@ -52,6 +51,18 @@ def compatible_rg2009(cost_with: float, cost_without: float) -> bool:
     return cost_with < INF and cost_with <= cost_without + EPS
 
 
+def likelihood_rg2009(cost_with: float, cost_without: float, beta: float) -> float:
+    """P(O | G) of Ramírez & Geffner 2009: 1 if an optimal plan for G is
+    compatible with O, else 0 (``beta`` is not read)."""
+    return 1.0 if compatible_rg2009(cost_with, cost_without) else 0.0
+
+
+#: the likelihoods P(O | G) from c(G, O), c(G, ¬O) and β, by method name
+LIKELIHOODS = {"rg2010": likelihood_rg2010, "rg2009": likelihood_rg2009}
+#: the methods :func:`posterior` computes
+METHODS = tuple(LIKELIHOODS)
+
+
 @dataclass(frozen=True, slots=True)
 class Posterior:
     likelihood: tuple[float, ...]
@@ -64,13 +75,11 @@ class Posterior:
 def posterior(cost_with: Sequence[float], cost_without: Sequence[float], prior: Sequence[float],
               method: str = "rg2010", beta: float = 1.0) -> Posterior:
     """P(G | O) for every goal (see the module docstring)."""
-    if method not in METHODS:
-        raise OptionError(f"must be one of {', '.join(METHODS)}, got {method!r}", parameter="method")
+    rule = LIKELIHOODS.get(method)
+    if rule is None:
+        raise OptionError(f"must be one of {', '.join(LIKELIHOODS)}, got {method!r}", parameter="method")
     check_beta(beta)
-    if method == "rg2010":
-        lik = tuple(likelihood_rg2010(w, wo, beta) for w, wo in zip(cost_with, cost_without))
-    else:
-        lik = tuple(1.0 if compatible_rg2009(w, wo) else 0.0 for w, wo in zip(cost_with, cost_without))
+    lik = tuple(rule(w, wo, beta) for w, wo in zip(cost_with, cost_without))
     joint = [li * p for li, p in zip(lik, prior)]
     z = sum(joint)
     explained = z > 0
