@@ -15,8 +15,7 @@ from agr_plan.compile.sanity import check_model
 from agr_plan.compile.target import TargetModel
 from agr_plan.compile.target_models import (TARGET_MODELS, TargetModelSpec, load_entry_point_models, load_plugin,
                                             register_target_model, target_model_spec, unregister_target_model)
-from agr_plan.compile.variants import PENALTY, VARIANTS
-from agr_plan.errors import OptionError
+from agr_plan.compile.variants import PENALTY, VARIANTS, register_variant, variant_spec
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
@@ -24,7 +23,7 @@ from agr_plan.task.task import GroundTask
 __all__ = ["AgrModel", "Belief", "ObserverAction", "Observation", "Outcome", "Transition",
            "TargetModel", "compile_agr", "VARIANTS", "TARGET_MODELS", "PENALTY", "TargetModelSpec",
            "register_target_model", "unregister_target_model", "target_model_spec", "load_plugin",
-           "load_entry_point_models"]
+           "load_entry_point_models", "register_variant", "variant_spec"]
 
 
 def compile_agr(problem: AgrProblem, variant: str = "agr", horizon: int = 30, discount: float = 0.95,
@@ -43,8 +42,7 @@ def compile_agr(problem: AgrProblem, variant: str = "agr", horizon: int = 30, di
     model is checked before it is returned (:mod:`agr_plan.compile.sanity`):
     a degenerate one raises :class:`~agr_plan.errors.DegenerateModelError`,
     and what is worth a warning is in ``model.warnings``."""
-    if variant not in VARIANTS:
-        raise OptionError(f"must be one of {', '.join(VARIANTS)}, got {variant!r}", parameter="variant")
+    variant_spec(variant)
     spec = target_model_spec(target_model)
     spec.check_parameters(target_parameters)  # before grounding: a bad option fails fast
     check_observer(problem)

@@ -33,8 +33,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from agr_plan.compile.target import TargetModel
-from agr_plan.compile.variants import VARIANTS
-from agr_plan.errors import OptionError
+from agr_plan.compile.variants import variant_spec
 from agr_plan.task.task import Anchored, GroundTask, Operator, bits, state_key
 
 KIND_NAMES = {"P": "A_P (own task)", "O": "A_O (observation)", "D": "A_D (decision)"}
@@ -145,12 +144,10 @@ class AgrModel:
     def __init__(self, task: GroundTask, target: TargetModel, variant: str, horizon: int,
                  discount: float, goal_reward: float, observer_goal_reward: float,
                  prior: tuple[float, ...], observe_schemas: frozenset[str]) -> None:
-        if variant not in VARIANTS:
-            raise OptionError(f"unknown variant {variant!r}; choose one of {', '.join(VARIANTS)}")
         self.task = task
         self.target = target
         self.variant = variant
-        self.variant_spec = spec = VARIANTS[variant]
+        self.variant_spec = spec = variant_spec(variant)
         self.horizon = horizon
         self.discount = discount
         self.goal_reward = goal_reward

@@ -16,16 +16,19 @@ above, ``lb-a`` (deciding for the target is forbidden) and ``lb-t``
 V(lb-a), V(lb-t) <= V(agr) <= V(ub).  The paper's "very strong penalty"
 is the parameter ``penalty`` (10^6).
 
-Adding a variant means adding one :class:`Variant` to :data:`VARIANTS`
-(and its tests); the compiler, the command line's choices, ``evaluate``
-and ``reproduce`` read them from here.
+Each :class:`Variant` entry states what it changes (its penalty rule, its
+sensing rule) and the bound it gives; the compiler, the command line's
+choices, ``evaluate`` and ``reproduce`` read them from here, and
+:func:`register_variant` adds one from a user's code.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Callable
 
+from agr_plan.errors import OptionError
 from agr_plan.task.task import Operator
 
 #: the paper's "very strong penalty" of the LB variants
@@ -46,7 +49,7 @@ def _penalise_own_task(kind: str, op: Operator, penalty: float) -> float:
     return -penalty if kind == "P" and any(r.amount > 0 for r in op.rewards) else 0.0
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Variant:
     """One variant: its name (the ``--variant`` value), a one-line
     description, its penalty rule ``rule(kind, operator, penalty) -> extra
@@ -65,17 +68,55 @@ class Variant:
         return self.rule(kind, op, self.penalty)
 
 
-VARIANTS: dict[str, Variant] = {v.name: v for v in (
-    Variant("agr", "the model as written", _no_penalty),
-    Variant("ub", "every sensable atom observed after every step, for free", _no_penalty,
+_BUILTIN = (
+    Variant(name="agr", description="the model as written", rule=_no_penalty),
+    Variant(name="ub", description="every sensable atom observed after every step, for free", rule=_no_penalty,
             full_sensing=True, bound="upper"),
-    Variant("lb-a", "every A_D action (deciding for the target) costs an extra 10^6",
-            _penalise_decisions, bound="lower"),
-    Variant("lb-t", "every A_P action with a positive reward (the own task) costs an extra 10^6",
-            _penalise_own_task, bound="lower"),
-)}
+    Variant(name="lb-a", description="every A_D action (deciding for the target) costs an extra 10^6",
+            rule=_penalise_decisions, bound="lower"),
+    Variant(name="lb-t", description="every A_P action with a positive reward (the own task) costs an extra 10^6",
+            rule=_penalise_own_task, bound="lower"),
+)
+BUILTIN_VARIANTS = frozenset(v.name for v in _BUILTIN)
+#: the registered variants by name, the built-ins first
+VARIANTS: dict[str, Variant] = {v.name: v for v in _BUILTIN}
+
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*\Z")
+
+
+def variant_names() -> tuple[str, ...]:
+    """The registered variants' names, in registry order."""
+    return tuple(VARIANTS)
 
 
 def variant_spec(name: str) -> Variant:
-    """The registered variant ``name`` (KeyError if unknown)."""
-    return VARIANTS[name]
+    """The registered variant ``name``; an unknown one raises
+    :class:`OptionError` (parameter ``variant``) listing the known ones."""
+    spec = VARIANTS.get(name) if isinstance(name, str) else None
+    if spec is None:
+        raise OptionError(f"must be one of {', '.join(VARIANTS)}, got {name!r}", parameter="variant")
+    return spec
+
+
+def register_variant(variant: Variant, *, replace: bool = False) -> Variant:
+    """Register ``variant`` (a name like an identifier, ``-`` allowed); an
+    existing name is refused unless ``replace`` (never a built-in)."""
+    name = variant.name
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise OptionError(f"must be a name of letters, digits, '_' and '-', got {name!r}", parameter="variant")
+    if name in VARIANTS and (not replace or name in BUILTIN_VARIANTS):
+        why = "a built-in variant" if name in BUILTIN_VARIANTS else "pass replace=True to replace it"
+        raise OptionError(f"{name!r} is already registered ({why})", parameter="variant")
+    if variant.bound not in (None, "upper", "lower"):
+        raise OptionError(f"of variant {name!r} must be 'upper', 'lower' or None, got {variant.bound!r}",
+                          parameter="bound")
+    VARIANTS[name] = variant
+    return variant
+
+
+def unregister_variant(name: str) -> None:
+    """Remove the user variant ``name`` (for tests); a built-in is refused."""
+    if name in BUILTIN_VARIANTS:
+        raise OptionError(f"{name!r} is a built-in variant and cannot be unregistered", parameter="variant")
+    variant_spec(name)
+    del VARIANTS[name]

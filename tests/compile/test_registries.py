@@ -67,11 +67,12 @@ def test_target_rules_on_a_hand_computed_example():
     assert got == pytest.approx({0: 0.2, 1: 0.4, 2: 0.4})
 
 
-def test_a_variant_registered_in_one_place_works_everywhere(monkeypatch):
+def test_a_variant_registered_in_one_place_works_everywhere(request):
     # "no-doors": like lb-a but with a penalty of 1000 instead of 10^6
-    v = Variant("no-doors", "deciding for the target costs 1000", variants._penalise_decisions, bound="lower",
-                penalty=1000.0)
-    monkeypatch.setitem(VARIANTS, v.name, v)
+    v = Variant(name="no-doors", description="deciding for the target costs 1000", rule=variants._penalise_decisions,
+                bound="lower", penalty=1000.0)
+    variants.register_variant(v)
+    request.addfinalizer(lambda: variants.unregister_variant("no-doors"))
     sol = agr_plan.solve(corridor(), variant="no-doors", horizon=6)
     assert all(a.penalty == (-1000.0 if a.kind == "D" else 0.0) for a in sol.model.actions)
     lb_a = agr_plan.solve(corridor(), variant="lb-a", horizon=6).value
@@ -122,3 +123,16 @@ def test_the_sweep_reads_which_target_models_take_a_beta_from_the_registry(regis
     with pytest.raises(agr_plan.errors.InputError, match='only boltzmann, soft cells have a beta; add "boltzmann" '
                                                          'or "soft" to target_model'):
         load_sweep(path)
+
+
+def test_variant_registration_is_checked():
+    agr = VARIANTS["agr"]
+    with pytest.raises(agr_plan.errors.OptionError, match="'agr' is already registered") as e:
+        variants.register_variant(agr, replace=True)
+    assert e.value.parameter == "variant"
+    with pytest.raises(agr_plan.errors.OptionError, match="built-in"):
+        variants.unregister_variant("ub")
+    with pytest.raises(agr_plan.errors.OptionError, match="variant must be one of agr, ub, lb-a, lb-t, got 'best'"):
+        variants.variant_spec("best")
+    with pytest.raises(agr_plan.errors.OptionError, match="variant must be one of"):
+        agr_plan.compile.compile_agr(corridor(), variant="best")
