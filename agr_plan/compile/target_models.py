@@ -72,16 +72,17 @@ def _boltzmann(q: list[tuple[int, float]], h: float, params: Mapping[str, float]
 class TargetModelSpec:
     """One target model: its name (the ``target_model`` value), a
     description with its source, the rule (:data:`Rule`), its declared
-    parameters (name -> :class:`~agr_plan.options.Declaration`, e.g. the
-    Boltzmann model's ``beta``), and whether it ``spreads``: gives moves
-    that start no optimal plan a positive probability, so that beliefs
-    spread at every step (the solvers' "stochastic target"; the optimal
-    target spreads only over ties between optimal moves).
+    parameters (name -> :class:`~agr_plan.options.Declaration`), and
+    whether it ``spreads``: gives moves that start no optimal plan a
+    positive probability, so that beliefs spread at every step (the
+    solvers' "stochastic target"; the optimal target spreads only over ties
+    between optimal moves).
 
-    ``trusted`` is set by the registry for the built-in models only: their
-    rules are checked by the tests, so the compiler does not re-check each
-    distribution they return; every other rule's output is checked where
-    the compiler computes it (:meth:`agr_plan.compile.target.TargetModel.action_distribution`)."""
+    ``trusted`` is set for the built-in models only: their rules are checked
+    by the tests (tests/compile/test_user_target_models.py), so the compiler
+    does not re-check each distribution they return (the check would run on
+    every state the search meets); every other rule's output is checked where the compiler computes it
+    (:meth:`agr_plan.compile.target.TargetModel.action_distribution`)."""
 
     name: str
     description: str
