@@ -79,9 +79,9 @@ def explored_distributions(tm: TargetModel) -> dict:
 @pytest.mark.parametrize("which,horizon", [("corridor", 8), ("small_map", 6)])
 def test_epsilon_zero_gives_exactly_the_optimal_model(registry, request, which, horizon):
     problem = request.getfixturevalue(which)
-    registry("epsilon-optimal", epsilon_optimal, parameters={"epsilon": 0.1}, spreads=True,
+    registry("eps-optimal", epsilon_optimal, parameters={"epsilon": 0.1}, spreads=True,
              description="1 - epsilon over the optimal moves, epsilon over the moves that can still reach the goal")
-    mine = compile_agr(problem, horizon=horizon, target_model="epsilon-optimal",
+    mine = compile_agr(problem, horizon=horizon, target_model="eps-optimal",
                        target_parameters={"epsilon": 0.0})
     builtin = compile_agr(problem, horizon=horizon)
     assert mine.target.check_rule and not builtin.target.check_rule
@@ -94,8 +94,8 @@ def test_epsilon_zero_gives_exactly_the_optimal_model(registry, request, which, 
 
 
 def test_a_positive_epsilon_is_between_the_optimal_and_a_random_target(registry, corridor):
-    registry("epsilon-optimal", epsilon_optimal, parameters={"epsilon": 0.1}, spreads=True)
-    m = compile_agr(corridor, horizon=8, target_model="epsilon-optimal")  # the default, 0.1
+    registry("eps-optimal", epsilon_optimal, parameters={"epsilon": 0.1}, spreads=True)
+    m = compile_agr(corridor, horizon=8, target_model="eps-optimal")  # the default, 0.1
     assert m.target.parameters == {"epsilon": 0.1}
     dist = dict((i, p) for p, i in m.target.action_distribution(m.task.init, 0))
     assert sum(dist.values()) == pytest.approx(1.0) and len(dist) >= 2
@@ -147,14 +147,14 @@ def test_a_bad_rule_is_refused_naming_the_model_the_state_and_the_goal(registry,
 
 
 def test_parameters_are_checked_against_the_declaration(registry, corridor):
-    registry("epsilon-optimal", epsilon_optimal, parameters={"epsilon": 0.1}, spreads=True)
+    registry("eps-optimal", epsilon_optimal, parameters={"epsilon": 0.1}, spreads=True)
     registry("needs-k", epsilon_optimal, parameters={
         "epsilon": Declaration(name="epsilon", kind=float, default=None, check=number(minimum=0, maximum=1)),
         "k": 3})
-    cases = [("epsilon-optimal", {"eps": 0.1}, "eps", "epsilon"),
-             ("epsilon-optimal", {"epsilon": "0.1"}, "epsilon", "epsilon"),
-             ("epsilon-optimal", {"epsilon": True}, "epsilon", "epsilon"),
-             ("epsilon-optimal", {"epsilon": math.nan}, "epsilon", None),
+    cases = [("eps-optimal", {"eps": 0.1}, "eps", "epsilon"),
+             ("eps-optimal", {"epsilon": "0.1"}, "epsilon", "epsilon"),
+             ("eps-optimal", {"epsilon": True}, "epsilon", "epsilon"),
+             ("eps-optimal", {"epsilon": math.nan}, "epsilon", None),
              ("needs-k", {}, "epsilon", "epsilon, k"),
              ("needs-k", {"epsilon": 2.0}, "epsilon", None),
              ("needs-k", {"epsilon": 0.1, "k": 1.5}, "k", None),
@@ -167,7 +167,8 @@ def test_parameters_are_checked_against_the_declaration(registry, corridor):
         if listed is not None:
             assert f"(its parameters: {listed})" in str(e.value), str(e.value)
     assert TARGET_MODELS["needs-k"].parameters["k"].kind is int
-    with pytest.raises(OptionError, match="target_model must be one of optimal, boltzmann, epsilon-optimal"):
+    with pytest.raises(OptionError, match="target_model must be one of optimal, boltzmann, .*eps-optimal, "
+                                          ".*needs-k, got 'nope'"):
         compile_agr(corridor, target_model="nope")
 
 
