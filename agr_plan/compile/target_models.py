@@ -33,7 +33,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from types import MappingProxyType, ModuleType
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Sequence
 
 from agr_plan.errors import OptionError
 from agr_plan.options import Declaration, check_parameters, number
@@ -149,6 +149,41 @@ def models_taking(parameter: str) -> tuple[str, ...]:
     """The registered target models that have the parameter ``parameter``,
     in registry order."""
     return tuple(m.name for m in TARGET_MODELS.values() if m.takes(parameter))
+
+
+def parse_target_parameters(model: str, texts: Sequence[str]) -> dict[str, object]:
+    """``["NAME=VALUE", ...]`` (the command line's ``target_param``) read as
+    the parameter values of the target model ``model``, each converted to
+    its declared kind (``int``, ``float``, ``bool``: true/false, ``str``)
+    and then checked (:meth:`TargetModelSpec.check_parameters`, defaults
+    filled in).  A malformed text, a name given twice or a value that is
+    not of its kind raises :class:`OptionError` naming the parameter."""
+    spec = target_model_spec(model)
+    known = ", ".join(sorted(spec.parameters)) or "none"
+    out: dict[str, object] = {}
+    for text in texts:
+        name, sep, raw = str(text).partition("=")
+        name, raw = name.strip(), raw.strip()
+        if not sep or not name or not raw:
+            raise OptionError(f"must be NAME=VALUE, got {text!r} (the parameters of target model {model!r}: "
+                              f"{known})", parameter="target_param")
+        if name in out:
+            raise OptionError(f"is given twice (target model {model!r})", parameter=name)
+        d = spec.parameters.get(name)
+        if d is None:  # check_parameters names it with the model's parameters
+            out[name] = raw
+            continue
+        try:
+            if d.kind is bool:
+                if raw.lower() not in ("true", "false"):
+                    raise ValueError(raw)
+                out[name] = raw.lower() == "true"
+            else:
+                out[name] = d.kind(raw)
+        except ValueError:
+            raise OptionError(f"of target model {model!r} must be {d.kind.__name__}, got {raw!r} "
+                              f"(its parameters: {known})", parameter=name) from None
+    return spec.check_parameters(out)
 
 
 def _declaration(model: str, name: object, value: object) -> Declaration:

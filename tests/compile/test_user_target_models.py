@@ -251,3 +251,22 @@ def test_entry_points_load_sorted_once_each(registry, monkeypatch):
         load_entry_point_models()
     assert str(e.value) == ("plugin entry point 'c = pkg.broken:models' of group agr_plan.target_models failed: "
                             "ImportError: No module named 'pkg.broken'")
+
+
+def test_command_line_parameter_texts_are_read_with_the_declared_kinds(registry):
+    from agr_plan.compile.target_models import parse_target_parameters
+    registry("kinds", epsilon_optimal, parameters={"epsilon": 0.1, "k": 3, "flag": Declaration(
+        name="flag", kind=bool, default=False)})
+    assert parse_target_parameters("kinds", ["epsilon=0.25", "k = 4", "flag=true"]) == {"epsilon": 0.25, "k": 4,
+                                                                                       "flag": True}
+    assert parse_target_parameters("kinds", []) == {"epsilon": 0.1, "k": 3, "flag": False}
+    assert parse_target_parameters("boltzmann", ["beta=2"]) == {"beta": 2.0}
+    for texts, parameter, detail in [(["epsilon"], "target_param", "must be NAME=VALUE"),
+                                     (["k=1.5"], "k", "must be int, got '1.5'"),
+                                     (["flag=yes"], "flag", "must be bool"),
+                                     (["k=1", "k=2"], "k", "is given twice"),
+                                     (["eps=0.1"], "eps", "(its parameters: epsilon, flag, k)"),
+                                     (["epsilon=inf"], "epsilon", "finite")]:
+        with pytest.raises(OptionError) as e:
+            parse_target_parameters("kinds", texts)
+        assert e.value.parameter == parameter and detail in str(e.value), str(e.value)
