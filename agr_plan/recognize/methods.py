@@ -128,20 +128,23 @@ def ramirez_geffner(likelihood: str) -> Score:
 _LAMA = MappingProxyType({"planner": "fast-downward", "search": "lama-first"})
 _BUILTIN = (
     MethodSpec(name="rg2010", score=ramirez_geffner("rg2010"), parameters=("planner", "beta"), needs_planner=True,
-               description="P(O | G) from the cost difference c(G, O) - c(G, not O), optimal costs "
-                           "(Ramírez & Geffner 2010)"),
+               description="Ramírez & Geffner (2010): P(O | G) from the cost difference c(G, O) - c(G, ¬O), "
+                           "optimal costs"),
     MethodSpec(name="rg2009", score=ramirez_geffner("rg2009"), parameters=("planner",), needs_planner=True,
-               description="the goals with an optimal plan compatible with O (Ramírez & Geffner 2009)"),
+               description="Ramírez & Geffner (2009): the goals with an optimal plan compatible with O, "
+                           "optimal costs"),
     MethodSpec(name="landmarks-gc", score=_score_landmarks, parameters=("threshold",),
                planner_note="the landmark methods run no planner",
-               description="goal completion h_gc over fact landmarks (Pereira, Oren & Meneguzzi 2017)"),
+               description="Pereira, Oren & Meneguzzi's goal completion over fact landmarks of the relaxed "
+                           "planning graph (no planner)"),
     MethodSpec(name="landmarks-uniq", score=_score_landmarks, parameters=("threshold",),
                planner_note="the landmark methods run no planner",
-               description="landmark uniqueness h_uniq (Pereira, Oren & Meneguzzi 2017)"),
+               description="Pereira, Oren & Meneguzzi's landmark uniqueness over fact landmarks of the relaxed "
+                           "planning graph (no planner)"),
     MethodSpec(name="rg2010-lama", score=ramirez_geffner("rg2010"), parameters=("beta",), needs_planner=True,
                fixed_planner=_LAMA, costs="LAMA's first plans: upper bounds",
                planner_note="rg2010-lama always runs Fast Downward",
-               description="rg2010 on the costs of Fast Downward's LAMA (first plan): approximate"),
+               description="rg2010 on the costs of Fast Downward's LAMA (first plan: upper bounds, approximate)"),
 )
 BUILTIN_METHODS = frozenset(m.name for m in _BUILTIN)
 
