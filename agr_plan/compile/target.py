@@ -204,39 +204,50 @@ class TargetModel:
         if not self.goals[g].holds(x) and hx < INF:
             index = self._index
             q = [(i, self.relaxed[i].op.cost + float(hcol[index[y]])) for i, y in self._succ[x]]
-            out = self.spec.rule(q, hx, self.parameters)
             if self.check_rule:
-                self._check_distribution(out, q, x, g)
+                out = self._checked_rule(q, hx, x, g)
+            else:
+                out = self.spec.rule(q, hx, self.parameters)
         self._policy[key] = out
         return out
 
-    def _check_distribution(self, dist: Distribution, q: list[tuple[int, float]], x: int, g: int) -> None:
-        """Raise :class:`CompileError` unless ``dist`` is a distribution
-        over the action indices of ``q``: pairs ``(probability, index)``
-        with finite probabilities >= 0 summing to 1 within
-        :data:`~agr_plan.compile.target_models.SUM_TOLERANCE`."""
-        def fail(what: str) -> CompileError:
-            state = " ".join(self.task.state_atoms(x, self.mask)) or "(no atom true)"
-            return CompileError(f"target model {self.model!r}, in the state {state} for the goal "
-                                f"{self.task.goal_names[g]}: the rule {what}")
+    def _rule_error(self, what: str, x: int, g: int) -> CompileError:
+        state = " ".join(self.task.state_atoms(x, self.mask)) or "(no atom true)"
+        return CompileError(f"target model {self.model!r}, in the state {state} for the goal "
+                            f"{self.task.goal_names[g]}: the rule {what}")
+
+    def _checked_rule(self, q: list[tuple[int, float]], h: float, x: int, g: int) -> Distribution:
+        """The rule's distribution on ``q`` and ``h``, checked: a
+        :class:`CompileError` naming the model, the state ``x`` and the goal
+        ``g`` unless it is pairs ``(probability, action index)`` over the
+        indices of ``q``, with probabilities >= 0 summing to 1 within
+        :data:`~agr_plan.compile.target_models.SUM_TOLERANCE` (or when the
+        rule raises)."""
+        try:
+            out = self.spec.rule(q, h, self.parameters)
+        except Exception as e:  # noqa: BLE001 - a user's rule failing is reported with where it failed
+            lines = str(e).strip().splitlines()
+            raise self._rule_error(f"raised {type(e).__name__}" + (f": {lines[0]}" if lines else ""), x, g) from e
         options = {i for i, _ in q}
         try:
+            dist = tuple((p, i) for p, i in out)
             probs = [p for p, _ in dist]
             named = {i for _, i in dist}
-            total = sum(probs)
             ok = (options.issuperset(named) and {type(i) for i in named} <= {int}
-                  and min(probs, default=0.0) >= 0.0 and abs(total - 1.0) <= SUM_TOLERANCE)
+                  and min(probs, default=0.0) >= 0.0 and abs(sum(probs) - 1.0) <= SUM_TOLERANCE)
         except (TypeError, ValueError):
-            raise fail(f"returned {dist!r}, not ((probability, action index), ...)") from None
+            raise self._rule_error(f"returned {out!r}, not ((probability, action index), ...)", x, g) from None
         if ok:
-            return
+            return dist
         for p, i in dist:
             if isinstance(i, bool) or not isinstance(i, int) or i not in options:
-                raise fail(f"gave probability to the action index {i!r}, not among the options "
-                           f"{sorted(options)}")
+                raise self._rule_error(f"gave probability to the action index {i!r}, not among the options "
+                                       f"{sorted(options)}", x, g)
             if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p < INF:
-                raise fail(f"gave the action index {i} the probability {p!r} (not a number >= 0)")
-        raise fail(f"returned probabilities summing to {math.fsum(p for p, _ in dist):.12g}, not 1")
+                raise self._rule_error(f"gave the action index {i} the probability {p!r} (not a number >= 0)",
+                                       x, g)
+        raise self._rule_error(f"returned probabilities summing to {math.fsum(p for p, _ in dist):.12g}, not 1",
+                               x, g)
 
     def policy(self, state: int, g: int) -> list[tuple[float, int]]:
         """Distribution over the full successor state after the target's move:

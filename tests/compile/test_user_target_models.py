@@ -129,6 +129,8 @@ BAD_RULES = {
     "unknown-index": (lambda q, h, p: ((1.0, 10_000),), "action index 10000, not among the options"),
     "empty": (lambda q, h, p: (), "summing to 0"),
     "not-pairs": (lambda q, h, p: 0.5, "not ((probability, action index), ...)"),
+    "raises": (lambda q, h, p: p["missing"], "raised KeyError: 'missing'"),
+    "generator": (lambda q, h, p: ((0.5, i) for i, _ in q), "summing to"),
 }
 
 
