@@ -25,7 +25,7 @@ from agr_plan.compile.variants import VARIANTS
 from agr_plan.contingent.budget import SearchLimits, default_memory_limit_mb
 from agr_plan.contingent.solver import SOLVERS
 from agr_plan.errors import OptionError
-from agr_plan.options import check_declared, check_finite, check_parameters, number, option
+from agr_plan.options import check_declared, check_finite, number, option
 from agr_plan.pddl.parser import MAX_NUMBER
 from agr_plan.pomdp.export import DEFAULT_TIMEOUT
 
@@ -135,13 +135,12 @@ class SolveOptions:
                 if not spec.takes(name) and models_taking(name):
                     raise OptionError(f"applies only with `target_model` {' or '.join(models_taking(name))}, "
                                       f"not {self.target_model!r}", parameter=str(name))
-        check_parameters(f"target model {self.target_model!r}", spec.parameters, values)
+        spec.check_parameters(values)
 
     @property
-    def parameters(self) -> dict[str, float]:
-        """The target model's parameters, defaults filled in."""
-        return check_parameters(f"target model {self.target_model!r}", target_model_spec(self.target_model).parameters,
-                                self.target_parameters)
+    def parameters(self) -> dict[str, object]:
+        """The target model's parameters, checked, defaults filled in."""
+        return target_model_spec(self.target_model).check_parameters(self.target_parameters)
 
     @property
     def limits(self) -> SearchLimits:

@@ -96,17 +96,30 @@ def _taken(parser: Any) -> set[str]:
     return {s for a in actions for s in a.option_strings}
 
 
-def _parse_params(texts: list[str] | None, flag: str) -> dict[str, float]:
-    out: dict[str, float] = {}
+def _parse_params(texts: list[str] | None, flag: str) -> dict[str, object]:
+    """``NAME=VALUE`` texts, each value read as the kind its name is declared
+    with by the registered target models (a number when no model declares
+    it; the model's check then names it)."""
+    kinds = {name: d.kind for name, d in target_parameter_declarations().items()}
+    out: dict[str, object] = {}
     for text in texts or ():
         name, sep, value = text.partition("=")
-        name = name.strip()
+        name, value = name.strip(), value.strip()
         if not sep or not name:
             raise OptionError(f"{flag}: expected NAME=VALUE, got {text!r}")
+        if name in out:
+            raise OptionError(f"{flag} {name}: given twice")
+        kind = kinds.get(name, float)
         try:
-            out[name] = float(value)
+            if kind is bool:
+                if value.lower() not in ("true", "false"):
+                    raise ValueError(value)
+                out[name] = value.lower() == "true"
+            else:
+                out[name] = kind(value)
         except ValueError:
-            raise OptionError(f"{flag} {name}: expected a number, got {value.strip()!r}") from None
+            raise OptionError(f"{flag} {name}: expected {'true or false' if kind is bool else f'a {kind.__name__}'}, "
+                              f"got {value!r}") from None
     return out
 
 

@@ -19,12 +19,13 @@ A target whose goal is unreachable waits.
 from __future__ import annotations
 
 import heapq
+import math
 from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
 
-from agr_plan.compile.target_models import INF, TARGET_MODELS
+from agr_plan.compile.target_models import INF, SUM_TOLERANCE, Distribution, target_model_spec
 from agr_plan.errors import CompileError
 from agr_plan.task.successors import SuccessorGenerator
 from agr_plan.task.task import Condition, GroundTask, Operator, state_key
@@ -43,22 +44,25 @@ class TargetModel:
 
     ``policy(state, g)`` returns ``((probability, successor_state), ...)``
     for a full joint state; the table is extended lazily and cached.
-    ``model`` names a registered target model; its parameters are its
-    defaults, updated by ``parameters`` (and ``beta``, when it has one)."""
+    ``model`` names a registered target model (an unknown one raises
+    :class:`~agr_plan.errors.OptionError`); ``target_parameters`` are its
+    parameter values (None: its defaults), checked against its declared
+    parameters (:meth:`~agr_plan.compile.target_models.TargetModelSpec.check_parameters`).
+    A distribution the rule returns that is not one over the options it was
+    given raises :class:`~agr_plan.errors.CompileError` naming the model,
+    the state and the goal (:meth:`action_distribution`)."""
 
-    def __init__(self, task: GroundTask, model: str = "optimal", beta: float = 1.0,
-                 max_states: int = 5_000_000, *, parameters: Mapping[str, float] | None = None) -> None:
-        if model not in TARGET_MODELS:
-            raise ValueError(model)
+    def __init__(self, task: GroundTask, model: str = "optimal", max_states: int = 5_000_000, *,
+                 target_parameters: Mapping[str, float] | None = None, check_rule: bool | None = None) -> None:
         self.task = task
         self.model = model
-        self.spec = TARGET_MODELS[model]
-        params = dict(self.spec.parameters)
-        if "beta" in params:
-            params["beta"] = beta
-        params.update(parameters or {})
-        self.parameters = params
-        self.beta = params.get("beta", beta)
+        self.spec = target_model_spec(model)
+        #: the model's parameter values, checked, defaults filled in
+        self.parameters = self.spec.check_parameters(target_parameters)
+        #: whether each distribution the rule returns is checked (default:
+        #: for every model the registry does not trust, see
+        #: :class:`~agr_plan.compile.target_models.TargetModelSpec`)
+        self.check_rule = (not self.spec.trusted) if check_rule is None else bool(check_rule)
         self.max_states = max_states
         self.goals = task.goals
         target_written = 0
@@ -200,9 +204,50 @@ class TargetModel:
         if not self.goals[g].holds(x) and hx < INF:
             index = self._index
             q = [(i, self.relaxed[i].op.cost + float(hcol[index[y]])) for i, y in self._succ[x]]
-            out = self.spec.distribution(q, hx, self.parameters)
+            if self.check_rule:
+                out = self._checked_rule(q, hx, x, g)
+            else:
+                out = self.spec.rule(q, hx, self.parameters)
         self._policy[key] = out
         return out
+
+    def _rule_error(self, what: str, x: int, g: int) -> CompileError:
+        state = " ".join(self.task.state_atoms(x, self.mask)) or "(no atom true)"
+        return CompileError(f"target model {self.model!r}, in the state {state} for the goal "
+                            f"{self.task.goal_names[g]}: the rule {what}")
+
+    def _checked_rule(self, q: list[tuple[int, float]], h: float, x: int, g: int) -> Distribution:
+        """The rule's distribution on ``q`` and ``h``, checked: a
+        :class:`CompileError` naming the model, the state ``x`` and the goal
+        ``g`` unless it is pairs ``(probability, action index)`` over the
+        indices of ``q``, with probabilities >= 0 summing to 1 within
+        :data:`~agr_plan.compile.target_models.SUM_TOLERANCE` (or when the
+        rule raises)."""
+        try:
+            out = self.spec.rule(q, h, self.parameters)
+        except Exception as e:  # noqa: BLE001 - a user's rule failing is reported with where it failed
+            lines = str(e).strip().splitlines()
+            raise self._rule_error(f"raised {type(e).__name__}" + (f": {lines[0]}" if lines else ""), x, g) from e
+        options = {i for i, _ in q}
+        try:
+            dist = tuple((p, i) for p, i in out)
+            probs = [p for p, _ in dist]
+            named = {i for _, i in dist}
+            ok = (options.issuperset(named) and {type(i) for i in named} <= {int}
+                  and min(probs, default=0.0) >= 0.0 and abs(sum(probs) - 1.0) <= SUM_TOLERANCE)
+        except (TypeError, ValueError):
+            raise self._rule_error(f"returned {out!r}, not ((probability, action index), ...)", x, g) from None
+        if ok:
+            return dist
+        for p, i in dist:
+            if isinstance(i, bool) or not isinstance(i, int) or i not in options:
+                raise self._rule_error(f"gave probability to the action index {i!r}, not among the options "
+                                       f"{sorted(options)}", x, g)
+            if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p < INF:
+                raise self._rule_error(f"gave the action index {i} the probability {p!r} (not a number >= 0)",
+                                       x, g)
+        raise self._rule_error(f"returned probabilities summing to {math.fsum(p for p, _ in dist):.12g}, not 1",
+                               x, g)
 
     def policy(self, state: int, g: int) -> list[tuple[float, int]]:
         """Distribution over the full successor state after the target's move:
