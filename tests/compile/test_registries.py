@@ -104,7 +104,7 @@ def test_a_target_model_registered_in_one_place_works_everywhere(registered):
     sol = agr_plan.solve(corridor(), target_model="uniform", horizon=5)
     assert sol.value == pytest.approx(CorridorSpec(1, "agr", "boltzmann", 0.0).value(5, 0.95), abs=1e-9)
     with pytest.raises(agr_plan.errors.OptionError, match="beta"):
-        agr_plan.solve(corridor(), target_model="uniform", beta=1.0)
+        agr_plan.solve(corridor(), target_model="uniform", target_parameters={"beta": 1.0})
     assert target_models.target_model_spec("uniform").name == "uniform"
 
 
@@ -117,8 +117,8 @@ def test_the_sweep_reads_which_target_models_take_a_beta_from_the_registry(regis
     path.write_text('episodes = 4\n[[domains]]\nname = "c"\ngenerate = "corridor"\nsize = 1\n'
                     '[grid]\nvariants = ["agr"]\nhorizon = [4]\ntarget_model = ["optimal", "soft"]\n'
                     'beta = [0.5, 2.0]\n')
-    assert [(c.target_model, c.beta) for c in load_sweep(path).cells] == [("optimal", None), ("soft", 0.5),
-                                                                         ("soft", 2.0)]
+    assert [(c.target_model, dict(c.target_parameters).get("beta")) for c in load_sweep(path).cells] == \
+        [("optimal", None), ("soft", 0.5), ("soft", 2.0)]
     path.write_text(path.read_text().replace('"optimal", "soft"', '"optimal"'))
     with pytest.raises(agr_plan.errors.InputError, match='only boltzmann, soft cells have a beta; add "boltzmann" '
                                                          'or "soft" to target_model'):

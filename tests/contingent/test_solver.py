@@ -17,7 +17,7 @@ from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.solver import (SOLVERS, AnytimeSolver, AutoSolver, ExactSolver, SearchOptions, Solver,
                                         SolveResult, register_solver, solve_model, solver_named)
 from agr_plan.errors import OptionError
-from tests.helpers import CorridorSpec, brute_force, compile_corridor, executor_value
+from tests.helpers import CorridorSpec, beta_parameters, brute_force, compile_corridor, executor_value
 
 TOL = 1e-6
 
@@ -91,7 +91,8 @@ def _run(solver: Solver, model, **limits) -> SolveResult:
 @pytest.mark.parametrize("n,horizon,target_model,beta", [(1, 7, "optimal", 1.0), (2, 6, "optimal", 1.0),
                                                          (2, 5, "boltzmann", 1.0), (3, 4, "boltzmann", 0.5)])
 def test_exact_and_anytime_solvers_agree_on_small_models(tmp_path, n, horizon, target_model, beta):
-    m = compile_corridor(tmp_path, n, horizon=horizon, target_model=target_model, beta=beta)
+    m = compile_corridor(tmp_path, n, horizon=horizon, target_model=target_model,
+                         target_parameters=beta_parameters(target_model, beta))
     exact, anytime = _run(SOLVERS["exact"], m), _run(SOLVERS["anytime"], m)
     assert exact.exact and anytime.exact
     assert (exact.solver, anytime.solver) == ("exact", "anytime")
@@ -106,7 +107,7 @@ def test_exact_and_anytime_solvers_agree_on_small_models(tmp_path, n, horizon, t
 def test_budgeted_bounds_bracket_the_exact_value_on_a_boltzmann_instance(tmp_path, budget):
     """LB <= exact <= UB for either solver stopped by a node budget, and the
     plan earns its lower bound."""
-    m = compile_corridor(tmp_path, 2, horizon=6, target_model="boltzmann", beta=1.0)
+    m = compile_corridor(tmp_path, 2, horizon=6, target_model="boltzmann", target_parameters={"beta": 1.0})
     exact = _run(SOLVERS["exact"], m)
     assert exact.exact and exact.value == pytest.approx(brute_force(m), abs=TOL)
     for name in ("exact", "anytime"):

@@ -58,7 +58,7 @@ def test_each_concrete_bound_has_every_member_with_the_protocols_parameters(prot
 
 
 def _boltzmann(tmp_path):
-    return compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", beta=1.0)
+    return compile_corridor(tmp_path, 2, horizon=5, target_model="boltzmann", target_parameters={"beta": 1.0})
 
 
 def test_the_searches_hold_bounds_of_the_protocols(tmp_path):
