@@ -34,7 +34,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tables import markdown_table
+from tables import Results
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -157,8 +157,9 @@ def main() -> int:
     ap.add_argument("--sarsop-timeout", type=float, default=120.0, help="SARSOP's search seconds per row")
     ap.add_argument("--sarsop-max-states", type=int, default=60_000, help="skip SARSOP on larger exports")
     ap.add_argument("--no-sarsop", action="store_true")
-    ap.add_argument("--only", metavar="TEXT", help="run only the rows whose instance name contains TEXT")
+    ap.add_argument("--only", metavar="TEXT", help="run only the rows whose instance name contains TEXT (a partial table: written as a quick run)")
     args = ap.parse_args()
+    results = Results("anytime", quick=args.quick or bool(args.only))
     sarsop = not args.no_sarsop and shutil.which("pomdpsol") is not None
     header = ["instance", "hypotheses", "method", "lower", "upper", "gap", "seconds", "to 1 %", "peak MB",
               "SARSOP lower", "SARSOP upper", "SARSOP s (+load)", "SARSOP to 1 %", "SARSOP MB"]
@@ -167,23 +168,24 @@ def main() -> int:
         if args.only and args.only not in name:
             continue
         files, horizon, discount, target, beta, limit, with_sarsop, workers = build()
+        results.mark()  # generating the instance is not the row's time
         spec = {"files": files, "horizon": horizon, "discount": discount, "target": target, "beta": beta,
                 "time_limit": limit, "workers": workers, "sarsop": sarsop and with_sarsop, "sarsop_timeout": args.sarsop_timeout,
                 "sarsop_max_states": args.sarsop_max_states}
         r = run(spec)
         if "error" in r:
-            rows.append([name, "-", "error: " + r["error"]] + ["-"] * (len(header) - 3))
+            rows.append(results.timed([name, "-", "error: " + r["error"]] + ["-"] * (len(header) - 3)))
             print(f"{name}: {r['error']}", file=sys.stderr)
             continue
         s = r.get("sarsop")
-        rows.append([name, str(r["hypotheses"]), r["solver"], fmt(r["lower"], ".3f"), fmt(r["upper"], ".3f"),
+        rows.append(results.timed([name, str(r["hypotheses"]), r["solver"], fmt(r["lower"], ".3f"), fmt(r["upper"], ".3f"),
                      f"{100 * r['gap']:.2f} %", fmt(r["seconds"], ".1f"), fmt(r["to1"], ".1f"),
                      fmt(r["peak_mb"], ".0f"),
                      fmt(s and s["lower"], ".3f"), fmt(s and s["upper"], ".3f"),
                      "-" if not s else f"{s['seconds']:.1f} (+{fmt(s['loading'], '.1f')})",
-                     fmt(s and s["to1"], ".1f"), fmt(s and s["peak_mb"], ".0f")])
+                     fmt(s and s["to1"], ".1f"), fmt(s and s["peak_mb"], ".0f")]))
         print(f"done: {name}", file=sys.stderr, flush=True)
-    print(markdown_table(header, rows))
+    print(results.write(header, rows))
     return 0
 
 

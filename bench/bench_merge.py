@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tables import markdown_table
+from tables import Results
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -80,14 +80,19 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=15.0)
     ap.add_argument("--domain", default="corridor", help="a bundled domain (corridor, kitchen, map)")
     ap.add_argument("--beta", type=float, default=1.0)
+    ap.add_argument("--quick", action="store_true", help="a 2 s search")
     args = ap.parse_args()
+    if args.quick:
+        args.seconds = 2.0
+    results = Results("merge", quick=args.quick)
     d = ROOT / "domains" / args.domain
     problem = load_text(*((d / f).read_text() for f in ("domain.pddl", "observer.pddl", "goals.txt")))
     model, _ = build_model(problem, SolveOptions(target_model="boltzmann", beta=args.beta))
     search = AnytimeSearch(model, Budget(SearchLimits(time_limit=args.seconds)))
     r = search.solve()
-    print(f"{args.domain}, beta {args.beta:g}, {args.seconds:g} s: bounds [{r.lower:.3f}, {r.upper:.3f}], "
-          f"{len(search.memo)} nodes\n")
+    results.note(f"{args.domain}, beta {args.beta:g}, {args.seconds:g} s: bounds [{r.lower:.3f}, {r.upper:.3f}], "
+                 f"{len(search.memo)} nodes; the search's CPU and wall seconds are the first row's")
+    print(results.notes[-1] + "\n")
     header = ["step", "nodes", "c >= 0.99", "c >= 0.95", "c >= 0.9", "median L1 to the nearest (same support)"]
     rows = []
     by_step: dict[int, list] = {}
@@ -100,9 +105,10 @@ def main() -> int:
         nodes = by_step[t]
         c = ratio_neighbours(nodes)
         l1 = nearest_l1(nodes)
-        rows.append([str(t), str(len(nodes))] + [f"{100 * float((c >= x).mean()):.1f} %" for x in (0.99, 0.95, 0.9)]
-                    + ["-" if not l1 else f"{float(np.median(l1)):.4f}"])
-    print(markdown_table(header, rows))
+        rows.append(results.timed([str(t), str(len(nodes))]
+                                  + [f"{100 * float((c >= x).mean()):.1f} %" for x in (0.99, 0.95, 0.9)]
+                                  + ["-" if not l1 else f"{float(np.median(l1)):.4f}"]))
+    print(results.write(header, rows))
     return 0
 
 

@@ -24,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tables import markdown_table
+from tables import Results
 
 from agr_plan import application, load
 from agr_plan.application import SolveOptions
@@ -97,16 +97,20 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per stage; the best is reported")
     ap.add_argument("--domains", default="map,corridor", help="bundled domains, comma-separated")
+    ap.add_argument("--quick", action="store_true", help="the corridor only, one run per stage")
     args = ap.parse_args()
+    if args.quick:
+        args.repeat, args.domains = 1, "corridor"
+    results = Results("pomdp", quick=args.quick)
     header = ("export", "states", "actions", "obs", "MB", "flatten s", "check s", "write s", "read s",
               "exact value s", "value", "policy value s", "policy value", "query us")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for domain in args.domains.split(","):
             for time_indexed in (False, True):
-                rows.append(run(domain.strip(), time_indexed, args.repeat, Path(tmp)))
+                rows.append(results.timed(run(domain.strip(), time_indexed, args.repeat, Path(tmp))))
                 print(" ".join(rows[-1]), file=sys.stderr, flush=True)
-    print(markdown_table(header, rows))
+    print(results.write(header, rows))
     return 0
 
 

@@ -8,7 +8,7 @@ problems, and the speed-up per problem (reading and grounding included, as a
 user waits) and of the methods alone (after reading and grounding, which
 every method shares).  Target: landmarks >= 100x faster.
 
-    python bench/bench_recognition.py DATASETS [--limit 4] [--workers 2] [--out DIR]
+    python bench/bench_recognition.py DATASETS [--limit 4] [--workers 2] [--out DIR] [--quick]
 
 ``--out DIR`` keeps the per-problem results (resumable, see ``agr-plan
 recognize --out``).  The machine is shared and noisy: compare ratios within
@@ -20,6 +20,10 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from tables import Results  # noqa: E402
 
 from agr_plan.engine import make_engine
 from agr_plan.recognize.batch import ResultsLog, run_settings
@@ -39,7 +43,11 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=1, help="problems in parallel (default 1: timings undisturbed)")
     ap.add_argument("--time-limit", type=float, default=60.0, help="seconds per Fast Downward call")
     ap.add_argument("--out", help="keep per-problem results here (resumable)")
+    ap.add_argument("--quick", action="store_true", help="one problem per domain at level 10")
     args = ap.parse_args()
+    if args.quick:
+        args.limit, args.levels = 1, "10"
+    results = Results("recognition", quick=args.quick)
     configs = [MethodConfig(m, planner="fast-downward", time_limit=args.time_limit) for m in METHODS]
     sources = select(discover(args.datasets), args.limit, args.levels.split(","), DOMAINS)
     log = ResultsLog(args.out, run_settings(args.datasets, configs)) if args.out else None
@@ -50,8 +58,10 @@ def main() -> int:
     wall = time.perf_counter() - t0
     if log:
         log.close()
-    print(f"{len(result.records)} problems ({', '.join(DOMAINS)}; levels {args.levels}; {args.limit} per level), "
-          f"{wall:.0f} s wall, {args.workers} worker(s)")
+    results.note(f"{len(result.records)} problems ({', '.join(DOMAINS)}; levels {args.levels}; "
+                 f"{args.limit} per level), {wall:.0f} s wall, {args.workers} worker(s)")
+    print(results.notes[-1])
+    rows = []
     print(f"{'domain':<14} {'method':<15} {'n':>3} {'fail':>4} {'acc':>6} {'spread':>6} {'s/problem':>10} "
           f"{'method s':>9} {'speed-up':>9} {'(alone)':>9}")
     for d in DOMAINS:
@@ -63,6 +73,13 @@ def main() -> int:
                   f"{s.mean_seconds:>10.3f} {s.mean_own_seconds:>9.4f} "
                   f"{'--' if m == 'rg2010' or up is None else f'{up:,.0f}x':>9} "
                   f"{'--' if m == 'rg2010' or alone is None else f'{alone:,.0f}x':>9}")
+            rows.append(results.untimed([d, m, str(s.problems), str(s.failed), f"{s.accuracy:.3f}",
+                                         f"{s.mean_spread:.2f}", f"{s.mean_seconds:.3f}",
+                                         f"{s.mean_own_seconds:.4f}",
+                                         "--" if m == "rg2010" or up is None else f"{up:,.0f}x",
+                                         "--" if m == "rg2010" or alone is None else f"{alone:,.0f}x"]))
+    results.write(["domain", "method", "n", "fail", "acc", "spread", "s/problem", "method s", "speed-up",
+                   "(alone)"], rows)
     return 0
 
 

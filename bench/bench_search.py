@@ -19,7 +19,7 @@ import json
 import subprocess
 import sys
 
-from tables import markdown_table
+from tables import Results
 
 WORKER = r"""
 import json, resource, sys, time
@@ -63,6 +63,7 @@ def main() -> int:
     ap.add_argument("--baseline-cap", type=float, default=60.0,
                     help="seconds the naive baseline may take per instance (0: skip it)")
     args = ap.parse_args()
+    results = Results("search", quick=args.quick)
     from agr_plan.generators.corridor import corridor_files
     instances: list[tuple[str, dict[str, str]]] = []
     for n in ((2, 3, 10, 20, 40) if args.quick else (2, 3, 4, 10, 20, 40, 80, 160)):
@@ -77,19 +78,20 @@ def main() -> int:
     header = ("instance", "goals", "states", "nodes", "search s", "peak MB", "exact", "value",
               "naive s", "speed-up")
     rows = []
+    results.mark()  # generating the instances is no row's time
     for name, files in instances:
         big = name.startswith("corridor-") and int(name.split("-")[1]) >= 10
         r = run(files, 0.0 if big else args.baseline_cap)
         if "error" in r:
-            rows.append((name, "-", "-", "-", "-", "-", "-", r["error"][:40], "-", "-"))
+            rows.append(results.timed((name, "-", "-", "-", "-", "-", "-", r["error"][:40], "-", "-")))
             continue
         naive = r.get("naive_seconds")
-        rows.append((name, str(r["goals"]), str(r["states"]), str(r["nodes"]), f"{r['seconds']:.3f}",
+        rows.append(results.timed((name, str(r["goals"]), str(r["states"]), str(r["nodes"]), f"{r['seconds']:.3f}",
                      f"{r['peak_mb']:.0f}", "yes" if r["exact"] else "no", f"{r['value']:.3f}",
                      "-" if naive is None else f"{naive:.3f}",
-                     "-" if naive is None else f"{naive / max(r['seconds'], 1e-9):.1f}x"))
+                     "-" if naive is None else f"{naive / max(r['seconds'], 1e-9):.1f}x")))
         print(" ".join(rows[-1]), file=sys.stderr, flush=True)
-    print(markdown_table(header, rows))
+    print(results.write(header, rows))
     return 0
 
 

@@ -7,7 +7,7 @@ runs the cells in this process; the cluster's start-up is timed apart.
 Every run must give the byte-identical table.  Target: >= 1.6x the
 single-worker throughput with two workers.
 
-    python bench/bench_sweep.py [--episodes 125]
+    python bench/bench_sweep.py [--episodes 125] [--quick]
 
 The machine is shared and noisy (2 cores shared with other jobs): run it
 when it is quiet, and compare ratios within one run.
@@ -18,6 +18,10 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from tables import Results  # noqa: E402
 
 from agr_plan.engine import Engine, have_dask, make_engine
 from agr_plan.evaluate.sweep import Cell, DomainSpec, SweepConfig, run_sweep, sweep_csv
@@ -49,16 +53,23 @@ def timed(engine: Engine, cfg: SweepConfig) -> tuple[float, float, str]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=125, help="episodes per cell (default 125: 1000 in all)")
+    ap.add_argument("--quick", action="store_true", help="5 episodes per cell")
     args = ap.parse_args()
+    if args.quick:
+        args.episodes = 5
+    results = Results("sweep", quick=args.quick)
     cfg = config(args.episodes)
     total = len(cfg.cells) * cfg.episodes
     runs = [("1 worker (this process)", Engine(1)), ("2-process pool", make_engine("processes", 2))]
     if have_dask():
         runs.append(("2-worker LocalCluster", make_engine("local", 2)))
-    print(f"sweep: {len(cfg.cells)} cells x {cfg.episodes} episodes = {total} episodes")
+    results.note(f"sweep: {len(cfg.cells)} cells x {cfg.episodes} episodes = {total} episodes")
+    print(results.notes[-1])
+    rows = []
     print(f"{'engine':<26} {'start s':>8} {'sweep s':>8} {'episodes/s':>11} {'vs 1 worker':>12}")
     base, table = None, None
     for name, engine in runs:
+        results.mark()
         with engine:
             start, secs, csv = timed(engine, cfg)
         table = table or csv
@@ -66,6 +77,8 @@ def main() -> int:
         rate = total / secs
         base = base or rate
         print(f"{name:<26} {start:>8.2f} {secs:>8.2f} {rate:>11.1f} {rate / base:>11.2f}x{same}")
+        rows.append(results.timed([name, f"{start:.2f}", f"{secs:.2f}", f"{rate:.1f}", f"{rate / base:.2f}x{same}"]))
+    results.write(["engine", "start s", "sweep s", "episodes/s", "vs 1 worker"], rows)
     return 0
 
 

@@ -7,18 +7,19 @@
    agents is a move of the joint system): reachable states and expansions
    per second through :class:`~agr_plan.task.successors.SuccessorGenerator`.
 
-    python bench/bench_task.py
+    python bench/bench_task.py [--quick]
 
 Machines are shared and noisy: compare ratios within one run.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from collections import deque
 
-from tables import markdown_table
+from tables import Results
 
 from agr_plan import load_text
 from agr_plan.task.ground import ground
@@ -85,19 +86,24 @@ def bfs(task) -> tuple[int, float]:
 
 
 def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="the smallest grid of each table only")
+    args = ap.parse_args()
+    results = Results("task-ground", quick=args.quick)
     rows = []
-    for w in (10, 20, 30):
+    for w in ((10,) if args.quick else (10, 20, 30)):
         task, tp, tg = load(grid_files(w, False))
-        rows.append((f"grid {w}x{w}", f"{tp:.3f}", f"{tg:.3f}", str(len(task.atoms)),
-                     str(len(task.target_operators))))
-    print(markdown_table(("problem", "parse s", "ground s", "atoms", "target ops"), rows))
+        rows.append(results.timed((f"grid {w}x{w}", f"{tp:.3f}", f"{tg:.3f}", str(len(task.atoms)),
+                                   str(len(task.target_operators)))))
+    print(results.write(("problem", "parse s", "ground s", "atoms", "target ops"), rows))
     print()
+    results = Results("task-bfs", quick=args.quick)
     rows = []
-    for n in (12, 18):
+    for n in ((12,) if args.quick else (12, 18)):
         task, _, _ = load(grid_files(n, True))
         states, secs = bfs(task)
-        rows.append((f"2 agents {n}x{n}", str(states), f"{secs:.3f}", f"{states / secs:,.0f}"))
-    print(markdown_table(("problem", "reachable states", "BFS s", "expansions/s"), rows))
+        rows.append(results.timed((f"2 agents {n}x{n}", str(states), f"{secs:.3f}", f"{states / secs:,.0f}")))
+    print(results.write(("problem", "reachable states", "BFS s", "expansions/s"), rows))
     return 0
 
 

@@ -18,6 +18,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from tables import Results  # noqa: E402
+
 from agr_plan import application, load_text  # noqa: E402
 from agr_plan.application import SolveOptions  # noqa: E402
 from agr_plan.contingent.compact import policy_graph  # noqa: E402
@@ -40,6 +42,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="bundled corridor only")
     args = ap.parse_args()
+    results = Results("viz", quick=args.quick)
+    rows = []
     cases = [("corridor", corridor_files(10))]
     if not args.quick:
         cases += [("map", paper_map_files()), ("corridor-40", corridor_files(40))]
@@ -48,6 +52,7 @@ def main() -> None:
           f"{'png KB':>7s} {'svg KB':>7s} {'html KB':>8s} {'layout s':>8s} {'draw s':>7s}")
     for name, files in cases:
         model, root = plan(files)
+        results.mark()  # the solve is not a drawing row's time
         for style in ("compact", "full"):
             g = policy_graph(root, style)
             for engine in engines:
@@ -64,6 +69,11 @@ def main() -> None:
                 print(f"{name:12s} {style:8s} {engine:9s} {g.plan_nodes:5d} {len(g.states):5d} {px:>12s} "
                       f"{len(png) / 1024:7.0f} {len(svg) / 1024:7.0f} {len(html) / 1024:8.0f} "
                       f"{t1 - t0:8.2f} {t2 - t1:7.2f}")
+                rows.append(results.timed([name, style, engine, str(g.plan_nodes), str(len(g.states)), px,
+                                           f"{len(png) / 1024:.0f}", f"{len(svg) / 1024:.0f}",
+                                           f"{len(html) / 1024:.0f}", f"{t1 - t0:.2f}", f"{t2 - t1:.2f}"]))
+    results.write(["domain", "style", "engine", "plan", "drawn", "png px", "png KB", "svg KB", "html KB",
+                   "layout s", "draw s"], rows)
 
 
 if __name__ == "__main__":
