@@ -24,10 +24,11 @@ matters: a later line overrides an earlier one, so the default must come
 first.  So there are at most ``#actions + #(a, s) differing from their
 default`` ``R:`` lines.  That is what makes the file fast to load: SARSOP's
 ``.pomdp`` loader appends each ``R:`` line to a linked list by walking it,
-quadratic in their number.  The time-indexed bundled corridor with a
-Boltzmann target had 428,249 ``R:`` lines, one per ``(s, a, s')`` where
-the reward depends on ``s'``, and took 978 s and 1.7 GB to load; it now has 12,038 and loads in 10.6 s and 119 MB
-(README, "POMDP export", has the table).
+quadratic in their number.  One line per ``(s, a, s')`` where the reward
+depends on ``s'``, as this writer once wrote them, made the time-indexed
+bundled corridor with a Boltzmann target take SARSOP far longer and far
+more memory to load than the file this form gives (the measurements:
+README, "POMDP export").
 
 Numbers are Python's shortest round-trip repr, written positionally with a
 decimal point (the format asks for a digit on both sides of the point), so

@@ -16,8 +16,8 @@ zero.  The AGR goal reward can depend on the next state, but values only
 depend on ``R(a, s)``; and SARSOP's POMDPX loader allocates one table row
 per combination of parent values, so the parents ``action state_0
 state_1`` -- which the writer used to give when a reward depends on the
-next state -- need ``#actions * #states**2`` rows: the time-indexed
-Boltzmann corridor (17,678 states) died of ``std::bad_alloc`` after 2 GB.
+next state -- need ``#actions * #states**2`` rows, more than SARSOP could
+allocate for the time-indexed Boltzmann corridor (README, "POMDP export").
 No ``*`` instances either: SARSOP expands them over every value.
 Byte-identical across runs and hash seeds, like the ``.pomdp`` writer.
 """
