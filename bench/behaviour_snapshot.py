@@ -36,7 +36,8 @@ Python and the temporary folder's path.
 Noise is masked when comparing, not when recording (the record keeps the raw
 text): the temporary folder's path; timings (the JSON keys ``seconds``,
 ``exact_seconds`` and every number inside ``stage_seconds``; ``N s`` on text
-lines beginning with ``stages`` or ``time:``); memory figures (``N MB``);
+lines beginning with ``stages`` or ``time:`` and on the ``sweep ...: N cells x
+M episodes in T s`` line); memory figures (``N MB``);
 search progress lines (``searching (...): ...``), which are written on a
 clock, so whether there are any and what they show depends on the
 machine's speed -- they are dropped; and the middle of a run of one
@@ -125,6 +126,25 @@ RECOGNIZE_FILES = (
 )
 
 
+SWEEP_TOML = """episodes = 10
+seed = 0
+
+[[domains]]
+name = "corridor-3"
+generate = "corridor"
+size = 3
+
+[[domains]]
+name = "map"
+generate = "paper-map"
+
+[grid]
+variants = ["agr", "lb-t"]
+horizon = [10, 20]
+target_model = ["optimal"]
+"""
+
+
 def cases() -> list[Case]:
     """Every case, sorted by name."""
     out: list[Case] = []
@@ -158,6 +178,17 @@ def cases() -> list[Case]:
                                                             "--json")))
     out.append(Case("solve-export-pomdp-corridor", ("solve", *corridor, "--horizon", "5",
                                                     "--export-pomdp", "{out}/model.pomdp")))
+    out.append(Case("solve-export-pomdpx-corridor-time-indexed", ("solve", *corridor, "--horizon", "3",
+                                                                  "--time-indexed", "--export-pomdp",
+                                                                  "{out}/model.pomdpx")))
+    # sweep (a small grid, optimal cells: the anytime search has no node budget in a sweep) and reproduce
+    out.append(Case("sweep-corridor-map", ("sweep", "{tmp}/in/sweep.toml", "--out", "{out}/sweep", "--workers",
+                                           "1", "--scheduler", "processes"), (("sweep.toml", SWEEP_TOML),)))
+    out.append(Case("sweep-corridor-map-json", ("sweep", "{tmp}/in/sweep.toml", "--out", "{out}/sweep",
+                                                "--workers", "1", "--scheduler", "processes", "--json"),
+                    (("sweep.toml", SWEEP_TOML),)))
+    out.append(Case("reproduce-20-episodes", ("reproduce", "--episodes", "20", "--seed", "0", "--workers", "1",
+                                              "--out", "{out}/docs")))
     # evaluate --seed 0 on the corridor, all variants, optimal and boltzmann
     for model in ("optimal", "boltzmann"):
         out.append(Case(f"evaluate-corridor-{model}", ("evaluate", *corridor, *model_args(model)[:4], "--seed", "0",
@@ -276,7 +307,7 @@ _MEMORY = re.compile(_NUM + r"(\s*MB)")
 _SECONDS = re.compile(_NUM + r"(\s*s\b)")
 _PROGRESS = re.compile(r"^\s*searching \(")
 _BAR = re.compile(r"^(\s*\S+\s+)\[[#.]+\] \d+/\d+")
-_TIMED = re.compile(r"^\s*(stages\b|time:)")
+_TIMED = re.compile(r"^\s*(stages\b|time:|sweep .*: \d+ cells x \d+ episodes in )")
 
 
 def mask(text: str, tmp: str) -> str:
