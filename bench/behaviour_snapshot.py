@@ -276,7 +276,7 @@ def record(out_dir: Path, repo: Path, entry: str, only: str | None) -> int:
                 (tmp / "in" / fname).write_text(text)
             argv = [a.replace("{out}", str(tmp / "out")).replace("{tmp}", str(tmp)) for a in case.args]
             r = subprocess.run([sys.executable, "-m", entry, *argv], cwd=repo, env=env, capture_output=True,
-                               stdin=subprocess.DEVNULL, timeout=300)
+                               stdin=subprocess.DEVNULL, timeout=300, check=False)
             dest = out_dir / case.name
             dest.mkdir()
             (dest / "argv.txt").write_text("\n".join(a.replace(str(tmp), "<TMP>") for a in argv) + "\n")

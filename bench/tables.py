@@ -22,9 +22,9 @@ import shlex
 import subprocess
 import sys
 import time
-from datetime import datetime, timezone
+from collections.abc import Sequence
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Sequence
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "bench" / "results"
@@ -82,7 +82,7 @@ class Results:
         self.quick = quick
         self.argv = list(sys.argv if argv is None else argv)
         self.results_dir = results_dir
-        self.started = datetime.now(timezone.utc)
+        self.started = datetime.now(UTC)
         self.load_start = _load()
         self.notes: list[str] = []
         self._cpu0 = self._cpu = cpu_seconds()
@@ -117,7 +117,7 @@ class Results:
         """Write the table (``header`` without the time columns, ``rows`` as
         :meth:`timed` returned them) and its facts; return the Markdown table."""
         header = [*header, *TIME_HEADER]
-        ended = datetime.now(timezone.utc)
+        ended = datetime.now(UTC)
         cpu, wall = cpu_seconds() - self._cpu0, time.perf_counter() - self._wall0
         facts = {
             "benchmark": self.name,
@@ -138,14 +138,14 @@ class Results:
         md_path.parent.mkdir(parents=True, exist_ok=True)
         lines = [f"# bench: {self.name}" + (" (quick run: not a result to quote)" if self.quick else ""), "",
                  f"- date: {facts['date']} to {facts['ended']} (UTC)",
-                 f"- machine: {facts['cores']} cores; load average (1, 5, 15 min) "
-                 f"{' '.join(map(str, facts['load_start']))} at the start, "
-                 f"{' '.join(map(str, facts['load_end']))} at the end",
+                 (f"- machine: {facts['cores']} cores; load average (1, 5, 15 min) "
+                  f"{' '.join(map(str, facts['load_start']))} at the start, "
+                  f"{' '.join(map(str, facts['load_end']))} at the end"),
                  f"- commit: {facts['commit']}; Python {facts['python']}",
                  f"- command: `{facts['command']}`",
                  f"- the run: {facts['cpu_seconds']:.2f} CPU s, {facts['wall_seconds']:.2f} wall s",
-                 "- CPU s: user + system seconds of the row, this process and the child processes it waited "
-                 "for; wall s: elapsed seconds"]
+                 ("- CPU s: user + system seconds of the row, this process and the child processes it waited "
+                  "for; wall s: elapsed seconds")]
         lines += ["", *self.notes] if self.notes else []
         md_path.write_text("\n".join(lines) + "\n\n" + table + "\n", encoding="utf-8")
         json_path.write_text(json.dumps({**facts, "notes": self.notes, "header": header,

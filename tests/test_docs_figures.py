@@ -59,8 +59,9 @@ def normalise(value: str) -> str:
 def without_code(text: str) -> str:
     """``text`` with fenced blocks and code spans blanked (newlines kept):
     a marker shown as an example is not a quotation."""
-    blank = lambda m: re.sub(r"[^\n]", " ", m.group(0))  # noqa: E731
-    return re.sub(r"`[^`\n]*`", blank, re.sub(r"^```.*?^```", blank, text, flags=re.M | re.S))
+    def blank(m: re.Match) -> str:
+        return re.sub(r"[^\n]", " ", m.group(0))
+    return re.sub(r"`[^`\n]*`", blank, re.sub(r"^```.*?^```", blank, text, flags=re.MULTILINE | re.DOTALL))
 
 
 def quotations(path: Path, name: str | None = None) -> tuple[list[tuple[str, str, str | None, int]], list[str]]:
@@ -150,16 +151,16 @@ _NUM = r"(?<![\w.])\d[\d.,]*(?:\s*(?:-|–|--)\s*\d[\d.,]*)?"
 QUANTITY = re.compile(_NUM + r"\s*(?:ms|µs|us|s|sec|seconds?|minutes?|MB|GB|KB|kB|%)(?![\w])")
 #: "10-100x faster", "a speed-up of 3"
 TIMES = re.compile(_NUM + r"\s*[x×]\s*(?:faster|slower|fewer|more|less|smaller|larger|speed-?up)\b"
-                   r"|\bspeed-?up of\s*\d", re.I)
+                   r"|\bspeed-?up of\s*\d", re.IGNORECASE)
 #: "took 1486 trials", "measured: 0.94", "0.9 of the time"
-TOOK = re.compile(r"\b(?:took|measured|profiled?|profiler)\b[^.;]{0,80}?\d|\b\d[\d.,]*\s+of the time\b", re.I)
+TOOK = re.compile(r"\b(?:took|measured|profiled?|profiler)\b[^.;]{0,80}?\d|\b\d[\d.,]*\s+of the time\b", re.IGNORECASE)
 #: words that make a quantity a measurement ...
 MEASURING = re.compile(r"\b(?:took|takes?|taking|measured|after|faster|slower|against|instead of|from|per|about|"
                        r"spent|spends?|needs?|needed|reach(?:es|ed)?|peak|loads?|loaded|died|grows?|gives?|gave|"
-                       r"keeps?|within|closes?|costs?|saves?|fell|falls?)\b|~", re.I)
+                       r"keeps?|within|closes?|costs?|saves?|fell|falls?)\b|~", re.IGNORECASE)
 #: ... unless a limit or a setting is what it is (just before it)
 LIMIT = re.compile(r"\b(?:at most|at least|default|limit|budget|every|tolerance|timeout|deadline|no more than|"
-                   r"up to)\b", re.I)
+                   r"up to)\b", re.IGNORECASE)
 
 #: (file, text on the line) of phrasing the scan flags that is a limit or a
 #: setting, not a measurement; each entry must still match something

@@ -38,13 +38,13 @@ PACKAGE = ROOT / "agr_plan"
 FLOORS: tuple[tuple[int, tuple[str, ...], str], ...] = (
     (0, ("agr_plan/errors.py", "agr_plan/options.py", "agr_plan/progress.py", "agr_plan/jsonout.py",
          "agr_plan/outfiles.py", "agr_plan/procs.py", "agr_plan/engine.py"),
-     "the foundation: errors, option declarations and checks, the progress line, JSON output, "
-     "output files, child processes, the task engine"),
+     ("the foundation: errors, option declarations and checks, the progress line, JSON output, "
+      "output files, child processes, the task engine")),
     (1, ("agr_plan/pddl/", "agr_plan/generators/"), "read PDDL; generate the corridor and map domains"),
     (2, ("agr_plan/task/", "agr_plan/interop/"), "the compact grounded task; problems from unified-planning"),
     (3, ("agr_plan/compile/",), "P_AGR: target h* and policies, the step, sensing, rewards, model checks"),
-    (4, ("agr_plan/contingent/", "agr_plan/pomdp/"), "the exact and anytime searches, bounds, plan trees; "
-                                                       "the flat POMDP and SARSOP"),
+    (4, ("agr_plan/contingent/", "agr_plan/pomdp/"),
+     "the exact and anytime searches, bounds, plan trees; the flat POMDP and SARSOP"),
     (5, ("agr_plan/evaluate/", "agr_plan/recognize/", "agr_plan/viz/"),
      "simulation, reports and plots; passive goal recognition; plan pictures"),
     (6, ("agr_plan/application/",), "the pipelines: solve, evaluate, sweep, reproduce"),
@@ -333,9 +333,9 @@ FLOOR_LINE = re.compile(r"^floor (\d+)\s+(.*?)\s+—\s+\S")
 def documented_floors(text: str) -> list[tuple[int, tuple[str, ...]]]:
     """The floors drawn in the first fenced block of the section ``## 8. Layout``
     of docs/design.md: lines ``floor N  unit unit ...  — what lives there``."""
-    section = re.search(r"^## 8\. Layout\n(.*?)(?=^## )", text, re.M | re.S)
+    section = re.search(r"^## 8\. Layout\n(.*?)(?=^## )", text, re.MULTILINE | re.DOTALL)
     assert section, "docs/design.md has no section '## 8. Layout'"
-    block = re.search(r"^```\n(.*?)^```", section.group(1), re.M | re.S)
+    block = re.search(r"^```\n(.*?)^```", section.group(1), re.MULTILINE | re.DOTALL)
     assert block, "docs/design.md §8 has no fenced block drawing the floors"
     floors = []
     for line in block.group(1).splitlines():
