@@ -90,8 +90,7 @@ def main() -> int:
     model, search = r.model, r.search
     results.note(f"{args.domain}, beta {args.beta:g}, {args.seconds:g} s: bounds [{r.lower:.3f}, {r.upper:.3f}], "
                  f"{len(search.memo)} nodes; the search's CPU and wall seconds are the first row's")
-    print(results.notes[-1] + "
-")
+    print(results.notes[-1] + "\n")
     header = ["step", "nodes", "c >= 0.99", "c >= 0.95", "c >= 0.9", "median L1 to the nearest (same support)"]
     rows = []
     by_step: dict[int, list] = {}
