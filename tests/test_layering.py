@@ -21,8 +21,8 @@ from agr_plan.errors import AgrError, OptionError
 from agr_plan.generators.corridor import corridor_files
 from agr_plan.outfiles import check_output_dir
 from agr_plan.recognize.batch import ResultsLog
-from agr_plan.recognize.command import RecognizeOptions
-from agr_plan.recognize.command import run as run_recognize
+from agr_plan.recognize.run import RecognizeOptions
+from agr_plan.recognize.run import recognize_problem as run_recognize
 from agr_plan.recognize.dataset import discover
 from agr_plan.recognize.planners import BuiltinPlanner, make_planner
 from agr_plan.recognize.posterior import check_beta, posterior

@@ -5,13 +5,22 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
+import sys
+from typing import Callable
 
+from agr_plan.commands.exits import OK
 from agr_plan.commands.flags import FlagNames
-from agr_plan.recognize import command as recognize_command
+from agr_plan.jsonout import dumps
+from agr_plan.recognize.dataset import DatasetResult
 from agr_plan.recognize.heuristics import HEURISTICS
-from agr_plan.recognize.methods import METHODS
+from agr_plan.recognize.landmark_recognizer import LandmarkScores
+from agr_plan.recognize.methods import RECOGNITION_METHODS, MethodConfig, Outcome, method_names
 from agr_plan.recognize.noise import NOISE_POLICIES
 from agr_plan.recognize.planners import PLANNERS
+from agr_plan.recognize.recognizer import Recognition
+from agr_plan.recognize.report import FOOTNOTE, summary_json, summary_text
+from agr_plan.recognize.run import RecognizeOptions, recognize_dataset, recognize_problem
 
 NAME = "recognize"
 HELP = "passive goal recognition (Ramirez & Geffner; landmarks) on benchmark files"
@@ -29,11 +38,9 @@ def add_parser(sub) -> None:
     p.add_argument("--obs", help="observed actions, one per line (obs.dat)")
     p.add_argument("--prior", help="goal prior: one weight per goal line (default uniform)")
     p.add_argument("--true-goal", help="the true goal (real_hyp.dat), marked in the output")
-    p.add_argument("--method", default="rg2010", metavar="|".join(METHODS),
-                   help="rg2010: P(O|G) from the cost difference (default); rg2009: goals with an optimal plan "
-                        "compatible with O; rg2010-lama: rg2010 on LAMA's costs (approximate); landmarks-gc / "
-                        "landmarks-uniq: goal completion / landmark uniqueness.  With --dataset: several, "
-                        "comma-separated, or all")
+    p.add_argument("--method", default="rg2010", metavar="|".join(method_names()),
+                   help="; ".join(f"{m.name}: {m.description}" for m in RECOGNITION_METHODS.values())
+                        + " (default rg2010).  With --dataset: several, comma-separated, or all")
     p.add_argument("--beta", type=float, default=1.0, help="rationality of rg2010's likelihood (default 1.0)")
     p.add_argument("--threshold", type=float, default=0.0,
                    help="landmark methods: recognise the goals scoring at least the best minus this (default 0)")
@@ -68,11 +75,122 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace, names: FlagNames) -> int:
-    cls = recognize_command.RecognizeOptions
-    options = cls(**{f.name: getattr(args, f.name) for f in dataclasses.fields(cls)})
+    options = RecognizeOptions(**{f.name: getattr(args, f.name) for f in dataclasses.fields(RecognizeOptions)})
     options.check()
-    command_line = None
-    if options.dataset is not None and options.report is not None:
-        command_line = " ".join(["agr-plan recognize"] + [f"{names.flag(k)} {v}"
-                                                          for k, v in options.report_settings()])
-    return recognize_command.run(options, name_flags=names.name_flags, command_line=command_line)
+    if options.dataset is not None:
+        command_line = None
+        if options.report is not None:
+            command_line = " ".join(["agr-plan recognize"] + [f"{names.flag(k)} {v}"
+                                                              for k, v in options.report_settings()])
+        run = recognize_dataset(options, command_line=command_line)
+        if options.json:
+            print(dumps({"dataset": run.dataset, "methods": [c.label for c in run.configs],
+                         "summary": summary_json(run.result), "problems": [r.as_json() for r in run.result.records]}))
+        else:
+            _print_summary(options, run.result, list(run.configs), run.resumed, names.name_flags)
+        return OK
+    one = recognize_problem(options)
+    for note in one.skipped:
+        print(names.name_flags(f"  note: {note}"), file=sys.stderr if options.json else sys.stdout)
+    goal_names = list(one.goal_names)
+    if options.json:
+        print(dumps(_json_goals(one.outcome, goal_names, one.true_goal)))
+    else:
+        _print_text(one.outcome, goal_names, options, one.true_goal, one.config)
+    return OK
+
+
+def _cost(x: float) -> str:
+    if x == math.inf:
+        return "inf"
+    return str(int(x)) if float(x).is_integer() else f"{x:.4g}"
+
+
+def _json_goals(out: Outcome, names: list[str], true_goal: int | None) -> list[dict]:
+    rows = []
+    for rank, k in enumerate(out.ranking, start=1):
+        if isinstance(out.detail, Recognition):
+            d = out.detail.goals[k].as_json()
+        else:
+            sc = out.detail
+            assert isinstance(sc, LandmarkScores)
+            d = {"goal": names[k], "score": sc.scores[k], "landmarks": sc.landmarks[k], "achieved": sc.achieved[k],
+                 "reachable": sc.reachable[k], "index": k}
+        d.update(rank=rank, top=k in out.top)
+        if true_goal is not None:
+            d["true"] = k == true_goal
+        rows.append(d)
+    return rows
+
+
+def _planner_label(rec: Recognition, config: MethodConfig) -> str:
+    fixed = config.spec.fixed_planner
+    if fixed is not None:
+        return f"{fixed['planner']} ({fixed['search']})" if "search" in fixed else str(fixed["planner"])
+    if rec.planner == "builtin":
+        used = sorted({"hmax" if rec.embedded.has_conditional_effects else config.heuristic})
+        return f"builtin A* ({'/'.join(used)})"
+    return "fast-downward"
+
+
+def _print_text(out: Outcome, names: list[str], options: RecognizeOptions, true_goal: int | None,
+                config: MethodConfig) -> None:
+    files = f"{options.domain}" + (f" + {options.template}" if options.template else "")
+    n_obs = out.n_observations
+    rec = out.detail
+    settings = "".join(f", {p} {getattr(config, p):g}" for p in config.spec.parameters if p != "planner")
+    how = config.method + settings
+    if isinstance(rec, Recognition):
+        how += f", planner {_planner_label(rec, config)}"
+    print(f"recognize: {files}: {len(names)} goals, {n_obs} observation{'s' * (n_obs != 1)}; {how}")
+    if isinstance(rec, Recognition):
+        if not rec.posterior.explained:
+            print("  note: no goal explains the observations (every likelihood is 0): the posterior is the prior")
+        print(f"  {'rank':>4}  {'P(G|O)':>8}  {'c(G,O)':>7}  {'c(G,-O)':>7}  goal")
+        for rank, g in enumerate(rec.ranked, start=1):
+            mark = " *" if g.index == true_goal else ""
+            print(f"  {rank:>4}  {g.probability:8.4f}  {_cost(g.cost_with):>7}  {_cost(g.cost_without):>7}  "
+                  f"{g.goal}{mark}")
+    else:
+        assert isinstance(rec, LandmarkScores)
+        print(f"  {'rank':>4}  {'score':>8}  {'achieved':>9}  goal")
+        for rank, k in enumerate(out.ranking, start=1):
+            mark = " *" if k == true_goal else ""
+            got = f"{rec.achieved[k]}/{rec.landmarks[k]}" if rec.reachable[k] else "unreachable"
+            print(f"  {rank:>4}  {rec.scores[k]:8.4f}  {got:>9}  {names[k]}{mark}")
+    top = out.top
+    print(f"  top-ranked: {len(top)} goal{'s' * (len(top) != 1)} ("
+          + ", ".join(f"#{k + 1}" for k in top) + " in the goals file's order)")
+    if true_goal is not None:
+        where = "among the top-ranked" if true_goal in top else "not among the top-ranked"
+        print(f"  true goal (*): rank {out.ranking.index(true_goal) + 1}, {where}")
+    if isinstance(rec, Recognition):
+        expanded = sum(g.expanded for g in rec.goals)
+        nodes = f", {expanded} nodes expanded" if expanded else ""
+        print("  time: " + ", ".join(f"{k} {v:.3f} s" for k, v in rec.timings.items()) + nodes)
+        print("  c(G,-O): the cost of a plan for G that does NOT embed the observations"
+              + f" ({config.spec.costs})")
+    else:
+        print(f"  time: {out.seconds:.3f} s; achieved: the goal's fact landmarks the observations show achieved")
+
+
+def _print_summary(options: RecognizeOptions, result: DatasetResult, configs: list[MethodConfig],
+                   resumed: int, name_flags: Callable[[str], str]) -> None:
+    again = f" ({resumed} from an earlier run in {options.out})" if resumed else ""
+    print(name_flags(f"recognize `dataset` {options.dataset}: {len(result.records)} problems{again}; ")
+          + ", ".join(c.label for c in configs) + (f"; noise {options.noise}" if options.noise != "fail" else ""))
+    for line in summary_text(result):
+        print(line)
+    print("  " + FOOTNOTE.replace("; top-hit", ";\n  top-hit"))
+    for r in result.records:
+        if r.error is not None:
+            print(f"  failed: {r.name}: {name_flags(r.error)}")
+        for m in r.results:
+            if m.error is not None:
+                print(f"  failed: {r.name} ({m.method}): {name_flags(m.error)}")
+        if r.skipped:
+            print(f"  skipped observations: {r.name}: " + "; ".join(r.skipped))
+    if options.out:
+        print(f"  results: {options.out}/results.jsonl, {options.out}/summary.md")
+    if options.report:
+        print(f"  report: {options.report}")

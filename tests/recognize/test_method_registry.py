@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 
 from agr_plan.errors import OptionError
-from agr_plan.recognize.command import RecognizeOptions
+from agr_plan.recognize.run import RecognizeOptions
 from agr_plan.recognize.methods import (METHODS, PARAMETERS, RECOGNITION_METHODS, MethodConfig, Outcome,
                                         check_applicable, method_names, method_spec, methods_taking, parse_methods,
                                         ramirez_geffner, register_recognition_method, run_methods,

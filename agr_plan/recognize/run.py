@@ -1,27 +1,23 @@
-"""The ``agr-plan recognize`` subcommand: passive goal recognition.
+"""Passive goal recognition as a run: one problem, or a dataset as a batch
+job (the ``agr-plan recognize`` command renders what these return).
 
-``agr-plan recognize domain.pddl template.pddl --goals hyps.dat --obs obs.dat``
-ranks the candidate goals given the observed actions;
-``agr-plan recognize --dataset DIR`` runs a folder of benchmark problems as a
-batch job (per-problem results as they finish, a resumable ``out`` folder,
-filters, a progress bar, a summary table, optionally the Markdown report
-``report``) on an :mod:`agr_plan.engine`.
-
-:class:`RecognizeOptions` holds the options (``cli.py`` builds it from its
-flags); ``run(options)`` executes the command and returns the exit code.
-Errors are raised as :class:`~agr_plan.errors.AgrError` naming parameters
+:class:`RecognizeOptions` holds the options; :func:`recognize_problem`
+ranks the candidate goals of one problem given the observed actions and
+returns a :class:`ProblemRun`; :func:`recognize_dataset` runs a folder of
+benchmark problems on an :mod:`agr_plan.engine` (per-problem results as
+they finish, a resumable ``out`` folder, filters, optionally the Markdown
+report ``report``) and returns a :class:`DatasetRun`.  Errors are raised as
+:class:`~agr_plan.errors.AgrError` naming parameters
 (:class:`~agr_plan.errors.OptionError`'s ``parameter``, or the parameter in
-backticks), for ``cli.py`` to report with its flags.
+backticks), for the command layer to report with its flags.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.errors import OptionError
@@ -29,18 +25,17 @@ from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_path, write_text
 from agr_plan.recognize.batch import ResultsLog, run_settings
 from agr_plan.recognize.dataset import DatasetResult, ProgressBar, discover, run_dataset, select
-from agr_plan.recognize.landmark_recognizer import LandmarkScores
 from agr_plan.recognize.loader import load_recognition_problem
-from agr_plan.recognize.methods import (PARAMETERS, MethodConfig, Outcome, check_applicable, method_names,
-                                        parse_methods, run_methods)
-from agr_plan.recognize.recognizer import Recognition
+from agr_plan.recognize.methods import (
+    PARAMETERS,
+    MethodConfig,
+    Outcome,
+    check_applicable,
+    method_names,
+    parse_methods,
+    run_methods,
+)
 from agr_plan.recognize.report import FOOTNOTE, report_markdown, summary_json, summary_text
-
-EXIT_OK = 0
-
-
-def _unchanged(text: str) -> str:
-    return text
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,104 +147,30 @@ class RecognizeOptions:
         return out
 
 
-def run(options: RecognizeOptions, *, name_flags: Callable[[str], str] = _unchanged,
-        command_line: str | None = None) -> int:
-    """Execute ``agr-plan recognize`` (see the module docstring).
-    ``name_flags`` rewrites the parameters a printed note or a recorded
-    failure quotes in backticks (``cli.py`` passes the one that names its
-    flags); ``command_line`` is the command the dataset report names
-    (default: the :meth:`~RecognizeOptions.report_settings`, as
-    ``parameter=value``)."""
+@dataclass(frozen=True, slots=True)
+class ProblemRun:
+    """The recognition of one problem: the method's outcome, the goals'
+    texts, the true goal's index (None: not given), the method's settings,
+    and the observations skipped as noise (with their locations)."""
+
+    outcome: Outcome
+    goal_names: tuple[str, ...]
+    true_goal: int | None
+    config: MethodConfig
+    skipped: tuple[str, ...]
+
+
+def recognize_problem(options: RecognizeOptions) -> ProblemRun:
+    """Rank the goals of the one problem ``options`` name (checked first)."""
     options.check()
     if options.dataset is not None:
-        return _run_dataset(options, name_flags, command_line)
+        raise OptionError("names a dataset: use recognize_dataset", parameter="dataset")
     [config] = options.configs()
     rp = load_recognition_problem(options.domain, options.template, options.goals, options.obs,
                                   prior_path=options.prior, true_goal_path=options.true_goal)
     [out] = run_methods(rp, [config])
-    for o in out.skipped:
-        print(name_flags(f"  note: {o.loc}: {o} matches no ground operator: skipped (`noise` skip)"),
-              file=sys.stderr if options.json else sys.stdout)
-    names = [str(g) for g in rp.problem.goals]
-    if options.json:
-        print(dumps(_json_goals(out, names, rp.true_goal)))
-    else:
-        _print_text(out, names, options, rp.true_goal, config)
-    return EXIT_OK
-
-
-def _cost(x: float) -> str:
-    if x == math.inf:
-        return "inf"
-    return str(int(x)) if float(x).is_integer() else f"{x:.4g}"
-
-
-def _json_goals(out: Outcome, names: list[str], true_goal: int | None) -> list[dict]:
-    rows = []
-    for rank, k in enumerate(out.ranking, start=1):
-        if isinstance(out.detail, Recognition):
-            d = out.detail.goals[k].as_json()
-        else:
-            sc = out.detail
-            assert isinstance(sc, LandmarkScores)
-            d = {"goal": names[k], "score": sc.scores[k], "landmarks": sc.landmarks[k], "achieved": sc.achieved[k],
-                 "reachable": sc.reachable[k], "index": k}
-        d.update(rank=rank, top=k in out.top)
-        if true_goal is not None:
-            d["true"] = k == true_goal
-        rows.append(d)
-    return rows
-
-
-def _planner_label(rec: Recognition, config: MethodConfig) -> str:
-    fixed = config.spec.fixed_planner
-    if fixed is not None:
-        return f"{fixed['planner']} ({fixed['search']})" if "search" in fixed else str(fixed["planner"])
-    if rec.planner == "builtin":
-        used = sorted({"hmax" if rec.embedded.has_conditional_effects else config.heuristic})
-        return f"builtin A* ({'/'.join(used)})"
-    return "fast-downward"
-
-
-def _print_text(out: Outcome, names: list[str], options: RecognizeOptions, true_goal: int | None,
-                config: MethodConfig) -> None:
-    files = f"{options.domain}" + (f" + {options.template}" if options.template else "")
-    n_obs = out.n_observations
-    rec = out.detail
-    settings = "".join(f", {p} {getattr(config, p):g}" for p in config.spec.parameters if p != "planner")
-    how = config.method + settings
-    if isinstance(rec, Recognition):
-        how += f", planner {_planner_label(rec, config)}"
-    print(f"recognize: {files}: {len(names)} goals, {n_obs} observation{'s' * (n_obs != 1)}; {how}")
-    if isinstance(rec, Recognition):
-        if not rec.posterior.explained:
-            print("  note: no goal explains the observations (every likelihood is 0): the posterior is the prior")
-        print(f"  {'rank':>4}  {'P(G|O)':>8}  {'c(G,O)':>7}  {'c(G,-O)':>7}  goal")
-        for rank, g in enumerate(rec.ranked, start=1):
-            mark = " *" if g.index == true_goal else ""
-            print(f"  {rank:>4}  {g.probability:8.4f}  {_cost(g.cost_with):>7}  {_cost(g.cost_without):>7}  "
-                  f"{g.goal}{mark}")
-    else:
-        assert isinstance(rec, LandmarkScores)
-        print(f"  {'rank':>4}  {'score':>8}  {'achieved':>9}  goal")
-        for rank, k in enumerate(out.ranking, start=1):
-            mark = " *" if k == true_goal else ""
-            got = f"{rec.achieved[k]}/{rec.landmarks[k]}" if rec.reachable[k] else "unreachable"
-            print(f"  {rank:>4}  {rec.scores[k]:8.4f}  {got:>9}  {names[k]}{mark}")
-    top = out.top
-    print(f"  top-ranked: {len(top)} goal{'s' * (len(top) != 1)} ("
-          + ", ".join(f"#{k + 1}" for k in top) + " in the goals file's order)")
-    if true_goal is not None:
-        where = "among the top-ranked" if true_goal in top else "not among the top-ranked"
-        print(f"  true goal (*): rank {out.ranking.index(true_goal) + 1}, {where}")
-    if isinstance(rec, Recognition):
-        expanded = sum(g.expanded for g in rec.goals)
-        nodes = f", {expanded} nodes expanded" if expanded else ""
-        print("  time: " + ", ".join(f"{k} {v:.3f} s" for k, v in rec.timings.items()) + nodes)
-        print("  c(G,-O): the cost of a plan for G that does NOT embed the observations"
-              + f" ({config.spec.costs})")
-    else:
-        print(f"  time: {out.seconds:.3f} s; achieved: the goal's fact landmarks the observations show achieved")
+    skipped = tuple(f"{o.loc}: {o} matches no ground operator: skipped (`noise` skip)" for o in out.skipped)
+    return ProblemRun(out, tuple(str(g) for g in rp.problem.goals), rp.true_goal, config, skipped)
 
 
 def _names(text: str | None, parameter: str) -> tuple[str, ...] | None:
@@ -261,7 +182,28 @@ def _names(text: str | None, parameter: str) -> tuple[str, ...] | None:
     return names
 
 
-def _run_dataset(options: RecognizeOptions, name_flags: Callable[[str], str], command_line: str | None) -> int:
+@dataclass(frozen=True, slots=True)
+class DatasetRun:
+    """A dataset's recognition: the per-problem results, the methods' settings,
+    how many problems an earlier run into the same ``out`` had done, and the
+    dataset's path as given."""
+
+    result: DatasetResult
+    configs: tuple[MethodConfig, ...]
+    resumed: int
+    dataset: str
+
+
+def recognize_dataset(options: RecognizeOptions, *, command_line: str | None = None,
+                      progress: bool | None = None) -> DatasetRun:
+    """Run every problem of ``options.dataset`` (checked first), writing
+    ``out`` and ``report`` as asked.  ``command_line`` is the command the
+    report names (default: the :meth:`~RecognizeOptions.report_settings`,
+    as ``parameter=value``); a progress bar goes to stderr unless
+    ``no_progress`` (or ``progress`` is False)."""
+    options.check()
+    if options.dataset is None:
+        raise OptionError("names no dataset: use recognize_problem", parameter="dataset")
     configs = options.configs()
     if options.report is not None:
         check_output_path(options.report, option="`report`", formats=(".md",))
@@ -276,9 +218,10 @@ def _run_dataset(options: RecognizeOptions, name_flags: Callable[[str], str], co
     try:
         names = {s.name for s in sources}
         done = [r for r in log.records if r.name in names] if log else []
-        progress = None if options.no_progress else ProgressBar(len(sources), sys.stderr)
+        show = not options.no_progress if progress is None else progress
+        bar = ProgressBar(len(sources), sys.stderr) if show else None
         with make_engine(options.scheduler, options.workers) as engine:
-            result = run_dataset(sources, configs, engine, progress, done, log.append if log else None)
+            result = run_dataset(sources, configs, engine, bar, done, log.append if log else None)
     finally:
         if log is not None:
             log.close()
@@ -292,31 +235,6 @@ def _run_dataset(options: RecognizeOptions, name_flags: Callable[[str], str], co
         write_text(options.report, report_markdown(result, configs, command_line,
                                                    "Measured on a shared 2-core machine: seconds are wall time "
                                                    "and noisy.") + "\n")
-    if options.json:
-        print(dumps({"dataset": dataset, "methods": [c.label for c in configs],
-                     "summary": summary_json(result), "problems": [r.as_json() for r in result.records]}))
-        return EXIT_OK
-    _print_summary(options, result, configs, len(done), name_flags)
-    return EXIT_OK
+    return DatasetRun(result, tuple(configs), len(done), dataset)
 
 
-def _print_summary(options: RecognizeOptions, result: DatasetResult, configs: list[MethodConfig],
-                   resumed: int, name_flags: Callable[[str], str]) -> None:
-    again = f" ({resumed} from an earlier run in {options.out})" if resumed else ""
-    print(name_flags(f"recognize `dataset` {options.dataset}: {len(result.records)} problems{again}; ")
-          + ", ".join(c.label for c in configs) + (f"; noise {options.noise}" if options.noise != "fail" else ""))
-    for line in summary_text(result):
-        print(line)
-    print("  " + FOOTNOTE.replace("; top-hit", ";\n  top-hit"))
-    for r in result.records:
-        if r.error is not None:
-            print(f"  failed: {r.name}: {name_flags(r.error)}")
-        for m in r.results:
-            if m.error is not None:
-                print(f"  failed: {r.name} ({m.method}): {name_flags(m.error)}")
-        if r.skipped:
-            print(f"  skipped observations: {r.name}: " + "; ".join(r.skipped))
-    if options.out:
-        print(f"  results: {options.out}/results.jsonl, {options.out}/summary.md")
-    if options.report:
-        print(f"  report: {options.report}")
