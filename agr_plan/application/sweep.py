@@ -19,7 +19,8 @@ The configuration (TOML)::
 
     [[domains]]               # ... or a generated domain
     name = "map"
-    generate = "map"          # corridor (size = N) | map (width, height, stations, seed) | paper-map
+    generate = "map"          # a registered generator (agr-plan generate --help): corridor (size = N),
+                              # map (width, height, stations, seed), paper-map; scaled = true as with --scaled
 
     [grid]                    # every combination is one cell; each key is optional
     variants = ["agr", "ub", "lb-a", "lb-t"]
@@ -61,6 +62,7 @@ from agr_plan.compile import TARGET_MODELS, VARIANTS
 from agr_plan.compile.target_models import models_taking
 from agr_plan.engine import Engine
 from agr_plan.errors import ExportError, InputError, Location, OptionError
+from agr_plan.generators.registry import GENERATORS
 from agr_plan.options import declaration, declarations
 from agr_plan.outfiles import atomic_output, write_bytes, write_text
 from agr_plan.pddl.loader import load_agr_sources
@@ -76,7 +78,6 @@ def _top_keys() -> set[str]:
     return {"episodes", "seed", "domains", "grid"} | {d.name for d in declarations(SolveOptions)
                                                       if d.name not in CELL_FIELDS}
 DOMAIN_FILES = ("domain", "observer", "goals", "target_problem", "observer_problem", "prior")
-GENERATORS = {"corridor": {"size"}, "map": {"width", "height", "stations", "seed"}, "paper-map": set()}
 
 
 def target_parameter_names() -> tuple[str, ...]:
@@ -159,8 +160,6 @@ def _typed_list(path: Path, grid: dict, key: str, kind: type, default: list) -> 
 
 
 def _domain(path: Path, d: Any, i: int) -> DomainSpec:
-    from agr_plan.generators.corridor import corridor_files
-    from agr_plan.generators.map import map_files, paper_map_files
     where = f"[[domains]] #{i + 1}"
     if not isinstance(d, dict) or not isinstance(d.get("name"), str) or not d["name"]:
         raise _err(path, f"{where}: needs a name")
@@ -169,20 +168,16 @@ def _domain(path: Path, d: Any, i: int) -> DomainSpec:
     if gen is not None:
         if gen not in GENERATORS:
             raise _err(path, f"{where} ({name}): generate must be one of {', '.join(GENERATORS)}, got {gen!r}")
+        spec = GENERATORS[gen]
         params = {k: v for k, v in d.items() if k not in ("name", "generate")}
-        bad = sorted(set(params) - GENERATORS[gen])
+        bad = sorted(set(params) - set(spec.parameters))
         if bad:
             raise _err(path, f"{where} ({name}): unknown key(s) {', '.join(bad)} for generate = {gen!r} "
-                             f"(known: {', '.join(sorted(GENERATORS[gen])) or 'none'})")
-        if any(not isinstance(v, int) or isinstance(v, bool) for v in params.values()):
-            raise _err(path, f"{where} ({name}): generator parameters are integers")
-        if gen == "corridor":
-            files = corridor_files(params.get("size", 10))
-        elif gen == "map":
-            files = map_files(params.get("width", 5), params.get("height", 5), params.get("stations", 4),
-                              params.get("seed", 0))
-        else:
-            files = paper_map_files()
+                             f"(known: {', '.join(sorted(spec.parameters)) or 'none'})")
+        try:
+            files = spec.make(spec.check_parameters(params)).files
+        except OptionError as e:
+            raise _err(path, f"{where} ({name}): {e}") from None
         return DomainSpec(name, {"domain": files["domain.pddl"], "observer": files["observer.pddl"],
                                  "goals": files["goals.txt"]})
     bad = sorted(set(d) - {"name", *DOMAIN_FILES})
