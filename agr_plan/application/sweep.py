@@ -336,6 +336,8 @@ def run_cell(shared: None, t: CellTask) -> dict:
 @dataclass
 class SweepResult:
     rows: list[dict] = field(default_factory=list)  # in cell order
+    #: per cell: solved exactly or within the requested gap (not stopped by a budget)
+    solved: list[bool] = field(default_factory=list)
 
 
 def run_sweep(config: SweepConfig, engine: Engine | None = None,
@@ -350,7 +352,9 @@ def run_sweep(config: SweepConfig, engine: Engine | None = None,
         rows[i] = row
         if progress is not None:
             progress(len(rows), len(tasks))
-    return SweepResult([rows[i] for i in range(len(tasks))])
+    ordered = [rows[i] for i in range(len(tasks))]
+    solved = [r.pop("solved") for r in ordered]
+    return SweepResult(ordered, solved)
 
 
 # ----------------------------------------------------------------------------- output

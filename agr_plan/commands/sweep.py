@@ -58,4 +58,4 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
               f"({engine.name}, {engine.workers} worker{'s' * (engine.workers != 1)})")
         print(sweep_markdown(result), end="")
         print("wrote " + ", ".join(str(p) for p in paths))
-    return OK if all(r["solved"] for r in result.rows) else BUDGET
+    return OK if all(result.solved) else BUDGET
