@@ -3,7 +3,7 @@
 One root, :class:`AgrError`, and one subclass per pipeline stage (parse,
 goals, ground, compile, search, export).  Input errors carry the file, line,
 column and the offending construct and build their own one-line message, so
-that ``cli.py`` -- the only place that maps errors to exit codes -- can print
+that the command layer (:mod:`agr_plan.commands`) -- the only place that maps errors to exit codes -- can print
 ``str(error)`` and exit without a traceback.
 """
 
@@ -60,7 +60,7 @@ class OptionError(InputError):
     """An option value outside its domain (horizon, discount, beta, ...).
 
     ``parameter`` names the library parameter (``"horizon"``, ``"beta"``);
-    the message is then ``"<parameter> <detail>"``, and ``cli.py`` -- which
+    the message is then ``"<parameter> <detail>"``, and the command layer -- which
     alone knows the flags -- rewrites it as ``"--<flag> <detail>"``."""
 
     def __init__(self, message: str, location: Location | None = None, *,

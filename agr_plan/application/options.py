@@ -132,9 +132,14 @@ class SolveOptions:
         values = self.target_parameters
         if isinstance(values, Mapping):
             for name in values:
-                if not spec.takes(name) and models_taking(name):
+                if spec.takes(name):
+                    continue
+                if models_taking(name):
                     raise OptionError(f"applies only with `target_model` {' or '.join(models_taking(name))}, "
                                       f"not {self.target_model!r}", parameter=str(name))
+                known = ", ".join(sorted(spec.parameters)) or "none"
+                raise OptionError(f"{name} is not a parameter of target model {self.target_model!r} "
+                                  f"(its parameters: {known})", parameter="target_parameters")
         spec.check_parameters(values)
 
     @property

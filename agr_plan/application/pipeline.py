@@ -7,7 +7,7 @@ call it:
 
 1. every option is checked (:meth:`SolveOptions.check`) before any work;
    errors are :class:`~agr_plan.errors.OptionError` naming the *parameter*
-   (``horizon``, ``beta``), which ``cli.py`` alone turns into a flag;
+   (``horizon``, ``target_model``), which the command layer alone turns into a flag;
 2. the problem is grounded (unless a grounding is passed in to be reused),
    compiled into P_AGR (docs/design.md §2-§4), solved under the budgets by
    the exact branch and bound or the anytime search
