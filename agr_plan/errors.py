@@ -57,9 +57,9 @@ class GoalsError(InputError):
 
 
 class OptionError(InputError):
-    """An option value outside its domain (horizon, discount, beta, ...).
+    """An option value outside its domain (horizon, discount, gap, ...).
 
-    ``parameter`` names the library parameter (``"horizon"``, ``"beta"``);
+    ``parameter`` names the library parameter (``"horizon"``, ``"gap"``);
     the message is then ``"<parameter> <detail>"``, and the command layer -- which
     alone knows the flags -- rewrites it as ``"--<flag> <detail>"``."""
 

@@ -96,7 +96,7 @@ def dataset_problem(directory: Path) -> None:
 
 
 def single(inst, obs, **kw) -> RecognizeOptions:
-    return RecognizeOptions(str(inst.domain), str(inst.template), str(inst.hyps), str(obs), **kw)
+    return RecognizeOptions(domain=str(inst.domain), template=str(inst.template), goals=str(inst.hyps), obs=str(obs), **kw)
 
 
 LIBRARY_CASES = [

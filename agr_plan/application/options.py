@@ -150,7 +150,7 @@ class SolveOptions:
     @property
     def limits(self) -> SearchLimits:
         memory = self.max_memory_mb if self.max_memory_mb is not None else default_memory_limit_mb()
-        return SearchLimits(self.max_nodes, self.time_limit, memory, self.gap)
+        return SearchLimits(max_nodes=self.max_nodes, time_limit=self.time_limit, max_memory_mb=memory, gap=self.gap)
 
 
 def _variants() -> tuple[str, ...]:

@@ -48,7 +48,7 @@ def default_memory_limit_mb() -> float | None:
     return None if total is None else DEFAULT_MEMORY_SHARE * total
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class SearchLimits:
     """Budgets of one solve; ``None`` means unlimited, 0 stops at once
     (the bounds of the root before any expansion).  ``gap`` is the

@@ -38,7 +38,7 @@ from agr_plan.recognize.methods import (
 from agr_plan.recognize.report import FOOTNOTE, report_markdown, summary_json, summary_text
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class RecognizeOptions:
     """The options of one ``recognize`` run.
 
