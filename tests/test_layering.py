@@ -96,7 +96,8 @@ def dataset_problem(directory: Path) -> None:
 
 
 def single(inst, obs, **kw) -> RecognizeOptions:
-    return RecognizeOptions(domain=str(inst.domain), template=str(inst.template), goals=str(inst.hyps), obs=str(obs), **kw)
+    return RecognizeOptions(domain=str(inst.domain), template=str(inst.template), goals=str(inst.hyps), obs=str(obs),
+                            **kw)
 
 
 LIBRARY_CASES = [
