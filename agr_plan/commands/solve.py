@@ -119,57 +119,72 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
         timings["pomdp"] = time.perf_counter() - t0
     else:
         pomdp_out = {}
-    n_states, n_observations = model.explored()
-    sizes = {"states": n_states, "actions": len(model.actions), "observations": n_observations,
-             "goals": model.n_goals, "atoms": len(task.atoms), "target_operators": len(task.target_operators),
-             "initial_hypotheses": len(model.initial_belief().entries)}
-    kinds = model.counts()
-    params = options.parameters
-    first_action = tree.first_action(model)
-    stats = sol.stats
     if args.json:
-        out = {
-            "value": sol.value, "lower": sol.lower, "upper": sol.upper, "exact": sol.exact,
-            "variant": options.variant, "horizon": options.horizon, "discount": options.discount,
-            "target_model": options.target_model,
-            **{name: params.get(name) for name in target_parameter_declarations()},
-            "nodes": sol.nodes, "seconds": sum(timings.values()), "solver": sol.solver, "gap": sol.gap,
-            "workers": getattr(stats, "workers", 1),
-            "exact_seconds": getattr(stats, "exact_seconds", 0.0),
-            "stage_seconds": timings, "stopped_by": sol.stopped_by, "sizes": sizes,
-            "action_kinds": kinds, "first_action": first_action, "warnings": list(model.warnings),
-        }
-        out.update(pomdp_out)
-        print(dumps(out))
+        print(dumps({**_json(sol, options, timings), **pomdp_out}))
     else:
-        print(f"agr-plan: {args.domain} + {args.observer}, goals {args.goals}")
-        print(f"  model    {sizes['goals']} goals, {sizes['atoms']} atoms, {len(task.target_operators)} target "
-              f"operators, {len(model.actions)} observer actions ({kinds['P']} A_P / {kinds['O']} A_O / "
-              f"{kinds['D']} A_D), {len(task.sensors)} sensor groundings")
-        shown_params = "".join(f" ({k} {v})" for k, v in params.items())
-        print(f"  variant  {options.variant}, horizon {options.horizon}, discount {options.discount}, "
-              f"target {options.target_model}{shown_params}")
-        print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
-        for why in getattr(stats, "helper_errors", ()):
-            print(f"agr-plan: warning: the search went on without a helper process ({why})", file=sys.stderr)
-        workers = getattr(stats, "workers", 1)
-        helpers = (f" (+ {workers - 1} helper process{'es' if workers > 2 else ''}, "
-                   f"{stats.helper_trials} trials)" if workers > 1 else "")
-        exact_first = getattr(stats, "exact_seconds", 0.0)
-        after = f" (after {exact_first:.1f} s of exact search)" if exact_first else ""
-        print(f"  search   {sol.solver}{after}: {sol.nodes} nodes expanded{helpers}, {sizes['states']} hypothesis "
-              f"states, {sizes['observations']} observations seen")
-        if sol.exact:
-            print(f"  value    {sol.value:.4f} (exact)")
-        else:
-            why = "within the requested gap" if sol.stopped_by == "gap" else f"stopped by {sol.stopped_by}"
-            print(f"  value    in [{sol.lower:.4f}, {sol.upper:.4f}] (gap {100 * sol.gap:.2f} %) -- {why}; "
-                  "the plan below earns at least the lower bound")
-        if tree.action is None and tree.status == "frontier":
-            print(f"  first    {first_action} (the alpha-vector policy; no node was expanded)")
-        for text_line in pomdp_export.render_text(pomdp_out):
-            print(text_line)
-        print(f"  plan (first {args.steps} steps):")
-        text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
-        print("\n".join("    " + text_line for text_line in text.splitlines()))
+        _print_text(args, sol, timings, pomdp_out)
     return OK if sol.solved else BUDGET
+
+
+def _sizes(sol: application.Solution) -> dict[str, int]:
+    model, task = sol.model, sol.task
+    n_states, n_observations = model.explored()
+    return {"states": n_states, "actions": len(model.actions), "observations": n_observations,
+            "goals": model.n_goals, "atoms": len(task.atoms), "target_operators": len(task.target_operators),
+            "initial_hypotheses": len(model.initial_belief().entries)}
+
+
+def _json(sol: application.Solution, options: SolveOptions, timings: dict[str, float]) -> dict:
+    """The ``--json`` object (the pomdp part is added by the caller); every
+    target-model parameter any registered model declares is a key, None
+    where the chosen model lacks it."""
+    params, stats, model = options.parameters, sol.stats, sol.model
+    return {
+        "value": sol.value, "lower": sol.lower, "upper": sol.upper, "exact": sol.exact,
+        "variant": options.variant, "horizon": options.horizon, "discount": options.discount,
+        "target_model": options.target_model,
+        **{name: params.get(name) for name in target_parameter_declarations()},
+        "nodes": sol.nodes, "seconds": sum(timings.values()), "solver": sol.solver, "gap": sol.gap,
+        "workers": getattr(stats, "workers", 1),
+        "exact_seconds": getattr(stats, "exact_seconds", 0.0),
+        "stage_seconds": timings, "stopped_by": sol.stopped_by, "sizes": _sizes(sol),
+        "action_kinds": model.counts(), "first_action": sol.plan.first_action(model), "warnings": list(model.warnings),
+    }
+
+
+def _print_text(args: argparse.Namespace, sol: application.Solution, timings: dict[str, float],
+                pomdp_out: dict) -> None:
+    """The text report: the model, the search, the value and the first
+    ``--steps`` steps of the plan."""
+    options, model, task, tree, stats = sol.options, sol.model, sol.task, sol.plan, sol.stats
+    sizes, kinds = _sizes(sol), model.counts()
+    print(f"agr-plan: {args.domain} + {args.observer}, goals {args.goals}")
+    print(f"  model    {sizes['goals']} goals, {sizes['atoms']} atoms, {len(task.target_operators)} target "
+          f"operators, {len(model.actions)} observer actions ({kinds['P']} A_P / {kinds['O']} A_O / "
+          f"{kinds['D']} A_D), {len(task.sensors)} sensor groundings")
+    shown_params = "".join(f" ({k} {v})" for k, v in options.parameters.items())
+    print(f"  variant  {options.variant}, horizon {options.horizon}, discount {options.discount}, "
+          f"target {options.target_model}{shown_params}")
+    print("  stages   " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()))
+    for why in getattr(stats, "helper_errors", ()):
+        print(f"agr-plan: warning: the search went on without a helper process ({why})", file=sys.stderr)
+    workers = getattr(stats, "workers", 1)
+    helpers = (f" (+ {workers - 1} helper process{'es' if workers > 2 else ''}, "
+               f"{stats.helper_trials} trials)" if workers > 1 else "")
+    exact_first = getattr(stats, "exact_seconds", 0.0)
+    after = f" (after {exact_first:.1f} s of exact search)" if exact_first else ""
+    print(f"  search   {sol.solver}{after}: {sol.nodes} nodes expanded{helpers}, {sizes['states']} hypothesis "
+          f"states, {sizes['observations']} observations seen")
+    if sol.exact:
+        print(f"  value    {sol.value:.4f} (exact)")
+    else:
+        why = "within the requested gap" if sol.stopped_by == "gap" else f"stopped by {sol.stopped_by}"
+        print(f"  value    in [{sol.lower:.4f}, {sol.upper:.4f}] (gap {100 * sol.gap:.2f} %) -- {why}; "
+              "the plan below earns at least the lower bound")
+    if tree.action is None and tree.status == "frontier":
+        print(f"  first    {tree.first_action(model)} (the alpha-vector policy; no node was expanded)")
+    for text_line in pomdp_export.render_text(pomdp_out):
+        print(text_line)
+    print(f"  plan (first {args.steps} steps):")
+    text = render_text(tree, task.goal_names, max_depth=args.steps - 1)
+    print("\n".join("    " + text_line for text_line in text.splitlines()))
