@@ -8,17 +8,18 @@ only, so it runs against any checkout.
 
 Usage (from the repository root; OUT_DIR must not exist or be empty)::
 
-    python bench/behaviour_snapshot.py record /work/snapshots/base --repo /work/wt-base
-    python bench/behaviour_snapshot.py record /work/snapshots/base2 --repo /work/wt-base
-    python bench/behaviour_snapshot.py compare /work/snapshots/base /work/snapshots/base2
-    python bench/behaviour_snapshot.py record /work/snapshots/new --repo . [--entry agr_plan.cli]
-    python bench/behaviour_snapshot.py compare /work/snapshots/base /work/snapshots/new
+    git worktree add /tmp/agr-base c7407d9          # the commit before the re-cut of issue #23
+    python bench/behaviour_snapshot.py record /tmp/snap-base --repo /tmp/agr-base --entry agr_plan.cli
+    python bench/behaviour_snapshot.py record /tmp/snap-base2 --repo /tmp/agr-base --entry agr_plan.cli  # determinism
+    python bench/behaviour_snapshot.py compare /tmp/snap-base /tmp/snap-base2
+    python bench/behaviour_snapshot.py record /tmp/snap-new                          # this checkout
+    python bench/behaviour_snapshot.py compare /tmp/snap-base /tmp/snap-new --expect help-   # exit 1 and diffs if anything moved
     python bench/behaviour_snapshot.py list            # the cases, one a line
 
 ``record`` runs ``sys.executable -m ENTRY ARGS...`` with the working
 directory ``--repo`` (default: the checkout holding this script), so the
 code under test is that checkout's; ``--entry`` names the command module
-(default :data:`ENTRY`; after the re-cut, e.g. ``agr_plan``).  ``--only TEXT``
+(default :data:`ENTRY`, ``agr_plan``; before the re-cut ``agr_plan.cli``).  ``--only TEXT``
 records only the cases whose name contains TEXT (a quick look; compare full
 records).  ``compare`` prints, per differing case and file, the first lines
 of a unified diff of the masked texts and exits 1 if anything differs (0 if
@@ -64,7 +65,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 #: the command module run as ``python -m ENTRY`` (``--entry`` overrides it)
-ENTRY = "agr_plan.cli"
+ENTRY = "agr_plan"
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -345,12 +346,21 @@ def load_record(d: Path) -> tuple[dict[str, bytes], str]:
     return files, meta.get("tmp", "")
 
 
-def compare(a_dir: Path, b_dir: Path, lines: int = 40) -> int:
-    """Print what differs between two records; 1 if anything does, else 0."""
+def compare(a_dir: Path, b_dir: Path, lines: int = 40, expected: tuple[str, ...] = ()) -> int:
+    """Print what differs between two records; 1 if anything does, else 0.
+    Cases whose name starts with one of ``expected`` are compared and shown
+    but do not count (e.g. ``help-``: a change that adds flags changes the
+    help texts, and only those)."""
     a, a_tmp = load_record(a_dir)
     b, b_tmp = load_record(b_dir)
     differ: list[str] = []
     for path in sorted(set(a) | set(b)):
+        if path.startswith(expected) and expected:
+            ta = mask(a.get(path, b"").decode("utf-8", "replace"), a_tmp)
+            tb = mask(b.get(path, b"").decode("utf-8", "replace"), b_tmp)
+            if ta != tb:
+                print(f"== {path}: differs (expected)")
+            continue
         if path not in a or path not in b:
             differ.append(path)
             print(f"== {path}: only in {a_dir if path in a else b_dir}")
@@ -381,12 +391,14 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("a_dir", type=Path)
     c.add_argument("b_dir", type=Path)
     c.add_argument("--lines", type=int, default=40, help="diff lines shown per file (default 40)")
+    c.add_argument("--expect", action="append", default=[], metavar="PREFIX",
+                   help="cases whose name starts with PREFIX may differ (shown, not counted); repeatable")
     sub.add_parser("list", help="print the cases")
     args = ap.parse_args(argv)
     if args.command == "record":
         return record(args.out_dir.resolve(), args.repo.resolve(), args.entry, args.only)
     if args.command == "compare":
-        return compare(args.a_dir, args.b_dir, args.lines)
+        return compare(args.a_dir, args.b_dir, args.lines, tuple(args.expect))
     for case in cases():
         print(case.name, " ".join(case.args))
     return 0
