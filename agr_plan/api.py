@@ -14,6 +14,10 @@ run, in docs/api.md)::
   options checked first, then ground, compile, search, plan;
 * :class:`~agr_plan.application.Solution` carries the value, the bounds, the
   plan tree and the model; :meth:`Solution.policy` runs the plan online;
+* :func:`evaluate` solves every variant of an :class:`EvalOptions` and
+  simulates seeded episodes with each plan (the returns table);
+* :func:`register_target_model` and :func:`register_solver` extend the
+  registries from the user's code (docs/api.md);
 * :func:`from_unified_planning` builds a problem from unified-planning
   objects (the package is imported only when it is called).
 """
@@ -23,11 +27,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Callable
 
-from agr_plan.application import SolveOptions, Solution
+from agr_plan.application import EvalOptions, EvalResult, SolveOptions, Solution, evaluate
 from agr_plan.application import solve as _solve
 from agr_plan.compile.target_models import register_target_model
 from agr_plan.contingent.online import Policy
-from agr_plan.contingent.solver import Progress
+from agr_plan.contingent.solver import Progress, register_solver
 from agr_plan.pddl.loader import load_agr_problem, load_agr_sources
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pddl.source import Source
@@ -35,8 +39,8 @@ from agr_plan.pddl.source import Source
 #: the lifted, merged and checked input (target domain, observer problem, goals)
 Problem = AgrProblem
 
-__all__ = ["Problem", "Solution", "Policy", "SolveOptions", "load", "load_text", "solve", "from_unified_planning",
-           "register_target_model"]
+__all__ = ["EvalOptions", "EvalResult", "Problem", "Solution", "Policy", "SolveOptions", "evaluate", "load",
+           "load_text", "solve", "from_unified_planning", "register_solver", "register_target_model"]
 
 
 def load(domain: str | Path, observer: str | Path, goals: str | Path, *,
