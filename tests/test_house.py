@@ -36,10 +36,10 @@ PACKAGE = ROOT / "agr_plan"
 #: (floor 0), which may import each other acyclically, and the pairs of
 #: :data:`SAME_FLOOR`.
 FLOORS: tuple[tuple[int, tuple[str, ...], str], ...] = (
-    (0, ("agr_plan/errors.py", "agr_plan/options.py", "agr_plan/progress.py", "agr_plan/jsonout.py",
-         "agr_plan/outfiles.py", "agr_plan/procs.py", "agr_plan/engine.py"),
-     ("the foundation: errors, option declarations and checks, the progress line, JSON output, "
-      "output files, child processes, the task engine")),
+    (0, ("agr_plan/errors.py", "agr_plan/options.py", "agr_plan/registry.py", "agr_plan/progress.py",
+         "agr_plan/jsonout.py", "agr_plan/outfiles.py", "agr_plan/procs.py", "agr_plan/engine.py"),
+     ("the foundation: errors, option declarations and checks, the one registry type, the progress line, "
+      "JSON output, output files, child processes, the task engine")),
     (1, ("agr_plan/pddl/", "agr_plan/generators/"), "read PDDL; generate the corridor and map domains"),
     (2, ("agr_plan/task/", "agr_plan/interop/"), "the compact grounded task; problems from unified-planning"),
     (3, ("agr_plan/compile/",), "P_AGR: target h* and policies, the step, sensing, rewards, model checks"),

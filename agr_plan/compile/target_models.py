@@ -37,6 +37,7 @@ from typing import Callable, Mapping, Sequence
 
 from agr_plan.errors import OptionError
 from agr_plan.options import Declaration, check_parameters, number
+from agr_plan.registry import Registry
 
 INF = math.inf
 #: tolerance on "q_i = h" (costs are sums of floats)
@@ -52,7 +53,6 @@ Distribution = tuple[tuple[float, int], ...]
 #: model's checked parameter values -> ``((probability, action index), ...)``
 Rule = Callable[[list[tuple[int, float]], float, Mapping[str, float]], Distribution]
 
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*\Z")
 _PARAMETER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
@@ -124,25 +124,21 @@ _BUILTIN = (
                         help="the Boltzmann target's rationality (>= 0; 0: a random walk over the moves that can "
                              "still reach the goal, large: near optimal)")})),
 )
-BUILTIN_TARGET_MODELS = frozenset(m.name for m in _BUILTIN)
 
 #: the registered target models by name, in registration order (the
 #: built-ins first); extend it with :func:`register_target_model`
-TARGET_MODELS: dict[str, TargetModelSpec] = {m.name: m for m in _BUILTIN}
+TARGET_MODELS: Registry[TargetModelSpec] = Registry("model", "target_model", _BUILTIN)
 
 
 def target_model_names() -> tuple[str, ...]:
     """The registered target models' names, in registry order."""
-    return tuple(TARGET_MODELS)
+    return TARGET_MODELS.names()
 
 
 def target_model_spec(name: str) -> TargetModelSpec:
     """The registered target model ``name``; an unknown name raises
     :class:`OptionError` (parameter ``target_model``) listing the known ones."""
-    spec = TARGET_MODELS.get(name) if isinstance(name, str) else None
-    if spec is None:
-        raise OptionError(f"must be one of {', '.join(TARGET_MODELS)}, got {name!r}", parameter="target_model")
-    return spec
+    return TARGET_MODELS.spec(name)
 
 
 def models_taking(parameter: str) -> tuple[str, ...]:
@@ -221,12 +217,7 @@ def register_target_model(name: str, rule: Rule, *, parameters: Mapping[str, flo
     more than 1e-9 or an action index outside ``q`` is a
     :class:`~agr_plan.errors.CompileError` naming the model, the state and
     the goal."""
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise OptionError(f"must be a name of letters, digits, '_' and '-' (not starting with a digit or '-'), "
-                          f"got {name!r}", parameter="target_model")
-    if name in TARGET_MODELS and (not replace or name in BUILTIN_TARGET_MODELS):
-        why = "a built-in model" if name in BUILTIN_TARGET_MODELS else "pass replace=True to replace it"
-        raise OptionError(f"{name!r} is already registered ({why})", parameter="target_model")
+    TARGET_MODELS.check_name(name, replace=replace)
     if not callable(rule):
         raise OptionError(f"of target model {name!r} must be callable as rule(q, h, params), got {rule!r}",
                           parameter="rule")
@@ -236,17 +227,13 @@ def register_target_model(name: str, rule: Rule, *, parameters: Mapping[str, flo
     declared = MappingProxyType({k: _declaration(name, k, v) for k, v in parameters.items()})
     spec = TargetModelSpec(name=name, description=str(description) or "(user model)", rule=rule,
                            parameters=declared, spreads=bool(spreads))
-    TARGET_MODELS[name] = spec
-    return spec
+    return TARGET_MODELS.add(spec, replace=replace)
 
 
 def unregister_target_model(name: str) -> None:
     """Remove the user model ``name`` (for tests); the built-ins, or an
     unknown name, are refused with :class:`OptionError`."""
-    if name in BUILTIN_TARGET_MODELS:
-        raise OptionError(f"{name!r} is a built-in model and cannot be unregistered", parameter="target_model")
-    target_model_spec(name)
-    del TARGET_MODELS[name]
+    TARGET_MODELS.remove(name)
 
 
 def _one_line(exc: BaseException) -> str:

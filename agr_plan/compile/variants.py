@@ -24,11 +24,11 @@ choices, ``evaluate`` and ``reproduce`` read them from here, and
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from typing import Callable
 
 from agr_plan.errors import OptionError
+from agr_plan.registry import Registry
 from agr_plan.task.task import Operator
 
 #: the paper's "very strong penalty" of the LB variants
@@ -77,46 +77,31 @@ _BUILTIN = (
     Variant(name="lb-t", description="every A_P action with a positive reward (the own task) costs an extra 10^6",
             rule=_penalise_own_task, bound="lower"),
 )
-BUILTIN_VARIANTS = frozenset(v.name for v in _BUILTIN)
 #: the registered variants by name, the built-ins first
-VARIANTS: dict[str, Variant] = {v.name: v for v in _BUILTIN}
-
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*\Z")
+VARIANTS: Registry[Variant] = Registry("variant", "variant", _BUILTIN)
 
 
 def variant_names() -> tuple[str, ...]:
     """The registered variants' names, in registry order."""
-    return tuple(VARIANTS)
+    return VARIANTS.names()
 
 
 def variant_spec(name: str) -> Variant:
     """The registered variant ``name``; an unknown one raises
     :class:`OptionError` (parameter ``variant``) listing the known ones."""
-    spec = VARIANTS.get(name) if isinstance(name, str) else None
-    if spec is None:
-        raise OptionError(f"must be one of {', '.join(VARIANTS)}, got {name!r}", parameter="variant")
-    return spec
+    return VARIANTS.spec(name)
 
 
 def register_variant(variant: Variant, *, replace: bool = False) -> Variant:
     """Register ``variant`` (a name like an identifier, ``-`` allowed); an
     existing name is refused unless ``replace`` (never a built-in)."""
-    name = variant.name
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise OptionError(f"must be a name of letters, digits, '_' and '-', got {name!r}", parameter="variant")
-    if name in VARIANTS and (not replace or name in BUILTIN_VARIANTS):
-        why = "a built-in variant" if name in BUILTIN_VARIANTS else "pass replace=True to replace it"
-        raise OptionError(f"{name!r} is already registered ({why})", parameter="variant")
+    VARIANTS.check_name(variant.name, replace=replace)
     if variant.bound not in (None, "upper", "lower"):
-        raise OptionError(f"of variant {name!r} must be 'upper', 'lower' or None, got {variant.bound!r}",
+        raise OptionError(f"of variant {variant.name!r} must be 'upper', 'lower' or None, got {variant.bound!r}",
                           parameter="bound")
-    VARIANTS[name] = variant
-    return variant
+    return VARIANTS.add(variant, replace=replace)
 
 
 def unregister_variant(name: str) -> None:
     """Remove the user variant ``name`` (for tests); a built-in is refused."""
-    if name in BUILTIN_VARIANTS:
-        raise OptionError(f"{name!r} is a built-in variant and cannot be unregistered", parameter="variant")
-    variant_spec(name)
-    del VARIANTS[name]
+    VARIANTS.remove(name)

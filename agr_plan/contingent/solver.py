@@ -49,7 +49,7 @@ from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.exact import AndOrSearch, SearchResult, SearchStats
 from agr_plan.contingent.parallel import ParallelTrials
 from agr_plan.contingent.plantree import PlanNode, PlanSource, build_plan_tree
-from agr_plan.errors import OptionError
+from agr_plan.registry import Registry
 
 #: with a time limit, the share of the time left after the fully observable
 #: bound that ``auto`` gives the exact search of a deterministic target
@@ -262,32 +262,23 @@ class AutoSolver:
             return self.anytime.solve(model, options, budget, progress=progress, start=start)
 
 
-#: the solvers by name, in the order they are offered (the first is the default)
-SOLVERS: dict[str, Solver] = {}
+_EXACT, _ANYTIME = ExactSolver(), AnytimeSolver()
+#: the solvers by name, in the order they are offered (the first is the
+#: default); the three searches are built in, others join with :func:`register_solver`
+SOLVERS: Registry[Solver] = Registry("solver", "solver", (AutoSolver(_EXACT, _ANYTIME), _EXACT, _ANYTIME))
 
 
 def register_solver(solver: Solver) -> Solver:
     """Add ``solver`` to :data:`SOLVERS` under its name; a name already
     taken is refused (OptionError naming ``solver``)."""
-    if solver.name in SOLVERS:
-        raise OptionError(f"{solver.name!r} is registered already", parameter="solver")
-    SOLVERS[solver.name] = solver
-    return solver
+    return SOLVERS.add(solver)
 
 
 def solver_named(name: str) -> Solver:
     """The registered solver called ``name``; an unknown name is an
     OptionError naming ``solver`` and listing the known ones."""
-    solver = SOLVERS.get(name)
-    if solver is None:
-        raise OptionError(f"must be one of {', '.join(SOLVERS)}, got {name!r}", parameter="solver")
-    return solver
+    return SOLVERS.spec(name)
 
-
-_EXACT, _ANYTIME = ExactSolver(), AnytimeSolver()
-for _solver in (AutoSolver(_EXACT, _ANYTIME), _EXACT, _ANYTIME):
-    register_solver(_solver)
-del _solver
 
 
 def solve_model(model: AgrModel, limits: SearchLimits = SearchLimits(), solver: str = "auto",

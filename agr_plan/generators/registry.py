@@ -25,6 +25,7 @@ from agr_plan.generators import scale
 from agr_plan.generators.corridor import check_corridor_size, corridor_files
 from agr_plan.generators.map import check_map_options, map_files, paper_map_files
 from agr_plan.options import Declaration, check_parameters
+from agr_plan.registry import Registry
 
 
 def _boolean(parameter: str, value: object) -> None:
@@ -86,7 +87,7 @@ def _map(v: Mapping[str, object]) -> Generated:
     return Generated(map_files(v["width"], v["height"], v["stations"], v["seed"]))
 
 
-GENERATORS: dict[str, GeneratorSpec] = {g.name: g for g in (
+GENERATORS: Registry[GeneratorSpec] = Registry("generator", "generator", (
     GeneratorSpec(
         name="corridor", make=_corridor, check=lambda v: check_corridor_size(v["size"]),
         description="Amato & Baisero's corridor: doors -size..size, the target walking to its goal door",
@@ -105,21 +106,18 @@ GENERATORS: dict[str, GeneratorSpec] = {g.name: g for g in (
     GeneratorSpec(
         name="paper-map", make=lambda v: Generated(paper_map_files()),
         description="the paper's map (domains/map/)", parameters=MappingProxyType({})),
-)}
+))
 
 
 def generator_names() -> tuple[str, ...]:
     """The registered generators' names, in registry order."""
-    return tuple(GENERATORS)
+    return GENERATORS.names()
 
 
 def generator_spec(name: str) -> GeneratorSpec:
     """The generator ``name``; an unknown one raises :class:`OptionError`
     (parameter ``generator``) listing the known ones."""
-    spec = GENERATORS.get(name) if isinstance(name, str) else None
-    if spec is None:
-        raise OptionError(f"must be one of {', '.join(GENERATORS)}, got {name!r}", parameter="generator")
-    return spec
+    return GENERATORS.spec(name)
 
 
 def generate(name: str, parameters: Mapping[str, object] | None = None) -> Generated:

@@ -25,7 +25,6 @@ even when the costs were shared.
 
 from __future__ import annotations
 
-import re
 import time
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
@@ -40,6 +39,7 @@ from agr_plan.recognize.observations import ObservedAction
 from agr_plan.recognize.planners import PLANNERS, make_planner
 from agr_plan.recognize.posterior import check_beta
 from agr_plan.recognize.recognizer import Recognition, recognize
+from agr_plan.registry import Registry
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
 
@@ -146,29 +146,21 @@ _BUILTIN = (
                planner_note="rg2010-lama always runs Fast Downward",
                description="rg2010 on the costs of Fast Downward's LAMA (first plan: upper bounds, approximate)"),
 )
-BUILTIN_METHODS = frozenset(m.name for m in _BUILTIN)
-
 #: the registered methods by name, in registration order (the built-ins
 #: first); extend it with :func:`register_recognition_method`
-RECOGNITION_METHODS: dict[str, MethodSpec] = {m.name: m for m in _BUILTIN}
+RECOGNITION_METHODS: Registry[MethodSpec] = Registry("method", "method", _BUILTIN)
 #: the built-in methods' names (:func:`method_names` also lists the registered ones)
 METHODS = tuple(RECOGNITION_METHODS)
 
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*\Z")
-
-
 def method_names() -> tuple[str, ...]:
     """The registered methods' names, in registry order."""
-    return tuple(RECOGNITION_METHODS)
+    return RECOGNITION_METHODS.names()
 
 
 def method_spec(name: str) -> MethodSpec:
     """The registered method ``name``; an unknown one raises
     :class:`OptionError` (parameter ``method``) listing the known ones."""
-    spec = RECOGNITION_METHODS.get(name) if isinstance(name, str) else None
-    if spec is None:
-        raise OptionError(f"must be one of {', '.join(RECOGNITION_METHODS)}, got {name!r}", parameter="method")
-    return spec
+    return RECOGNITION_METHODS.spec(name)
 
 
 def methods_taking(parameter: str) -> tuple[str, ...]:
@@ -184,12 +176,7 @@ def register_recognition_method(name: str, score: Score, *, parameters: Sequence
     its spec.  ``parameters``: the settings it reads, among
     :data:`PARAMETERS`; ``needs_planner``: it calls ``config.make_planner()``.
     A name that exists is refused unless ``replace`` (never a built-in)."""
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise OptionError(f"must be a name of letters, digits, '_' and '-' (not starting with a digit or '-'), "
-                          f"got {name!r}", parameter="method")
-    if name in RECOGNITION_METHODS and (not replace or name in BUILTIN_METHODS):
-        why = "a built-in method" if name in BUILTIN_METHODS else "pass replace=True to replace it"
-        raise OptionError(f"{name!r} is already registered ({why})", parameter="method")
+    RECOGNITION_METHODS.check_name(name, replace=replace)
     if not callable(score):
         raise OptionError(f"of method {name!r} must be callable, got {score!r}", parameter="score")
     unknown = [p for p in parameters if p not in PARAMETERS]
@@ -199,16 +186,12 @@ def register_recognition_method(name: str, score: Score, *, parameters: Sequence
     spec = MethodSpec(name=name, description=str(description) or "(user method)", score=score,
                       parameters=tuple(dict.fromkeys(parameters)), needs_planner=bool(needs_planner),
                       planner_note="" if "planner" in parameters else f"{name} runs no configurable planner")
-    RECOGNITION_METHODS[name] = spec
-    return spec
+    return RECOGNITION_METHODS.add(spec, replace=replace)
 
 
 def unregister_recognition_method(name: str) -> None:
     """Remove the user method ``name`` (for tests); a built-in is refused."""
-    if name in BUILTIN_METHODS:
-        raise OptionError(f"{name!r} is a built-in method and cannot be unregistered", parameter="method")
-    method_spec(name)
-    del RECOGNITION_METHODS[name]
+    RECOGNITION_METHODS.remove(name)
 
 
 @dataclass(frozen=True, slots=True)

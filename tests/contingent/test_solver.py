@@ -57,7 +57,7 @@ class _Constant:
 
 
 def test_register_solver_refuses_a_taken_name_and_adds_a_new_one(monkeypatch, tmp_path):
-    monkeypatch.setattr(solver_module, "SOLVERS", dict(SOLVERS))  # this test's registrations go away after it
+    monkeypatch.setattr(solver_module, "SOLVERS", SOLVERS.copy())  # this test's registrations go away after it
     for taken in ("auto", "exact", "anytime"):
         with pytest.raises(OptionError) as info:
             register_solver(_Constant(taken))
