@@ -45,7 +45,7 @@ SHARED = ("anytime/corridor-beta5/exact", "anytime/corridor-beta1/gap-30s", "any
           "anytime/corridor-beta1-2proc/to-1pct", "auto/map-1e6/to-1pct", "auto/map-1e6/exact",
           "exact/map-2e5/seconds", "exact/map-2.8e5/seconds", "exact/map-6.2e5/seconds", "exact/map-7.4e5/seconds",
           "exact/map-1e6/gap-600s", "pomdp/corridor-boltzmann-time-indexed/load-before",
-          "pomdp/corridor-boltzmann-time-indexed/load-after")
+          "pomdp/corridor-boltzmann-time-indexed/load-after", "search/corridor-160/seconds")
 
 
 def documents() -> list[Path]:
