@@ -48,7 +48,7 @@ def main() -> int:
     if args.quick:
         args.limit, args.levels = 1, "10"
     results = Results("recognition", quick=args.quick)
-    configs = [MethodConfig(m, planner="fast-downward", time_limit=args.time_limit) for m in METHODS]
+    configs = [MethodConfig(method=m, planner="fast-downward", time_limit=args.time_limit) for m in METHODS]
     sources = select(discover(args.datasets), args.limit, args.levels.split(","), DOMAINS)
     log = ResultsLog(args.out, run_settings(args.datasets, configs)) if args.out else None
     t0 = time.perf_counter()

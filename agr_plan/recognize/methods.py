@@ -194,7 +194,7 @@ def unregister_recognition_method(name: str) -> None:
     RECOGNITION_METHODS.remove(name)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class MethodConfig:
     """One method with its settings.  The settings of :data:`PARAMETERS`
     (``beta``, ``threshold``, ``planner``) apply to the methods that declare

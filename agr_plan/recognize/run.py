@@ -101,8 +101,9 @@ class RecognizeOptions:
         methods = self.methods
         unset = {f.name: f.default for f in dataclasses.fields(self)}
         check_applicable(methods, [p for p in PARAMETERS if getattr(self, p) != unset[p]])
-        configs = [MethodConfig(m, self.beta, self.threshold, self.planner or "builtin", self.heuristic,
-                                self.max_nodes, self.time_limit, self.jobs, self.noise) for m in methods]
+        configs = [MethodConfig(method=m, beta=self.beta, threshold=self.threshold, planner=self.planner or "builtin",
+                                heuristic=self.heuristic, max_nodes=self.max_nodes, time_limit=self.time_limit,
+                                jobs=self.jobs, noise=self.noise) for m in methods]
         for c in configs:
             c.check()
         return configs

@@ -46,7 +46,7 @@ def record(name: str, hit: float = 1.0) -> ProblemRecord:
 
 
 def test_results_log_appends_complete_lines_and_cuts_a_partial_one(tmp_path):
-    settings = run_settings(tmp_path, [MethodConfig("rg2010")])
+    settings = run_settings(tmp_path, [MethodConfig(method="rg2010")])
     with ResultsLog(tmp_path / "out", settings) as log:
         log.append(record("a"))
         log.append(record("b", 0.5))
@@ -62,13 +62,13 @@ def test_results_log_appends_complete_lines_and_cuts_a_partial_one(tmp_path):
 
 
 def test_results_log_refuses_other_settings_and_bad_lines(tmp_path):
-    with ResultsLog(tmp_path / "out", run_settings(tmp_path, [MethodConfig("rg2010")])):
+    with ResultsLog(tmp_path / "out", run_settings(tmp_path, [MethodConfig(method="rg2010")])):
         pass
     with pytest.raises(OptionError, match="holds a run with other settings \\(methods differ\\)"):
-        ResultsLog(tmp_path / "out", run_settings(tmp_path, [MethodConfig("rg2010", beta=2.0)]))
+        ResultsLog(tmp_path / "out", run_settings(tmp_path, [MethodConfig(method="rg2010", beta=2.0)]))
     (tmp_path / "out" / "results.jsonl").write_text('{"name": "x"}\n')
     with pytest.raises(InputError, match="results.jsonl:1: not a result record"):
-        ResultsLog(tmp_path / "out", run_settings(tmp_path, [MethodConfig("rg2010")]))
+        ResultsLog(tmp_path / "out", run_settings(tmp_path, [MethodConfig(method="rg2010")]))
     (tmp_path / "file").write_text("")
     with pytest.raises(OptionError, match="exists and is not a directory"):
         ResultsLog(tmp_path / "file", {})

@@ -75,7 +75,7 @@ def test_every_method_runs_and_ranks_the_true_goal_first(tmp_path):
     _, plan = dijkstra_plan(inst, inst.goals[0])
     rp = inst.load(inst.write_obs(plan))
     methods = [m for m in METHODS if HAVE_FD or m != "rg2010-lama"]
-    outs = run_methods(rp, [MethodConfig(m) for m in methods])
+    outs = run_methods(rp, [MethodConfig(method=m) for m in methods])
     assert [o.method for o in outs] == methods
     for o in outs:
         assert 0 in o.top, o.method
@@ -88,8 +88,8 @@ def test_every_method_runs_and_ranks_the_true_goal_first(tmp_path):
 def test_noise_policy_applies_to_landmark_methods(tmp_path, line):
     rp = line.load(line.write_obs([("move", "c2", "c3"), ("move", "c0", "c4")], "noisy.dat"))
     with pytest.raises(GoalsError, match="noisy.dat:2:1: observation \\(move c0 c4\\) matches no ground operator"):
-        run_methods(rp, [MethodConfig("landmarks-gc")])
-    [o] = run_methods(rp, [MethodConfig("landmarks-gc", noise="skip")])
+        run_methods(rp, [MethodConfig(method="landmarks-gc")])
+    [o] = run_methods(rp, [MethodConfig(method="landmarks-gc", noise="skip")])
     assert [str(x) for x in o.skipped] == ["(move c0 c4)"] and o.n_observations == 1
     assert o.scores == pytest.approx((1 / 3, 1.0, 2 / 3, 1 / 2))
 
@@ -99,7 +99,7 @@ def test_lama_costs_bound_the_optimal_costs_from_above(tmp_path):
     inst = blocks_instance(tmp_path)
     _, plan = dijkstra_plan(inst, inst.goals[1])
     rp = inst.load(inst.write_obs(observed_subsequence(plan, 50)))
-    opt, lama = run_methods(rp, [MethodConfig("rg2010"), MethodConfig("rg2010-lama")])
+    opt, lama = run_methods(rp, [MethodConfig(method="rg2010"), MethodConfig(method="rg2010-lama")])
     for a, b in zip(opt.detail.goals, lama.detail.goals):
         assert b.cost_with >= a.cost_with and b.cost_without >= a.cost_without
         assert (a.cost_with == float("inf")) == (b.cost_with == float("inf"))

@@ -67,7 +67,7 @@ def test_a_user_method_runs_like_a_builtin_one(registry, line):
                     description="rg2010 under another name")
     assert spec.planner_note == "" and "rg2010-sharp" in parse_methods("all")
     rp = line.load(line.write_obs([("move", "c2", "c3")]))
-    mine, builtin = run_methods(rp, [MethodConfig("rg2010-sharp", beta=5.0), MethodConfig("rg2010", beta=5.0)])
+    mine, builtin = run_methods(rp, [MethodConfig(method="rg2010-sharp", beta=5.0), MethodConfig(method="rg2010", beta=5.0)])
     assert isinstance(mine, Outcome) and mine.method == "rg2010-sharp"
     assert mine.scores == builtin.scores and mine.top == builtin.top
     assert mine.detail.costs == builtin.detail.costs  # the same planner key: planned once
@@ -76,7 +76,7 @@ def test_a_user_method_runs_like_a_builtin_one(registry, line):
     RecognizeOptions(dataset=".", method="rg2010-sharp", beta=2.0).configs()
     with pytest.raises(OptionError, match="applies to rg2010 and rg2010-lama and rg2010-sharp only"):
         RecognizeOptions(dataset=".", method="rg2009", beta=2.0).configs()
-    assert MethodConfig("rg2010-sharp").label == "rg2010-sharp (builtin)"
+    assert MethodConfig(method="rg2010-sharp").label == "rg2010-sharp (builtin)"
 
 
 def test_registration_is_checked(registry):

@@ -138,7 +138,7 @@ def test_dataset_scores(dataset):
     assert [s.name for s in sources] == ["blocks/p3.tar.bz2", "blocks/p4.tar.bz2", "grid/p1", "grid/p2"]
     assert [(s.domain, s.level) for s in sources] == [("data", "blocks")] * 2 + [("data", "grid")] * 2
     stream = io.StringIO()
-    result = run_dataset(sources, [MethodConfig("rg2010")], progress=ProgressBar(len(sources), stream))
+    result = run_dataset(sources, [MethodConfig(method="rg2010")], progress=ProgressBar(len(sources), stream))
     by = {r.name: r for r in result.records}
     p1, p2, p3 = (by[n].result("rg2010") for n in ("grid/p1", "grid/p2", "blocks/p3.tar.bz2"))
     assert p1.hit == 1.0 and p1.spread == 1
