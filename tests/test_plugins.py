@@ -56,6 +56,7 @@ def test_a_plugin_model_solves_with_its_parameter_from_the_command_line(capsys, 
     api = agr_plan.solve(problem, horizon=8, solver="exact", target_model="plugin-epsilon",
                          target_parameters={"epsilon": 0.3})
     assert code == 0 and some["value"] == api.value and some["value"] < optimal["value"]
+    assert some["target_parameters"] == {"epsilon": 0.3} and "target_parameters" not in optimal
 
 
 @pytest.mark.parametrize("extra, needle", [

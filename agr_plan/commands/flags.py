@@ -7,7 +7,7 @@ choices and help come from the declaration, so every command that takes
 :func:`declared_from` builds the options from the parsed flags.
 
 The target model's parameters are one repeatable flag, ``--target-param
-NAME=VALUE``; each parameter a registered model declares also gets the flag
+NAME=VALUE``; each parameter of a built-in model also gets the flag
 ``--NAME`` as its alias (the Boltzmann model's ``--beta B``), unless a flag
 of that spelling exists already.
 
@@ -49,6 +49,19 @@ def target_parameter_declarations() -> dict[str, Declaration]:
     return out
 
 
+def alias_declarations() -> dict[str, Declaration]:
+    """The parameters of the built-in target models, each of which has a
+    flag of its own as the alias of ``--target-param NAME=VALUE`` (a user
+    model's parameters are set with ``--target-param`` alone, so that no
+    name of theirs can collide with another flag)."""
+    out: dict[str, Declaration] = {}
+    for spec in TARGET_MODELS.values():
+        if spec.name in TARGET_MODELS.builtins:
+            for name, d in spec.parameters.items():
+                out.setdefault(name, d)
+    return out
+
+
 def _owners(name: str) -> str:
     return " or ".join(m.name for m in TARGET_MODELS.values() if name in m.parameters)
 
@@ -68,14 +81,14 @@ def add_declared(parser: argparse.ArgumentParser | Any, options_class: type, *, 
         dest = dests.get(d.name, d.name)
         if d.kind is dict:
             parser.add_argument(flag, dest=dest, action="append", default=None, metavar=d.metavar, help=d.help)
-            taken = _taken(parser)
-            for name, p in target_parameter_declarations().items():
+            taken = {s for a in parser._actions for s in a.option_strings}  # noqa: SLF001 - a group shares them
+            for name, p in alias_declarations().items():
                 alias = "--" + name.replace("_", "-")
                 if alias in taken:
                     continue
                 default = f"default {p.default:g}; " if isinstance(p.default, (int, float)) else ""
                 parser.add_argument(alias, dest=f"{dest}:{name}", type=p.kind if p.kind in (int, float) else str,
-                                    metavar=name.upper()[:1] or None,
+                                    metavar=p.metavar or name.upper()[:1],
                                     help=f"{p.help or name} ({default}{flag} {name}=VALUE; only with "
                                          f"--target-model {_owners(name)})")
         elif d.kind is bool:
@@ -86,14 +99,6 @@ def add_declared(parser: argparse.ArgumentParser | Any, options_class: type, *, 
             choices = tuple(d.choices()) if d.choices is not None else None
             parser.add_argument(flag, dest=dest, type=d.kind, default=d.default, choices=choices,
                                 metavar=d.metavar, help=d.help)
-
-
-def _taken(parser: Any) -> set[str]:
-    container = getattr(parser, "_group_actions", None)
-    actions = getattr(parser, "_actions", None) or []
-    if container is not None:  # an argument group: its parser's flags count
-        actions = parser._actions  # noqa: SLF001 - argparse offers no public walk
-    return {s for a in actions for s in a.option_strings}
 
 
 def _parse_params(texts: list[str] | None, flag: str) -> dict[str, object]:
@@ -138,7 +143,7 @@ def declared_from(options_class: type, args: argparse.Namespace, *, skip: Iterab
             continue
         if d.kind is dict:
             params = _parse_params(getattr(args, dest, None), d.flag_name)
-            for name in target_parameter_declarations():
+            for name in alias_declarations():
                 value = getattr(args, f"{dest}:{name}", None)
                 if value is not None:
                     params[name] = value

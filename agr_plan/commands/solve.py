@@ -21,7 +21,7 @@ from agr_plan.commands.common import (
     solve_options,
 )
 from agr_plan.commands.exits import BUDGET, OK
-from agr_plan.commands.flags import FlagNames, add_declared, target_parameter_declarations
+from agr_plan.commands.flags import FlagNames, add_declared, alias_declarations
 from agr_plan.contingent.compact import STYLES
 from agr_plan.errors import OptionError
 from agr_plan.jsonout import dumps
@@ -135,15 +135,17 @@ def _sizes(sol: application.Solution) -> dict[str, int]:
 
 
 def _json(sol: application.Solution, options: SolveOptions, timings: dict[str, float]) -> dict:
-    """The ``--json`` object (the pomdp part is added by the caller); every
-    target-model parameter any registered model declares is a key, None
-    where the chosen model lacks it."""
+    """The ``--json`` object (the pomdp part is added by the caller).  The
+    built-in target models' parameters are keys of their own (None where
+    the chosen model lacks one); a model of the user's adds
+    ``target_parameters``, all its parameter values."""
     params, stats, model = options.parameters, sol.stats, sol.model
+    builtin = alias_declarations()
+    mine = {} if set(params) <= set(builtin) else {"target_parameters": params}
     return {
         "value": sol.value, "lower": sol.lower, "upper": sol.upper, "exact": sol.exact,
         "variant": options.variant, "horizon": options.horizon, "discount": options.discount,
-        "target_model": options.target_model,
-        **{name: params.get(name) for name in target_parameter_declarations()},
+        "target_model": options.target_model, **{name: params.get(name) for name in builtin}, **mine,
         "nodes": sol.nodes, "seconds": sum(timings.values()), "solver": sol.solver, "gap": sol.gap,
         "workers": getattr(stats, "workers", 1),
         "exact_seconds": getattr(stats, "exact_seconds", 0.0),
