@@ -2,7 +2,8 @@
 
 The public API (:mod:`agr_plan.api`, docs/api.md): :func:`load`,
 :func:`load_text`, :func:`solve` -> :class:`Solution` (value, bounds, plan
-tree, model; :meth:`Solution.policy` runs the plan online), :func:`evaluate`,
+tree, model; :meth:`Solution.policy` runs the plan online), :func:`online`
+(the observer that replans at every step), :func:`evaluate`,
 :func:`register_target_model`, :func:`register_solver`,
 :func:`from_unified_planning`.  Errors derive from
 :class:`agr_plan.errors.AgrError`.
@@ -15,12 +16,13 @@ their options declared once) → ``api`` / ``commands`` (the ``agr-plan``
 command).
 """
 
-from agr_plan.api import (EvalOptions, EvalResult, Policy, Problem, Solution, SolveOptions, evaluate,
-                          from_unified_planning, load, load_text, register_solver, register_target_model, solve)
+from agr_plan.api import (EvalOptions, EvalResult, OnlineObserver, Policy, Problem, Solution, SolveOptions, evaluate,
+                          from_unified_planning, load, load_text, online, register_solver, register_target_model,
+                          solve)
 from agr_plan.errors import AgrError
 
 __version__ = "0.1.0"
 
-__all__ = ["AgrError", "EvalOptions", "EvalResult", "Policy", "Problem", "Solution", "SolveOptions", "evaluate",
-           "from_unified_planning", "load", "load_text", "register_solver", "register_target_model", "solve",
-           "__version__"]
+__all__ = ["AgrError", "EvalOptions", "EvalResult", "OnlineObserver", "Policy", "Problem", "Solution", "SolveOptions",
+           "evaluate", "from_unified_planning", "load", "load_text", "online", "register_solver",
+           "register_target_model", "solve", "__version__"]

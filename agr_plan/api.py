@@ -14,6 +14,8 @@ run, in docs/api.md)::
   options checked first, then ground, compile, search, plan;
 * :class:`~agr_plan.application.Solution` carries the value, the bounds, the
   plan tree and the model; :meth:`Solution.policy` runs the plan online;
+* :func:`online` returns the online observer: it replans from the
+  current belief at every step, with certified bounds;
 * :func:`evaluate` solves every variant of an :class:`EvalOptions` and
   simulates seeded episodes with each plan (the returns table);
 * :func:`register_target_model` and :func:`register_solver` extend the
@@ -27,7 +29,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Callable
 
-from agr_plan.application import EvalOptions, EvalResult, SolveOptions, Solution, evaluate
+from agr_plan.application import EvalOptions, EvalResult, OnlineObserver, SolveOptions, Solution, evaluate, online
 from agr_plan.application import solve as _solve
 from agr_plan.compile.target_models import register_target_model
 from agr_plan.contingent.online import Policy
@@ -39,8 +41,8 @@ from agr_plan.pddl.source import Source
 #: the lifted, merged and checked input (target domain, observer problem, goals)
 Problem = AgrProblem
 
-__all__ = ["EvalOptions", "EvalResult", "Problem", "Solution", "Policy", "SolveOptions", "evaluate", "load",
-           "load_text", "solve", "from_unified_planning", "register_solver", "register_target_model"]
+__all__ = ["EvalOptions", "EvalResult", "OnlineObserver", "Problem", "Solution", "Policy", "SolveOptions", "evaluate",
+           "load", "load_text", "online", "solve", "from_unified_planning", "register_solver", "register_target_model"]
 
 
 def load(domain: str | Path, observer: str | Path, goals: str | Path, *,

@@ -5,6 +5,8 @@
   run in sequence;
 * :func:`evaluate` (:mod:`~agr_plan.application.evaluate`): every variant
   through :func:`solve`, then seeded episodes;
+* :func:`online` (:mod:`~agr_plan.application.online`): the online
+  observer, replanning from the current belief at every step;
 * :mod:`~agr_plan.application.sweep`: a grid of evaluations;
 * :mod:`~agr_plan.application.reproduce`: the paper's Table 1 and Figure 3.
 
@@ -14,8 +16,9 @@ Everything above -- the public API (:mod:`agr_plan.api`), the command layer
 """
 
 from agr_plan.application.evaluate import EvalResult, evaluate, write_outputs
+from agr_plan.application.online import OnlineObserver, online
 from agr_plan.application.options import MAX_HORIZON, MAX_WORKERS, EvalOptions, SolveOptions
 from agr_plan.application.pipeline import Solution, build_model, solve, with_goal_reward
 
-__all__ = ["EvalOptions", "EvalResult", "MAX_HORIZON", "MAX_WORKERS", "Solution", "SolveOptions", "build_model",
-           "evaluate", "solve", "with_goal_reward", "write_outputs"]
+__all__ = ["EvalOptions", "EvalResult", "MAX_HORIZON", "MAX_WORKERS", "OnlineObserver", "Solution", "SolveOptions",
+           "build_model", "evaluate", "online", "solve", "with_goal_reward", "write_outputs"]

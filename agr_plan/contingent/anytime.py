@@ -481,13 +481,14 @@ class AnytimeSearch:
     # -- trials ------------------------------------------------------------
     def _trial(self, eps: float, start: Node | None = None) -> list[Node]:
         """One trial (see the module docstring) from the root or ``start``;
-        ``eps`` is the target gap at the root, ``eps / γ^t`` at step ``t``.
+        ``eps`` is the target gap at the root, ``eps / γ^(t - t_root)`` at step ``t``.
         Returns the path."""
         path = []
         n = self.root if start is None else start
         g = self.gamma
+        t0 = self.root.t  # the root may be a later step's node (the online observer's)
         while n.t < self.horizon:
-            threshold = eps / g ** n.t if g > 0 else eps
+            threshold = eps / g ** (n.t - t0) if g > 0 else eps
             if n.gap <= threshold or self.budget.spent():
                 break
             path.append(n)

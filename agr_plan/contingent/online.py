@@ -21,12 +21,26 @@ expectation, exactly the solution's value (the tests enumerate every branch).
 
 from __future__ import annotations
 
-from typing import Iterable, Mapping
+from typing import Iterable, Mapping, Protocol
 
-from agr_plan.compile.model import AgrModel, Observation
+from agr_plan.compile.model import AgrModel, Belief, Observation
 from agr_plan.contingent.plantree import PlanExecutor, PlanNode
 from agr_plan.errors import ExecutionError
 from agr_plan.task.task import bits
+
+
+class Executor(Protocol):
+    """What runs the observer on model indices: a plan tree's
+    :class:`~agr_plan.contingent.plantree.PlanExecutor`, or the online
+    observer's :class:`~agr_plan.contingent.replanning.ReplanningExecutor`."""
+
+    time: int
+
+    @property
+    def belief(self) -> Belief: ...
+    def reset(self) -> None: ...
+    def action(self) -> int: ...
+    def update(self, action: int, observation: Observation) -> None: ...
 
 
 def atom_key(text: str) -> str:
@@ -44,8 +58,9 @@ def atom_key(text: str) -> str:
 
 
 class Policy:
-    """The plan of a :class:`~agr_plan.application.Solution`, run step by
-    step from ``t = 0``: call ``action()``, apply it in the world, then
+    """The plan of a :class:`~agr_plan.application.Solution` (or any
+    :class:`Executor`, e.g. the online observer's), run step by step from
+    ``t = 0``: call ``action()``, apply it in the world, then
     ``observe(atoms)`` with the atoms that hold afterwards; ``reset()``
     starts a new episode.
 
@@ -53,11 +68,16 @@ class Policy:
     of the input, when given, let ``observe`` refuse atoms that name nothing
     (a typo) instead of ignoring them as static facts."""
 
-    def __init__(self, model: AgrModel, plan: PlanNode, predicates: Mapping[str, tuple[str, ...]] | None = None,
+    def __init__(self, model: AgrModel, plan: PlanNode | Executor,
+                 predicates: Mapping[str, tuple[str, ...]] | None = None,
                  objects: Mapping[str, str] | None = None) -> None:
         self.model = model
-        self.plan = plan
-        self._executor = PlanExecutor(model, plan)
+        if isinstance(plan, PlanNode):
+            self.plan: PlanNode | None = plan
+            self._executor: Executor = PlanExecutor(model, plan)
+        else:  # an executor of its own: the online observer's
+            self.plan = None
+            self._executor = plan
         self._predicates = predicates
         self._objects = objects
         self._index = model.task.index

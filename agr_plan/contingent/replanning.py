@@ -1,0 +1,135 @@
+"""The online observer: replan from the belief it is in, at every step.
+
+Every recent active goal recognition system and every robot runs this way:
+plan for a fixed time from the current belief, act, observe, update the
+belief, repeat.  :class:`ReplanningExecutor` does it with the anytime
+search (:mod:`~agr_plan.contingent.anytime`): one search object lives for
+the whole episode (and across episodes, :meth:`reset`), so what earlier
+steps learned -- the alpha vectors below, the sawtooth points above, the
+nodes and their branches -- stays; the bounds are time-indexed value
+functions of the whole horizon and stay valid at every later belief.
+
+At each step :meth:`action` runs trials rooted at the current node for
+``step_time`` seconds of wall-clock time (measured with
+:func:`time.perf_counter` around the trials only: compiling the model and
+the first bounds happen once, when the executor is made), stopping early
+when the node's certified relative gap is at most ``gap`` or its bounds
+meet, and takes the action of the lower-bound (alpha-vector) policy there.
+Acting on that policy is what makes the reported lower bound honest: from
+a node of lower bound L, following the vector that attains L earns at least
+L in expectation, and replanning later only raises the vectors it follows.
+A step whose node is already solved to the gap, or whose belief has
+collapsed onto one goal, answers at once.  The belief is updated exactly
+from the compiled model (:meth:`AgrModel.outcomes`).  The episode's
+``budget`` (its memory limit) bounds all steps together; once it is spent,
+steps answer from the bounds they have.
+
+The executor has the interface the simulator and
+:class:`~agr_plan.contingent.online.Policy` drive: ``reset()``, ``time``,
+``belief``, ``action()``, ``update(action, observation)``; ``bounds`` is
+the certified (lower, upper) value from the current belief over the
+remaining horizon (discounted to the current step).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from agr_plan.compile.model import AgrModel, Belief, Observation
+from agr_plan.contingent.anytime import AnytimeSearch, Node, relative_gap
+from agr_plan.contingent.budget import Budget
+
+
+class ReplanningExecutor:
+    """The online observer on model indices (see the module docstring).
+
+    ``step_time``: seconds of trials per step (0: act on the bounds as they
+    are); ``gap``: a step stops thinking once its node's relative gap is at
+    most this (None: only when the bounds meet or the time is up);
+    ``seed``: the trials' generator; ``clock``: the time source (wall clock
+    by default)."""
+
+    def __init__(self, model: AgrModel, budget: Budget, *, step_time: float, gap: float | None = None,
+                 seed: int = 0, clock: Callable[[], float] = time.perf_counter) -> None:
+        self.model = model
+        self.budget = budget
+        self.step_time = step_time
+        self.gap = gap
+        self.clock = clock
+        self.search = AnytimeSearch(model, budget, seed=seed)
+        self._start = self.search.root
+        #: seconds of trials per step taken so far, in order
+        self.step_seconds: list[float] = []
+        self.reset()
+
+    def reset(self) -> None:
+        """A new episode from the initial belief (the learned bounds stay)."""
+        self._node: Node = self._start
+        self._belief: Belief = self.model.initial_belief()
+        self.time = 0
+        self._chosen: int | None = None
+
+    @property
+    def belief(self) -> Belief:
+        """The exact posterior over hypotheses after the steps taken."""
+        return self._belief
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """Certified (lower, upper) on the optimal value from the current
+        belief over the remaining horizon; the policy earns at least the
+        lower one in expectation."""
+        n = self._node
+        if n.t >= self.model.horizon:
+            return 0.0, 0.0
+        self.search.refresh(n)
+        return n.lb, n.ub
+
+    def _settled(self, n: Node) -> bool:
+        """Whether the node needs no thinking: solved, within the gap, or a
+        belief on one goal only."""
+        if n.gap <= 1e-9 * max(1.0, abs(n.ub)):
+            return True
+        if self.gap is not None and relative_gap(n.lb, n.ub) <= self.gap:
+            return True
+        return len({g for g, _, _ in self._belief.entries}) == 1
+
+    def _think(self) -> None:
+        s, n = self.search, self._node
+        s.root = n  # the trials start at the current node
+        start = self.clock()
+        deadline = start + self.step_time
+        while True:
+            s.refresh(n)
+            if self._settled(n) or self.budget.spent() or self.clock() >= deadline:
+                break
+            s.step()
+        self.step_seconds.append(self.clock() - start)
+
+    def action(self) -> int:
+        """The action to take now (the model's action index)."""
+        if self._chosen is None:
+            n = self._node
+            if n.t >= self.model.horizon:
+                raise ValueError(f"the horizon, t = {self.model.horizon}, is reached: no action is left")
+            self._think()
+            self._chosen = self.search.lower.action_of(n.t, n.lb_row, n.own).index
+        return self._chosen
+
+    def update(self, action: int, observation: Observation) -> None:
+        """Follow the observation of the step taken; a KeyError when the
+        current belief rules it out (the state is then unchanged)."""
+        m = self.model
+        act = m.actions[action]
+        outs = {o.observation: o for o in m.outcomes(self._belief, act)}
+        if observation not in outs:
+            raise KeyError(f"observation impossible under the current belief: {observation}")
+        s = self.search
+        branch = s._branch_for(self._node, act)  # noqa: SLF001 - the search's own AND node of the action
+        observations = s.sparse.observations
+        [child] = [c for o, c in zip(branch.outcomes, branch.children) if observations[o.obs] == observation]
+        self._node = child
+        self._belief = outs[observation].belief
+        self.time += 1
+        self._chosen = None

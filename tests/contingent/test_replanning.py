@@ -1,0 +1,150 @@
+"""The online observer (issue #24): replanning from the current belief at
+every step with the anytime search.  Its value is computed exactly, over
+every branch of every hypothesis (the observer is copied at each branch),
+and set against the exact solver: with time to think it is the optimum; with
+little, it still earns at least the lower bound it reported -- the bounds
+are honest because it acts on the lower-bound policy."""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import re
+
+import pytest
+
+import agr_plan
+from agr_plan.application import SolveOptions, build_model
+from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.replanning import ReplanningExecutor
+from agr_plan.errors import AgrError, OptionError
+from agr_plan.generators.corridor import corridor_files
+
+TOL = 1e-9
+
+
+def corridor(n: int):
+    f = corridor_files(n)
+    return agr_plan.load_text(f["domain.pddl"], f["observer.pddl"], f["goals.txt"])
+
+
+def online_value(model, executor) -> float:
+    """The exact expected discounted return of running ``executor`` from
+    its current step, over every observation branch (a copy each)."""
+    def v(e, t: int) -> float:
+        if t >= model.horizon:
+            return 0.0
+        a = e.action()
+        assert model.actions[a] in model.applicable(e.belief)
+        total = 0.0
+        for o in model.outcomes(e.belief, model.actions[a]):
+            child = copy.copy(e)
+            child.update(a, o.observation)
+            total += o.probability * (o.reward + model.discount * v(child, t + 1))
+        return total
+    return v(executor, executor.time)
+
+
+class Ticks:
+    """A clock that advances one unit per reading: ``step_time = k`` then
+    allows a fixed number of trials, whatever the machine's speed."""
+
+    def __init__(self) -> None:
+        self.now = itertools.count()
+
+    def __call__(self) -> float:
+        return float(next(self.now))
+
+
+def executor(n: int, horizon: int, target_model: str, step_time: float, **kw) -> ReplanningExecutor:
+    model, _ = build_model(corridor(n), SolveOptions(horizon=horizon, target_model=target_model))
+    return ReplanningExecutor(model, Budget(SearchLimits()), step_time=step_time, **kw)
+
+
+@pytest.mark.parametrize("n, horizon, target_model", [(1, 8, "optimal"), (2, 10, "optimal"), (2, 10, "boltzmann"),
+                                                      (3, 8, "boltzmann")])
+def test_with_time_to_think_the_online_observer_earns_the_optimum(n, horizon, target_model):
+    ex = executor(n, horizon, target_model, step_time=30.0)
+    exact = agr_plan.solve(corridor(n), horizon=horizon, target_model=target_model, solver="exact").value
+    assert online_value(ex.model, ex) == pytest.approx(exact, abs=1e-6)
+    lower, upper = ex.bounds  # the first step closed its subproblem: every later one answered at once
+    assert lower == pytest.approx(exact, abs=1e-6) and upper == pytest.approx(exact, abs=1e-6)
+
+
+@pytest.mark.parametrize("trials", [0, 1, 3, 10])
+@pytest.mark.parametrize("target_model", ["optimal", "boltzmann"])
+def test_with_little_time_it_still_earns_the_lower_bound_it_reports(trials, target_model):
+    # a clock of ticks: each step runs about `trials` trials, on any machine
+    ex = executor(2, 10, target_model, step_time=float(trials), clock=Ticks())
+    exact = agr_plan.solve(corridor(2), horizon=10, target_model=target_model, solver="exact").value
+    first = ex.action()
+    lower, upper = ex.bounds
+    assert lower <= exact + TOL <= upper + 2 * TOL
+    fresh = copy.copy(ex)  # the same first decision, evaluated over every branch from here
+    got = online_value(ex.model, fresh)
+    assert lower - 1e-6 <= got <= exact + 1e-6, (lower, got, exact)
+    assert first == fresh.action()
+
+
+def test_what_earlier_steps_learned_stays_across_steps_and_episodes():
+    ex = executor(2, 10, "boltzmann", step_time=5.0, clock=Ticks())
+    online_value(ex.model, ex)
+    first_episode = ex.search.stats.trials
+    ex.reset()
+    assert ex.time == 0 and ex.belief == ex.model.initial_belief()
+    online_value(ex.model, ex)
+    # the second episode meets the same beliefs, already bounded: no more trials than the first
+    assert ex.search.stats.trials - first_episode <= first_episode
+
+
+def test_a_belief_on_one_goal_answers_at_once():
+    ex = executor(2, 10, "optimal", step_time=1e6, clock=Ticks())
+    while len({g for g, _, _ in ex.belief.entries}) > 1:
+        a = ex.action()
+        o = ex.model.outcomes(ex.belief, ex.model.actions[a])[-1]  # the branch of the last goals
+        ex.update(a, o.observation)
+        if ex.time >= ex.model.horizon:
+            pytest.skip("the belief never collapses on this instance")
+    before = ex.search.stats.trials
+    ex.action()
+    assert ex.search.stats.trials == before and ex.step_seconds[-1] <= 2.0  # two readings of the ticks
+
+
+def test_the_api_observer_speaks_names_and_refuses_an_impossible_observation():
+    obs = agr_plan.online(corridor(8), horizon=12, step_time=5.0)
+    assert obs.time == 0 and not obs.done
+    assert sum(obs.belief.values()) == pytest.approx(1.0)
+    while obs.action() != "(observe)":
+        obs.observe([])
+    steps = obs.time + 1  # the target has moved this many times from p0: it cannot be further out
+    assert steps + 2 <= 8
+    far = f"(at p{steps + 2})"
+    with pytest.raises(AgrError, match=r"impossible observation at t = \d+ .*" + re.escape(far)):
+        obs.observe([far])
+    # still usable: the same step, and a new episode
+    assert obs.action() == "(observe)"
+    obs.reset()
+    assert obs.time == 0 and obs.action() in ("(work)", "(observe)")
+    lower, upper = obs.bounds
+    assert lower <= upper
+
+
+def test_bad_online_options_name_the_parameter():
+    with pytest.raises(OptionError) as info:
+        agr_plan.online(corridor(1), step_time=-1.0)
+    assert info.value.parameter == "step_time"
+    with pytest.raises(OptionError) as info:
+        agr_plan.online(corridor(1), step_time=0.1, gap=2.0)
+    assert info.value.parameter == "gap"
+    with pytest.raises(TypeError):
+        agr_plan.online(corridor(1), step_time=0.1, no_such_option=1)
+
+
+def test_on_the_bundled_corridor_replanning_earns_the_offline_optimum():
+    # the paper's corridor, optimal target: over its 21 goals, exactly the exact plan's value
+    d = "domains/corridor/"
+    problem = agr_plan.load(d + "domain.pddl", d + "observer.pddl", d + "goals.txt")
+    obs = agr_plan.online(problem, step_time=60.0)
+    exact = agr_plan.solve(problem, solver="exact").value
+    assert exact == pytest.approx(204.805, abs=1e-3)
+    assert online_value(obs.model, obs.executor) == pytest.approx(exact, abs=1e-3)
