@@ -19,10 +19,13 @@ from tests.test_cli import CORRIDOR
 #: the subcommands that solve P_AGR, and the flag each gives the anytime
 #: search's processes (``--workers`` means episode or cell workers elsewhere)
 SOLVING = {"solve": "--workers", "evaluate": "--search-workers", "reproduce": "--search-workers",
-           "sweep": "--search-workers", "export": "--search-workers"}
+           "sweep": "--search-workers", "export": "--search-workers", "run": "--workers"}
 #: solve options a command takes from elsewhere: reproduce's variants are
-#: Table 1's; a sweep cell's model comes from its grid
+#: Table 1's; a sweep cell's model comes from its grid; run's solver is the
+#: online observer
 NOT_FLAGS = {"reproduce": {"variant"},
+             # the online observer is the anytime search replanning at every step: no other solver, no plan
+             "run": {"solver", "plan_depth", "pomdpsol", "sarsop_timeout", "precision"},
              "sweep": {"variant", "horizon", "discount", "target_model", "target_parameters", "goal_reward"}}
 
 

@@ -2,7 +2,7 @@
 subcommand and maps what happened to an exit code (:mod:`~agr_plan.commands.exits`).
 
 This package is the command layer: each subcommand is one module (solve,
-evaluate, reproduce, recognize, sweep, generate, export) that declares its
+evaluate, reproduce, recognize, sweep, generate, export, run) that declares its
 flags (``add_parser``), calls the application layer and renders the result
 (``run``).  Nothing below this package parses arguments, prints or exits.
 ``main`` is the only place errors become exit codes; the flags of the
@@ -24,13 +24,13 @@ import sys
 import threading
 from typing import Sequence
 
-from agr_plan.commands import evaluate, exits, export, generate, recognize, reproduce, solve, sweep
+from agr_plan.commands import evaluate, exits, export, generate, recognize, reproduce, run, solve, sweep
 from agr_plan.commands.flags import FlagNames, Parser
 from agr_plan.errors import AgrError
 from agr_plan.procs import Terminated
 
 #: the subcommands, in the order ``--help`` lists them
-SUBCOMMANDS = {m.NAME: m for m in (solve, generate, evaluate, reproduce, recognize, sweep, export)}
+SUBCOMMANDS = {m.NAME: m for m in (solve, generate, evaluate, reproduce, recognize, sweep, export, run)}
 
 
 def build_parser() -> Parser:
