@@ -129,3 +129,9 @@ def test_the_exit_code_table_is_in_the_help_and_the_readme(capsys):
 def test_every_subcommand_is_one_module_with_a_parser_and_a_run():
     for name, module in SUBCOMMANDS.items():
         assert module.NAME == name and callable(module.add_parser) and callable(module.run)
+
+
+@pytest.mark.parametrize("argv", [["--policy", "online"], ["--step-time", "0.1"]])
+def test_evaluate_online_needs_its_policy_and_its_step_time_together(tmp_path, capsys, argv):
+    assert main(["evaluate", *CORRIDOR, *argv, "--out", str(tmp_path / "o")]) == exits.INPUT
+    assert "--policy online and --step-time go together" in _one_error_line(capsys)

@@ -11,12 +11,18 @@ return: the search's value, or SARSOP's policy evaluated on the belief tree.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 from agr_plan.application.options import EvalOptions
-from agr_plan.application.pipeline import solve
+from agr_plan.application.pipeline import build_model, solve
+from agr_plan.compile.model import AgrModel
+from agr_plan.contingent.budget import Budget, SearchLimits
+from agr_plan.contingent.replanning import ReplanningExecutor
+from agr_plan.contingent.solver import recursion_headroom
 from agr_plan.engine import Engine
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import RETURNS_FILES, ReturnsRow, returns_row, write_entropy_csv, write_returns
@@ -38,25 +44,44 @@ class EvalResult:
     warnings: tuple[str, ...] = ()
 
 
+def online_executor(model: AgrModel, limits: SearchLimits, step_time: float, gap: float | None) -> ReplanningExecutor:
+    """A fresh online observer on ``model`` (a worker's: its budget starts now)."""
+    return ReplanningExecutor(model, Budget(limits), step_time=step_time, gap=gap)
+
+
 def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task: GroundTask | None = None,
              progress: Callable[[str], Callable[[int, int], None]] | None = None,
              engine: Engine | None = None) -> EvalResult:
     """Solve and simulate every variant of ``options`` (``task``: a grounding
     of ``problem`` to reuse, or None); the episodes run on ``engine``
-    (default: ``options.workers`` local processes, :mod:`agr_plan.engine`)."""
+    (default: ``options.workers`` local processes, :mod:`agr_plan.engine`).
+    With ``options.step_time`` each variant's episodes run the online
+    observer instead (compiled once, one observer per chunk of episodes,
+    its bounds learned across the chunk's episodes); its value is not known
+    exactly (NaN), its rows carry the planning seconds per step and the
+    bounds after the first step."""
     options.check()
     task = task if task is not None else ground(problem)
     rows, per_variant, exact, solved = [], {}, {}, {}
     warnings: dict[str, None] = {}
     for v in options.variants:
-        solution = solve(problem, options.solve_options(v), task=task)
-        warnings.update(dict.fromkeys(solution.model.warnings))
-        eps = simulate(solution.model, solution.executor_factory(), options.episodes, options.seed, options.workers,
-                       progress(v) if progress else None, engine)
+        solve_options = options.solve_options(v)
+        if options.step_time is not None:
+            with recursion_headroom(solve_options.horizon):
+                model, _ = build_model(problem, solve_options, task)
+            make = functools.partial(online_executor, model, solve_options.limits, options.step_time,
+                                     solve_options.gap)
+            value, exact[v], solved[v] = math.nan, False, True
+        else:
+            solution = solve(problem, solve_options, task=task)
+            model, make = solution.model, solution.executor_factory()
+            value, exact[v], solved[v] = solution.value, solution.exact, solution.solved
+        warnings.update(dict.fromkeys(model.warnings))
+        with recursion_headroom(model.horizon):
+            eps = simulate(model, make, options.episodes, options.seed, options.workers,
+                           progress(v) if progress else None, engine)
         per_variant[v] = eps
-        exact[v] = solution.exact
-        solved[v] = solution.solved
-        rows.append(returns_row(v, eps, solution.value))
+        rows.append(returns_row(v, eps, value))
     return EvalResult(tuple(rows), per_variant, exact, solved, tuple(warnings))
 
 

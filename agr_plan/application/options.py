@@ -170,7 +170,9 @@ class EvalOptions:
     """The options of an evaluation (docs/design.md §7): ``solve``, the
     options every variant is solved with (its ``variant`` is replaced by
     each of ``variants`` in turn), and the episodes: how many, their seed,
-    the worker processes that run them (None: the cores, at most 8)."""
+    the worker processes that run them (None: the cores, at most 8).  With
+    ``step_time`` the episodes run the online observer
+    (:func:`agr_plan.application.online`) instead of a solved plan."""
 
     solve: SolveOptions = SolveOptions()
     variants: tuple[str, ...] = option(tuple(VARIANTS), kind=tuple, check=_variant_list,
@@ -180,6 +182,9 @@ class EvalOptions:
     seed: int = option(0, kind=int, check=number(integer=True), help="seed of the episodes (default 0)")
     workers: int | None = option(None, kind=int, check=number(integer=True, positive=True),
                                  help="worker processes (default: the cores, at most 8)")
+    step_time: float | None = option(None, kind=float, check=number(minimum=0.0), metavar="S",
+                                     help="run the online observer instead of a plan: it replans from the current "
+                                          "belief for S seconds at every step (with --policy online)")
 
     def check(self) -> None:
         """Raise :class:`OptionError` (naming the parameter) before any work."""

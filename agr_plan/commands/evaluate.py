@@ -20,6 +20,7 @@ from agr_plan.commands.common import (
 from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.flags import FlagNames, add_declared, declared_from
 from agr_plan.engine import check_scheduler, make_engine
+from agr_plan.errors import OptionError
 from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.jsonout import dumps
@@ -29,8 +30,9 @@ from agr_plan.pomdp.sarsop import find_pomdpsol
 NAME = "evaluate"
 HELP = "simulate episodes per variant: returns table and entropy plots"
 #: the observer's policies: our plan tree (the exact or anytime search's),
-#: or SARSOP's (the same as ``--solver sarsop``)
-POLICIES = ("tree", "sarsop")
+#: SARSOP's (the same as ``--solver sarsop``), or the online observer
+#: (replanning at every step for ``--step-time`` seconds)
+POLICIES = ("tree", "sarsop", "online")
 SCHEDULER_HELP = ("where episodes run: local (a Dask LocalCluster, or the process pool without Dask; the default), "
                   "processes, or a Dask scheduler address")
 
@@ -47,8 +49,9 @@ def add_parser(sub) -> None:
     add_solve_options(e)
     add_declared(e, EvalOptions, skip=("solve",))
     e.add_argument("--policy", default="tree", choices=POLICIES,
-                   help="the observer's policy: our plan tree, or SARSOP's (needs pomdpsol; the same as "
-                        "--solver sarsop)")
+                   help="the observer's policy: our plan tree, SARSOP's (needs pomdpsol; the same as "
+                        "--solver sarsop), or online: the online observer, replanning from the current belief for "
+                        "--step-time seconds at every step")
     add_scheduler(e)
     e.add_argument("--out", default="agr-eval", help="output folder (default ./agr-eval)")
     e.add_argument("--json", action="store_true", help="print the returns table as JSON")
@@ -57,8 +60,11 @@ def add_parser(sub) -> None:
 def eval_options(args: argparse.Namespace) -> EvalOptions:
     """The :class:`EvalOptions` of the parsed flags, checked."""
     solve = solve_options(args, plan_depth=args.plan_depth)
-    if getattr(args, "policy", "tree") == "sarsop":
+    policy = getattr(args, "policy", "tree")
+    if policy == "sarsop":
         solve = dataclasses.replace(solve, solver="sarsop")
+    if (policy == "online") != (args.step_time is not None):
+        raise OptionError("`policy` online and `step_time` go together: give both or neither")
     options = declared_from(EvalOptions, args, solve=solve)
     options.check()
     return options
@@ -76,7 +82,7 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     print_warnings(result.warnings)
     paths = application.write_outputs(result, Path(args.out), Path(args.domain).parent.name)
     if args.json:
-        print(dumps([dataclasses.asdict(r) for r in result.rows]))
+        print(dumps([r.as_dict() for r in result.rows]))
     else:
         print(returns_markdown(list(result.rows)), end="")
         print("wrote " + ", ".join(str(p) for p in paths))

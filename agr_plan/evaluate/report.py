@@ -27,19 +27,43 @@ class ReturnsRow:
     std: float  # sample standard deviation (n - 1)
     min: float
     max: float
-    exact: float  # the plan's exact expected value
+    exact: float  # the plan's exact expected value (NaN where none is known: the online observer)
+    #: the online observer only: mean planning seconds per step, and its
+    #: certified bounds after the first step of the first episode
+    plan_seconds_per_step: float | None = None
+    first_lower: float | None = None
+    first_upper: float | None = None
+
+    def as_dict(self) -> dict:
+        """The row as JSON: the online observer's fields only where set."""
+        d = asdict(self)
+        for k in ONLINE_FIELDS:
+            if d[k] is None:
+                del d[k]
+        return d
 
     @property
     def stderr(self) -> float:
         return self.std / math.sqrt(self.episodes) if self.episodes else float("nan")
 
 
+#: the columns only the online observer has
+ONLINE_FIELDS = ("plan_seconds_per_step", "first_lower", "first_upper")
+
+
 def returns_row(variant: str, episodes: list[Episode], exact: float) -> ReturnsRow:
+    """The statistics of ``episodes``; an online observer's episodes
+    (``first_bounds`` set) add its planning time per step and first bounds."""
     xs = [e.discounted_return for e in episodes]
     n = len(xs)
     mean = sum(xs) / n
     var = sum((x - mean) ** 2 for x in xs) / (n - 1) if n > 1 else 0.0
-    return ReturnsRow(variant, n, mean, math.sqrt(var), min(xs), max(xs), exact)
+    online: dict = {}
+    if episodes[0].first_bounds is not None:
+        steps = sum(len(e.actions) for e in episodes)
+        online = {"plan_seconds_per_step": sum(e.plan_seconds for e in episodes) / max(1, steps),
+                  "first_lower": episodes[0].first_bounds[0], "first_upper": episodes[0].first_bounds[1]}
+    return ReturnsRow(variant, n, mean, math.sqrt(var), min(xs), max(xs), exact, **online)
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,11 +94,17 @@ def entropy_transitions(episodes: list[Episode], digits: int = 4) -> list[tuple[
 def write_returns(rows: list[ReturnsRow], out: Path) -> None:
     """returns.md, returns.csv and returns.json in ``out`` (each written atomically)."""
     fields = ["variant", "episodes", "mean", "std", "min", "max", "exact"]
-    write_text(out / "returns.csv", _csv([fields] + [[r.variant, r.episodes] + [f"{getattr(r, k):.6f}" for k in fields[2:]]
+    if any(r.first_lower is not None for r in rows):
+        fields += list(ONLINE_FIELDS)
+    write_text(out / "returns.csv", _csv([fields] + [[r.variant, r.episodes] + [_number(getattr(r, k)) for k in fields[2:]]
                                                      for r in rows]))
     # strict JSON: a value that is not a number (no SARSOP value) is null, with the reason beside it
-    write_text(out / "returns.json", dumps([asdict(r) for r in rows]) + "\n")
+    write_text(out / "returns.json", dumps([r.as_dict() for r in rows]) + "\n")
     write_text(out / "returns.md", returns_markdown(rows))
+
+
+def _number(x: float | None) -> str:
+    return "" if x is None else f"{x:.6f}"
 
 
 def _csv(rows: list[list]) -> str:
@@ -84,11 +114,19 @@ def _csv(rows: list[list]) -> str:
 
 
 def returns_markdown(rows: list[ReturnsRow]) -> str:
-    lines = ["| variant | episodes | mean | std | min | max | exact value |",
-             "|---|---:|---:|---:|---:|---:|---:|"]
+    """The returns table; an online observer's rows add the planning
+    seconds per step and the bounds at the first step."""
+    online = any(r.first_lower is not None for r in rows)
+    lines = ["| variant | episodes | mean | std | min | max | exact value |"
+             + (" plan s / step | first-step bounds |" if online else ""),
+             "|---|---:|---:|---:|---:|---:|---:|" + ("---:|---|" if online else "")]
     for r in rows:
+        extra = ""
+        if online:
+            extra = (f" {r.plan_seconds_per_step:.3f} | [{r.first_lower:.2f}, {r.first_upper:.2f}] |"
+                     if r.first_lower is not None else " | |")
         lines.append(f"| {r.variant.upper()} | {r.episodes} | {r.mean:.1f} | {r.std:.1f} | {r.min:.1f} | "
-                     f"{r.max:.1f} | {r.exact:.2f} |")
+                     f"{r.max:.1f} | {r.exact:.2f} |" + extra)
     return "\n".join(lines) + "\n"
 
 

@@ -45,6 +45,10 @@ class Episode:
     discounted_return: float
     entropy: tuple[float, ...]  # H_g(t) for t = 0 .. H
     actions: tuple[int, ...]
+    #: of a policy that plans as it goes (the online observer): the seconds
+    #: it planned in this episode, and its certified bounds after the first step's planning
+    plan_seconds: float = 0.0
+    first_bounds: tuple[float, float] | None = None
 
 
 def run_episode(model: AgrModel, policy: Policy, rng: random.Random) -> Episode:
@@ -58,8 +62,13 @@ def run_episode(model: AgrModel, policy: Policy, rng: random.Random) -> Episode:
     entropy = [policy.belief.entropy(n)]
     total, scale = 0.0, 1.0
     actions = []
-    for _ in range(model.horizon):
+    planned = getattr(policy, "step_seconds", None)  # a policy that plans as it goes keeps its seconds
+    before = len(planned) if planned is not None else 0
+    first = None
+    for t in range(model.horizon):
         a = policy.action()
+        if t == 0 and hasattr(policy, "bounds"):
+            first = tuple(policy.bounds)
         trans = model.transitions(state, goal, model.actions[a])
         if len(trans) == 1:
             tr = trans[0]
@@ -71,7 +80,8 @@ def run_episode(model: AgrModel, policy: Policy, rng: random.Random) -> Episode:
         policy.update(a, tr.observation)
         entropy.append(policy.belief.entropy(n))
         actions.append(a)
-    return Episode(goal, total, tuple(entropy), tuple(actions))
+    seconds = sum(planned[before:]) if planned is not None else 0.0
+    return Episode(goal, total, tuple(entropy), tuple(actions), seconds, first)
 
 
 def episode_rng(seed: int, index: int) -> random.Random:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+import agr_plan
 from agr_plan.compile import compile_agr
 from agr_plan.contingent.plantree import build_plan_tree
 from agr_plan.contingent.exact import AndOrSearch
@@ -134,3 +135,31 @@ def test_entropy_figure_panels_legend_and_title(corridor_eval):
     (legend,) = fig.legends
     labels = [t.get_text() for t in legend.get_texts()]
     assert len(labels) == 3 and any("mean" in s for s in labels) and any("transitions" in s for s in labels)
+
+
+def test_the_online_observer_runs_the_same_episodes_and_reports_its_bounds(tmp_path):
+    files = corridor_files(2)
+    for k, v in files.items():
+        (tmp_path / k).write_text(v)
+    p = load_dir(tmp_path)
+    solve_options = SolveOptions(horizon=10, target_model="boltzmann")
+    exact = agr_plan.solve(p, solve_options).value
+    res = evaluate(p, EvalOptions(solve=solve_options, variants=("agr",), episodes=60, seed=3, workers=1,
+                                  step_time=30.0))
+    [row] = res.rows
+    # with time to think the first step closes the gap: its bounds are the optimum, and the sample mean estimates it
+    assert row.first_lower == pytest.approx(exact, abs=1e-6) and row.first_upper == pytest.approx(exact, abs=1e-6)
+    assert abs(row.mean - exact) <= 3 * row.stderr + 1e-9
+    assert math.isnan(row.exact) and row.plan_seconds_per_step >= 0.0
+    assert res.solved["agr"] and not res.exact["agr"]
+    out = tmp_path / "out"
+    write_outputs(res, out, "corridor")
+    assert "first-step bounds" in (out / "returns.md").read_text()
+    [saved] = json.loads((out / "returns.json").read_text())
+    assert saved["first_lower"] == pytest.approx(exact, abs=1e-6)
+
+
+def test_the_plan_rows_keep_their_columns(corridor_eval, tmp_path):
+    write_outputs(corridor_eval, tmp_path, "corridor")
+    assert "first-step bounds" not in (tmp_path / "returns.md").read_text()
+    assert "first_lower" not in (tmp_path / "returns.json").read_text()
