@@ -41,15 +41,16 @@ FLOORS: tuple[tuple[int, tuple[str, ...], str], ...] = (
      ("the foundation: errors, option declarations and checks, the one registry type, the progress line, "
       "JSON output, output files, child processes, the task engine")),
     (1, ("agr_plan/pddl/", "agr_plan/generators/"), "read PDDL; generate the corridor and map domains"),
-    (2, ("agr_plan/task/", "agr_plan/interop/"), "the compact grounded task; problems from unified-planning"),
+    (2, ("agr_plan/task/",), "the compact grounded task"),
     (3, ("agr_plan/compile/",), "P_AGR: target h* and policies, the step, sensing, rewards, model checks"),
     (4, ("agr_plan/contingent/",), "the solvers: the exact and anytime searches, bounds, plan trees"),
     (5, ("agr_plan/pomdp/", "agr_plan/evaluate/", "agr_plan/recognize/", "agr_plan/viz/"),
      "the flat POMDP and SARSOP as a solver; simulation, reports and plots; passive goal recognition; "
      "plan pictures"),
     (6, ("agr_plan/application/",), "the pipelines: solve, evaluate, sweep, reproduce"),
-    (7, ("agr_plan/api.py", "agr_plan/commands/", "agr_plan/__main__.py"),
-     "the public Python API; the commands (flags, printing, exit codes); python -m agr_plan"),
+    (7, ("agr_plan/api.py", "agr_plan/commands/", "agr_plan/interop/", "agr_plan/__main__.py"),
+     "the public Python API; the commands (flags, printing, exit codes); the bridges to the field's libraries "
+     "(unified-planning, Gymnasium, pomdp-py); python -m agr_plan"),
 )
 
 #: the package's face: ``agr_plan/__init__.py`` imports only these units
@@ -58,6 +59,7 @@ FACE_IMPORTS = frozenset({"agr_plan/api.py", "agr_plan/errors.py"})
 
 #: (importer, imported) units of one floor that may import each other, one way
 SAME_FLOOR = frozenset({("agr_plan/commands/", "agr_plan/api.py"),
+                        ("agr_plan/api.py", "agr_plan/interop/"),
                         ("agr_plan/__main__.py", "agr_plan/commands/"),
                         ("agr_plan/__main__.py", "agr_plan/api.py")})
 
