@@ -163,17 +163,31 @@ class AgrPolicyModel(pomdp_py.RolloutPolicy):
         return self.sample(state)
 
 
+def task_action(model: AgrModel) -> int:
+    """The observer's own task action: of the own-task (``P``) actions
+    applicable at the start, the one of the highest expected immediate
+    reward there (the corridor's and the map's ``work``)."""
+    belief = model.initial_belief()
+
+    def reward(a) -> float:
+        return sum(p * t.probability * t.reward for g, s, p in belief.entries for t in model.transitions(s, g, a))
+    task = [a for a in model.applicable(belief) if a.kind == "P"]
+    if not task:
+        raise ValueError("the observer has no own-task action applicable at the start")
+    return max(task, key=reward).index
+
+
 class TaskRollout(AgrPolicyModel):
-    """Rollouts that always take the observer's own task action: the
-    applicable own-task (``P``) action of the highest reward, else a
-    uniform one."""
+    """Rollouts that always take the observer's own task action
+    (:func:`task_action`) where it applies, else a uniform one."""
+
+    def __init__(self, model: AgrModel) -> None:
+        super().__init__(model)
+        self.task = self.actions[task_action(model)]
 
     def rollout(self, state, history=None):
         actions = self.get_all_actions(state)
-        task = [a for a in actions if self.model.actions[a.index].kind == "P"]
-        if not task:
-            return random.choice(actions)
-        return max(task, key=lambda a: self.model.actions[a.index].reward)
+        return self.task if self.task in actions else random.choice(actions)
 
 
 def initial_belief(model: AgrModel) -> pomdp_py.Histogram:

@@ -69,10 +69,18 @@ def test_the_belief_update_is_the_models_posterior():
         {(h.goal, h.bits): posterior[h] for h in posterior})
 
 
-def test_pouct_runs_on_our_model():
+@pytest.mark.parametrize("rollout", ["random", "task"])
+def test_pouct_runs_on_our_model(rollout):
     _, model = model_of("boltzmann", horizon=5)
-    ret = episode(model, lambda agent: pomdp_py.POUCT(max_depth=5, discount_factor=model.discount, num_sims=200,
-                                                      rollout_policy=agent.policy_model), goal=0, seed=0)
+
+    def pouct(agent):
+        return pomdp_py.POUCT(max_depth=5, discount_factor=model.discount, num_sims=200,
+                              rollout_policy=agent.policy_model)
+    random.seed(0)
+    agent, _ = agent_and_environment(model, goal=0, rollout=rollout)
+    if rollout == "task":
+        assert model.actions[agent.policy_model.rollout(agent.cur_belief.random()).index].name == "(work)"
+    ret = episode(model, pouct, goal=0, seed=0)
     assert 0.0 <= ret <= 200.0
 
 

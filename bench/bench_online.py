@@ -1,0 +1,264 @@
+"""Benchmark the online observer against pomdp-py's POUCT, the offline plan and always-work.
+
+One table: instance, method, episodes, mean discounted return with its 95 %
+confidence interval (1.96 standard errors), the success rate and the step at
+which the belief converges (Zhang et al. 2025: at the end the top goal is
+the true goal with probability above 0.5; the first step from which that
+holds to the end, averaged over the episodes that succeed), the mean
+planning seconds per step, and CPU beside wall seconds per row.
+
+Methods, at each step time S:
+
+* ``online S``: :class:`agr_plan.contingent.replanning.ReplanningExecutor`,
+  one for the instance, reset between episodes (what it learned stays, as a
+  robot's would);
+* ``pouct-random S`` / ``pouct-task S``: pomdp-py's POUCT on the same model
+  (:mod:`agr_plan.interop.pomdp_py`, fed the exact belief each step), S
+  seconds a step, with a uniform rollout or the observer's own task action;
+* ``offline H*S``: the anytime search's plan, solved once with the time the
+  episode's steps would have had, then executed;
+* ``always-work``: the observer's own task action at every step.
+
+Episodes are seeded: episode i draws its goal and the target's moves from
+its own generator, the same for every method.  Machines are shared and
+noisy (wall-clock step times make the online methods' results depend on
+the machine's speed): compare within one run.
+
+    python bench/bench_online.py [--quick] [--episodes 200] [--step-times 0.05,0.2,1]
+                                 [--instances corridor-boltzmann,...] [--no-pouct]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import random
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tables import Results
+
+ROOT = Path(__file__).resolve().parent.parent
+
+import agr_plan  # noqa: E402
+from agr_plan.application import SolveOptions, build_model, solve  # noqa: E402
+from agr_plan.contingent.budget import Budget, SearchLimits  # noqa: E402
+from agr_plan.contingent.plantree import PlanExecutor  # noqa: E402
+from agr_plan.contingent.replanning import ReplanningExecutor  # noqa: E402
+from agr_plan.contingent.solver import recursion_headroom  # noqa: E402
+from agr_plan.generators import scale  # noqa: E402
+
+
+@dataclass(frozen=True)
+class Instance:
+    name: str
+    files: tuple[str, str, str]
+    options: SolveOptions
+
+
+def _bundled(name: str) -> tuple[str, str, str]:
+    d = ROOT / "domains" / name
+    return tuple((d / f).read_text() for f in ("domain.pddl", "observer.pddl", "goals.txt"))  # type: ignore
+
+
+def _scaled(width: int, height: int, stations: int, target: str) -> Instance:
+    inst = scale.scaled_map(width, height, stations, 0)
+    f = inst.files
+    params = {"beta": 1.0} if target == "boltzmann" else {}
+    return Instance(f"map {width}x{height} k{stations} (scaled), {target}",
+                    (f["domain.pddl"], f["observer.pddl"], f["goals.txt"]),
+                    SolveOptions(horizon=inst.horizon, discount=inst.discount, target_model=target,
+                                 target_parameters=params))
+
+
+INSTANCES = {
+    "corridor-optimal": lambda: Instance("corridor, optimal", _bundled("corridor"), SolveOptions()),
+    "corridor-boltzmann": lambda: Instance("corridor, boltzmann beta 1", _bundled("corridor"),
+                                           SolveOptions(target_model="boltzmann", target_parameters={"beta": 1.0})),
+    "map": lambda: Instance("map, boltzmann beta 1", _bundled("map"),
+                            SolveOptions(target_model="boltzmann", target_parameters={"beta": 1.0})),
+    "map-8x8": lambda: _scaled(8, 8, 4, "boltzmann"),
+    "map-20x20": lambda: _scaled(20, 20, 4, "boltzmann"),
+    "map-40x40": lambda: _scaled(40, 40, 6, "boltzmann"),
+}
+
+
+class Marginal:
+    """Tracks the exact goal posterior of a run (for the metrics)."""
+
+    def __init__(self, model) -> None:
+        self.model = model
+        self.belief = model.initial_belief()
+
+    def update(self, action: int, observation) -> None:
+        for o in self.model.outcomes(self.belief, self.model.actions[action]):
+            if o.observation == observation:
+                self.belief = o.belief
+                return
+        raise RuntimeError("observation impossible under the tracked belief")
+
+    def top(self) -> tuple[int, float]:
+        marginal = self.belief.goal_marginal(self.model.n_goals)
+        g = max(range(len(marginal)), key=lambda i: marginal[i])
+        return g, marginal[g]
+
+
+def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int | None, float]:
+    """(return, success, convergence step, planning seconds) of one episode."""
+    goals = [g for g, p in enumerate(model.prior) if p > 0]
+    goal = rng.choices(goals, weights=[model.prior[g] for g in goals])[0]
+    starts = [(s, p) for g, s, p in model.initial_belief().entries if g == goal]
+    state = rng.choices(starts, weights=[p for _, p in starts])[0][0]
+    controller.reset(goal, state)
+    tracked = Marginal(model)
+    total, disc, planned, converged = 0.0, 1.0, 0.0, None
+    for t in range(model.horizon):
+        t0 = time.perf_counter()
+        a = controller.act()
+        planned += time.perf_counter() - t0
+        moves = model.transitions(state, goal, model.actions[a])
+        move = moves[0] if len(moves) == 1 else rng.choices(moves, weights=[m.probability for m in moves])[0]
+        total += disc * move.reward
+        disc *= model.discount
+        state = move.state
+        controller.observe(a, move.observation, state)
+        tracked.update(a, move.observation)
+        top, p = tracked.top()
+        if top == goal and p > 0.5:
+            converged = t + 1 if converged is None else converged
+        else:
+            converged = None
+    top, p = tracked.top()
+    return total, top == goal and p > 0.5, converged, planned
+
+
+class Online:
+    def __init__(self, model, step_time: float) -> None:
+        self.ex = ReplanningExecutor(model, Budget(SearchLimits()), step_time=step_time)
+
+    def reset(self, goal, state) -> None:
+        self.ex.reset()
+
+    def act(self) -> int:
+        return self.ex.action()
+
+    def observe(self, a, observation, state) -> None:
+        self.ex.update(a, observation)
+
+
+class Plan:
+    def __init__(self, model, plan) -> None:
+        self.ex = PlanExecutor(model, plan)
+
+    def reset(self, goal, state) -> None:
+        self.ex.reset()
+
+    def act(self) -> int:
+        return self.ex.action()
+
+    def observe(self, a, observation, state) -> None:
+        self.ex.update(a, observation)
+
+
+class AlwaysWork:
+    def __init__(self, model) -> None:
+        from agr_plan.interop.pomdp_py import task_action
+        self.action = task_action(model)
+
+    def reset(self, goal, state) -> None:
+        pass
+
+    def act(self) -> int:
+        return self.action
+
+    def observe(self, a, observation, state) -> None:
+        pass
+
+
+class Pouct:
+    def __init__(self, model, step_time: float, rollout: str) -> None:
+        import pomdp_py
+        from agr_plan.interop import pomdp_py as bridge
+        self.pomdp_py, self.bridge = pomdp_py, bridge
+        self.model, self.step_time, self.rollout = model, step_time, rollout
+
+    def reset(self, goal, state) -> None:
+        self.agent, _ = self.bridge.agent_and_environment(self.model, goal=goal, rollout=self.rollout)
+        self.planner = self.pomdp_py.POUCT(max_depth=self.model.horizon, discount_factor=self.model.discount,
+                                           planning_time=self.step_time, rollout_policy=self.agent.policy_model)
+        self.t = 0
+
+    def act(self) -> int:
+        return self.planner.plan(self.agent).index
+
+    def observe(self, a, observation, state) -> None:
+        action = self.bridge.AgrAction(a, self.model.actions[a].name)
+        obs = self.bridge.AgrObservation(observation)
+        self.planner.update(self.agent, action, obs)
+        self.agent.set_belief(self.bridge.update_belief(self.model, self.agent.cur_belief, action, obs))
+
+
+def evaluate(model, controller, episodes: int, seed: int) -> list[str]:
+    runs = [run_episode(model, controller, random.Random(f"bench-online:{seed}:{i}")) for i in range(episodes)]
+    xs = [r[0] for r in runs]
+    n = len(xs)
+    mean = sum(xs) / n
+    sd = math.sqrt(sum((x - mean) ** 2 for x in xs) / (n - 1)) if n > 1 else 0.0
+    ok = [r for r in runs if r[1]]
+    steps = [r[2] for r in ok if r[2] is not None]
+    per_step = sum(r[3] for r in runs) / (n * model.horizon)
+    return [str(n), f"{mean:.1f} ± {1.96 * sd / math.sqrt(n):.1f}", f"{len(ok) / n:.2f}",
+            f"{sum(steps) / len(steps):.1f}" if steps else "-", f"{per_step:.3f}"]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="the corridor, 10 episodes, 0.05 s a step")
+    ap.add_argument("--episodes", type=int, default=200)
+    ap.add_argument("--step-times", default="0.05,0.2,1")
+    ap.add_argument("--instances", default=",".join(INSTANCES))
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-pouct", action="store_true", help="leave pomdp-py's POUCT out")
+    args = ap.parse_args()
+    if args.quick:
+        args.episodes, args.step_times, args.instances = 10, "0.05", "corridor-boltzmann"
+    step_times = [float(s) for s in args.step_times.split(",")]
+    results = Results("online", quick=args.quick)
+    results.note(f"{args.episodes} episodes a row (seed {args.seed}); step times {args.step_times} s")
+    try:
+        import pomdp_py  # noqa: F401
+        have_pouct = not args.no_pouct
+    except ImportError:
+        have_pouct = False
+        results.note("pomdp-py is not installed: no POUCT rows")
+    header = ["instance", "method", "episodes", "mean ± 95 % CI", "success", "converges at step", "plan s / step"]
+    rows = []
+    for key in args.instances.split(","):
+        inst = INSTANCES[key]()
+        problem = agr_plan.load_text(*inst.files)
+        with recursion_headroom(inst.options.horizon):
+            results.mark()
+            model, _ = build_model(problem, inst.options)
+            methods: list[tuple[str, object]] = [("always-work", lambda: AlwaysWork(model))]
+            for s in step_times:
+                methods.append((f"online {s:g} s", lambda s=s: Online(model, s)))
+                if have_pouct:
+                    methods.append((f"pouct-random {s:g} s", lambda s=s: Pouct(model, s, "random")))
+                    methods.append((f"pouct-task {s:g} s", lambda s=s: Pouct(model, s, "task")))
+                total = s * model.horizon
+                offline = dataclasses.replace(inst.options, time_limit=total, solver="anytime")
+                methods.append((f"offline {total:g} s", lambda offline=offline: Plan(model, solve(problem, offline).plan)))
+            for name, make in methods:
+                results.mark()
+                row = results.timed([inst.name, name, *evaluate(model, make(), args.episodes, args.seed)])
+                print(" | ".join(row), file=sys.stderr, flush=True)
+                rows.append(row)
+    print(results.write(header, rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
