@@ -16,9 +16,23 @@ their options declared once) → ``api`` / ``commands`` (the ``agr-plan``
 command).
 """
 
-from agr_plan.api import (EvalOptions, EvalResult, OnlineObserver, Policy, Problem, Solution, SolveOptions, evaluate,
-                          from_unified_planning, load, load_text, online, register_solver, register_target_model,
-                          solve)
+from agr_plan.api import (
+                          EvalOptions,
+                          EvalResult,
+                          OnlineObserver,
+                          Policy,
+                          Problem,
+                          Solution,
+                          SolveOptions,
+                          evaluate,
+                          from_unified_planning,
+                          load,
+                          load_text,
+                          online,
+                          register_solver,
+                          register_target_model,
+                          solve,
+)
 from agr_plan.errors import AgrError
 
 __version__ = "0.1.0"

@@ -29,7 +29,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Callable
 
-from agr_plan.application import EvalOptions, EvalResult, OnlineObserver, SolveOptions, Solution, evaluate, online
+from agr_plan.application import EvalOptions, EvalResult, OnlineObserver, Solution, SolveOptions, evaluate, online
 from agr_plan.application import solve as _solve
 from agr_plan.compile.target_models import register_target_model
 from agr_plan.contingent.online import Policy

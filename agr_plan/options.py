@@ -110,17 +110,57 @@ class Declaration:
             check_finite(self.name, value, integer=self.kind is int)
 
 
+class Frozen(Mapping[str, Any]):
+    """An immutable, hashable mapping: a mapping-valued option (a target
+    model's parameters) inside a frozen options object."""
+
+    __slots__ = ("_items",)
+
+    def __init__(self, data: Mapping[str, Any] | Iterable[tuple[str, Any]] = ()) -> None:
+        self._items = dict(data)
+
+    def __getitem__(self, key: str) -> Any:
+        return self._items[key]
+
+    def __iter__(self):
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __hash__(self) -> int:
+        return hash(tuple(sorted(self._items.items(), key=lambda kv: kv[0])))
+
+    def __repr__(self) -> str:
+        return repr(self._items)
+
+    def __getstate__(self) -> dict:
+        return self._items
+
+    def __setstate__(self, state: dict) -> None:
+        self._items = dict(state)
+
+
+def frozen_mappings(options: Any) -> None:
+    """Replace every mapping-valued declared field of the frozen
+    ``options`` by a :class:`Frozen` copy (call from ``__post_init__``)."""
+    for d in declarations(options):
+        value = getattr(options, d.name)
+        if d.kind is dict and isinstance(value, Mapping) and not isinstance(value, Frozen):
+            object.__setattr__(options, d.name, Frozen(value))
+
+
 def option(default: Any = None, *, kind: type, help: str, check: Check | None = None,
            choices: Callable[[], Sequence[str]] | None = None, flag: str | None = None,
            metavar: str | None = None) -> Any:
     """A dataclass field declared as an option (see :class:`Declaration`;
     the field's name is the option's name).  A mutable default (a mapping)
-    is copied into an immutable one per instance."""
+    is an immutable :class:`Frozen` copy."""
     meta = {_METADATA_KEY: dict(kind=kind, default=default, help=help, check=check, choices=choices, flag=flag,
                                 metavar=metavar)}
     if isinstance(default, Mapping):
-        frozen = dict(default)
-        return dataclasses.field(default_factory=lambda: dict(frozen), metadata=meta)
+        frozen = Frozen(default)
+        return dataclasses.field(default_factory=lambda: frozen, metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+from pathlib import Path
 
 import pytest
 
@@ -25,7 +26,7 @@ SOLVING = {"solve": "--workers", "evaluate": "--search-workers", "reproduce": "-
 #: online observer
 NOT_FLAGS = {"reproduce": {"variant"},
              # the online observer is the anytime search replanning at every step: no other solver, no plan
-             "run": {"solver", "plan_depth", "pomdpsol", "sarsop_timeout", "precision"},
+             "run": {"solver", "plan_depth", "workers", "pomdpsol", "sarsop_timeout", "precision"},
              "sweep": {"variant", "horizon", "discount", "target_model", "target_parameters", "goal_reward"}}
 
 
@@ -135,3 +136,32 @@ def test_every_subcommand_is_one_module_with_a_parser_and_a_run():
 def test_evaluate_online_needs_its_policy_and_its_step_time_together(tmp_path, capsys, argv):
     assert main(["evaluate", *CORRIDOR, *argv, "--out", str(tmp_path / "o")]) == exits.INPUT
     assert "--policy online and --step-time go together" in _one_error_line(capsys)
+
+
+def test_an_error_names_the_flag_of_its_own_subcommand(tmp_path, capsys):
+    # the anytime search's processes are --workers in solve, --search-workers where --workers means episodes
+    assert main(["evaluate", *CORRIDOR, "--search-workers", "0", "--out", str(tmp_path / "o")]) == exits.INPUT
+    assert _one_error_line(capsys).startswith("agr-plan: error: --search-workers must be at least 1")
+    assert main(["solve", *CORRIDOR, "--workers", "0"]) == exits.INPUT
+    assert _one_error_line(capsys).startswith("agr-plan: error: --workers must be at least 1")
+    assert main(["evaluate", *CORRIDOR, "--workers", "0", "--out", str(tmp_path / "o")]) == exits.INPUT
+    assert _one_error_line(capsys).startswith("agr-plan: error: --workers must be positive")
+
+
+def test_options_hold_their_mappings_immutably():
+    options = SolveOptions(target_model="boltzmann", target_parameters={"beta": 2.0})
+    with pytest.raises(TypeError):
+        options.target_parameters["beta"] = 5.0  # type: ignore[index]
+    with pytest.raises(TypeError):
+        EvalOptions().solve.target_parameters["beta"] = 5.0  # type: ignore[index]
+    assert hash(options) == hash(SolveOptions(target_model="boltzmann", target_parameters={"beta": 2.0}))
+    assert SolveOptions().target_parameters == {}
+
+
+def test_reproduce_takes_no_step_time(capsys):
+    from agr_plan.application.reproduce import reproduce
+    from agr_plan.errors import OptionError
+    with pytest.raises(OptionError) as info:
+        reproduce(Path("unused"), EvalOptions(step_time=0.1))
+    assert info.value.parameter == "step_time"
+    assert "--step-time" not in _flags(_subparser("reproduce"))

@@ -1,6 +1,6 @@
 """The application layer: the pipelines, each in one place.
 
-* :func:`solve` (:mod:`~agr_plan.application.solve`): options checked,
+* :func:`solve` (:mod:`~agr_plan.application.pipeline`): options checked,
   ground, compile, search (or SARSOP), plan -- the only place the stages
   run in sequence;
 * :func:`evaluate` (:mod:`~agr_plan.application.evaluate`): every variant

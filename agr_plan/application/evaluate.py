@@ -44,9 +44,10 @@ class EvalResult:
     warnings: tuple[str, ...] = ()
 
 
-def online_executor(model: AgrModel, limits: SearchLimits, step_time: float, gap: float | None) -> ReplanningExecutor:
-    """A fresh online observer on ``model`` (a worker's: its budget starts now)."""
-    return ReplanningExecutor(model, Budget(limits), step_time=step_time, gap=gap)
+def online_executor(model: AgrModel, limits: SearchLimits, step_time: float, gap: float | None,
+                    seed: int) -> ReplanningExecutor:
+    """A fresh online observer on ``model`` (a worker's; its budget holds per episode)."""
+    return ReplanningExecutor(model, Budget(limits), step_time=step_time, gap=gap, seed=seed)
 
 
 def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task: GroundTask | None = None,
@@ -57,9 +58,11 @@ def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task:
     (default: ``options.workers`` local processes, :mod:`agr_plan.engine`).
     With ``options.step_time`` each variant's episodes run the online
     observer instead (compiled once, one observer per chunk of episodes,
-    its bounds learned across the chunk's episodes); its value is not known
+    its bounds learned across the chunk's episodes, its budgets per
+    episode, its trials seeded by ``options.seed``); its value is not known
     exactly (NaN), its rows carry the planning seconds per step and the
-    bounds after the first step."""
+    bounds after the first step.  Its decisions depend on the clock, so
+    its episodes depend on the machine and on the chunking."""
     options.check()
     task = task if task is not None else ground(problem)
     rows, per_variant, exact, solved = [], {}, {}, {}
@@ -70,7 +73,7 @@ def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task:
             with recursion_headroom(solve_options.horizon):
                 model, _ = build_model(problem, solve_options, task)
             make = functools.partial(online_executor, model, solve_options.limits, options.step_time,
-                                     solve_options.gap)
+                                     solve_options.gap, options.seed)
             value, exact[v], solved[v] = math.nan, False, True
         else:
             solution = solve(problem, solve_options, task=task)

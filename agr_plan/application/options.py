@@ -25,7 +25,7 @@ from agr_plan.compile.variants import VARIANTS
 from agr_plan.contingent.budget import SearchLimits, default_memory_limit_mb
 from agr_plan.contingent.solver import SOLVERS
 from agr_plan.errors import OptionError
-from agr_plan.options import check_declared, check_finite, number, option
+from agr_plan.options import check_declared, check_finite, frozen_mappings, number, option
 from agr_plan.pddl.parser import MAX_NUMBER
 from agr_plan.pomdp.export import DEFAULT_TIMEOUT
 
@@ -123,6 +123,9 @@ class SolveOptions:
     precision: float | None = option(None, kind=float, check=_precision, metavar="P",
                                      help="SARSOP's target gap between its bounds (default: SARSOP's, 1e-3)")
 
+    def __post_init__(self) -> None:
+        frozen_mappings(self)  # the target parameters as given, immutable
+
     def check(self) -> None:
         """Raise :class:`OptionError` (naming the parameter) on the first
         value outside its domain: the declared checks in field order, then
@@ -151,10 +154,6 @@ class SolveOptions:
     def limits(self) -> SearchLimits:
         memory = self.max_memory_mb if self.max_memory_mb is not None else default_memory_limit_mb()
         return SearchLimits(max_nodes=self.max_nodes, time_limit=self.time_limit, max_memory_mb=memory, gap=self.gap)
-
-
-def _variants() -> tuple[str, ...]:
-    return tuple(VARIANTS)
 
 
 def _variant_list(parameter: str, value: object) -> None:
@@ -192,6 +191,9 @@ class EvalOptions:
         for v in self.variants:
             self.solve_options(v).check()
         check_declared(self)
+        if self.step_time is not None and self.solve.workers > 1:
+            raise OptionError("must be 1 with `step_time`: the online observer plans in one process",
+                              parameter="search_workers")
 
     def solve_options(self, variant: str) -> SolveOptions:
         """The solve options of one variant."""

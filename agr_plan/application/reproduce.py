@@ -15,6 +15,7 @@ from typing import Callable
 
 from agr_plan.application.evaluate import EvalResult, evaluate
 from agr_plan.application.options import EvalOptions
+from agr_plan.errors import OptionError
 from agr_plan.evaluate.plots import plot_entropy
 from agr_plan.evaluate.report import write_entropy_csv, write_returns
 from agr_plan.generators.corridor import corridor_files
@@ -47,12 +48,16 @@ def _domains() -> dict[str, dict[str, str]]:
 
 
 def reproduce(out: Path, options: EvalOptions = EvalOptions(),
-              progress: Callable[[str], Callable[[int, int], None]] | None = None) -> Path:
+              progress: Callable[[str], Callable[[int, int], None]] | None = None) -> tuple[Path, bool]:
     """Evaluate Table 1's variants on both domains with ``options`` (the
     paper's setting by default: horizon 30, γ 0.95, the optimal target) and
-    write the report, its figures and data into ``out``."""
+    write the report, its figures and data into ``out``.  Returns the
+    report's path and whether every search finished (exactly or within the
+    requested gap; not stopped by a budget)."""
     options = reproduce_options(options)
     options.check()
+    if options.step_time is not None:
+        raise OptionError("does not apply: reproduce compares the solved plans with the paper's", parameter="step_time")
     episodes, seed, s = options.episodes, options.seed, options.solve
     make_dir(out, "`out`")
     results: dict[str, EvalResult] = {}
@@ -87,4 +92,4 @@ def reproduce(out: Path, options: EvalOptions = EvalOptions(),
            "its numbers are comparable in kind (ordering, gaps), not to the decimal.", ""]
     path = out / "reproduction.md"
     write_text(path, "\n".join(md))
-    return path
+    return path, all(all(r.solved.values()) for r in results.values())

@@ -86,6 +86,17 @@ def target_parameter_names() -> tuple[str, ...]:
     return tuple(dict.fromkeys(p for m in TARGET_MODELS.values() for p in m.parameters))
 
 
+def _parameter_kind(name: str) -> type:
+    """The kind (``float``, ``int``, ...) the first registered model that
+    declares ``name`` gives it (a number when undeclared)."""
+    for m in TARGET_MODELS.values():
+        d = m.parameters.get(name)
+        if d is not None:
+            kind = getattr(d, "kind", float)
+            return kind if kind in (int, float, str, bool) else float
+    return float
+
+
 def grid_keys() -> tuple[str, ...]:
     return ("variants", "horizon", "discount", "target_model", *target_parameter_names(), "goal_reward")
 
@@ -236,7 +247,8 @@ def load_sweep(path: str | Path, base: SolveOptions = SolveOptions()) -> SweepCo
     horizons = _typed_list(path, grid, "horizon", int, [30])
     discounts = _typed_list(path, grid, "discount", float, [0.95])
     models = _typed_list(path, grid, "target_model", str, ["optimal"])
-    parameters = {p: _typed_list(path, grid, p, float, [0.0]) for p in target_parameter_names() if p in grid}
+    kinds = {p: _parameter_kind(p) for p in target_parameter_names()}
+    parameters = {p: _typed_list(path, grid, p, kinds[p], [0.0]) for p in kinds if p in grid}
     rewards: list = _typed_list(path, grid, "goal_reward", float, [0.0]) if "goal_reward" in grid else [None]
     for v in variants:
         if v not in VARIANTS:

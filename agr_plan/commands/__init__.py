@@ -159,6 +159,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser()
         names = FlagNames(parser)
         args = parser.parse_args(argv)
+        names = FlagNames(parser, command=args.command)
         if args.command is None:
             parser.print_help()
             return exits.INPUT

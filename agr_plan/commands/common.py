@@ -12,6 +12,7 @@ from agr_plan.application import SolveOptions
 from agr_plan.commands.flags import add_declared, declared_from
 from agr_plan.contingent.budget import default_memory_limit_mb, peak_memory_mb
 from agr_plan.contingent.solver import Progress
+from agr_plan.errors import OptionError
 
 
 def add_input(p: argparse.ArgumentParser) -> None:
@@ -40,9 +41,15 @@ def add_solve_options(p: argparse.ArgumentParser, *, search_workers_flag: str = 
 
 
 def solve_options(args: argparse.Namespace, **overrides) -> SolveOptions:
-    """The :class:`SolveOptions` of the parsed flags, checked."""
+    """The :class:`SolveOptions` of the parsed flags, checked (an error of
+    the search's processes names their flag, ``search_workers``'s)."""
     options = declared_from(SolveOptions, args, dests={"workers": "search_workers"}, **overrides)
-    options.check()
+    try:
+        options.check()
+    except OptionError as e:
+        if e.parameter == "workers":
+            raise OptionError(e.detail, parameter="search_workers") from None
+        raise
     return options
 
 

@@ -171,19 +171,31 @@ def _flag_map(parser: argparse.ArgumentParser) -> dict[str, str]:
     return out
 
 
+def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
+    for action in parser._actions:  # noqa: SLF001 - argparse offers no public walk
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:  # noqa: SLF001
+            return action.choices[command]
+    return parser
+
+
 class FlagNames:
     """Library parameter -> flag for one command line: the flags of the
     parser (its destinations), the declared options' spellings, and the
     target models' parameters (``--NAME`` where that alias exists, else
     ``--target-param NAME``)."""
 
-    def __init__(self, parser: argparse.ArgumentParser | None = None, *options_classes: type) -> None:
+    def __init__(self, parser: argparse.ArgumentParser | None = None, *options_classes: type,
+                 command: str | None = None) -> None:
         self.flags: dict[str, str] = {}
         for cls in options_classes:
             for d in declarations(cls):
                 self.flags.setdefault(d.name, d.flag_name)
         if parser is not None:
-            for dest, flag in _flag_map(parser).items():
+            # the subcommand's own spellings first (``search_workers`` is ``--workers`` in solve only)
+            flag_map = _flag_map(parser)
+            if command is not None:
+                flag_map = {**flag_map, **_flag_map(_subparser(parser, command))}
+            for dest, flag in flag_map.items():
                 if ":" in dest:
                     self.flags.setdefault(dest.split(":", 1)[1], flag)
                 else:

@@ -27,6 +27,7 @@ from agr_plan.commands.common import add_input, add_solve_options, load_problem,
 from agr_plan.commands.exits import OK
 from agr_plan.commands.flags import FlagNames
 from agr_plan.errors import AgrError, InputError, Location
+from agr_plan.jsonout import clean
 
 NAME = "run"
 HELP = "the online observer over JSON lines: print the action, read the atoms that hold after it, repeat"
@@ -35,15 +36,15 @@ HELP = "the online observer over JSON lines: print the action, read the atoms th
 def add_parser(sub) -> None:
     p = sub.add_parser(NAME, help=HELP, description=__doc__.split("\n\n")[1])
     add_input(p)
-    add_solve_options(p, search_workers_flag="--workers", skip=("solver", "plan_depth", "pomdpsol",
-                                                                  "sarsop_timeout", "precision"))
+    # the online observer is the anytime search in this process, replanning at every step
+    add_solve_options(p, skip=("solver", "plan_depth", "workers", "pomdpsol", "sarsop_timeout", "precision"))
     p.add_argument("--step-time", type=float, required=True, metavar="S",
                    help="seconds of planning per step (wall clock, around the planning only)")
     p.add_argument("--seed", type=int, default=0, help="the seed of the search's trials (default 0)")
 
 
 def _emit(record: dict) -> None:
-    sys.stdout.write(json.dumps(record, separators=(", ", ": ")) + "\n")
+    sys.stdout.write(json.dumps(clean(record), allow_nan=False) + "\n")
     sys.stdout.flush()
 
 

@@ -16,6 +16,7 @@ from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.flags import FlagNames
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.evaluate.simulate import progress_bar
+from agr_plan.jsonout import clean
 from agr_plan.outfiles import check_output_dir
 
 NAME = "sweep"
@@ -52,7 +53,7 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     seconds = time.perf_counter() - t0
     paths = write_sweep(result, out)
     if args.json:
-        print(json.dumps(result.rows, indent=1))
+        print(json.dumps(clean(result.rows), indent=1, allow_nan=False))  # in column order, as written
     else:
         print(f"sweep {args.config}: {len(result.rows)} cells x {config.episodes} episodes in {seconds:.1f} s "
               f"({engine.name}, {engine.workers} worker{'s' * (engine.workers != 1)})")

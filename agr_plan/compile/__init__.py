@@ -10,11 +10,18 @@ from __future__ import annotations
 from typing import Mapping
 
 from agr_plan.compile.checks import check_observer
-from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Observation, Outcome, Transition
+from agr_plan.compile.model import AgrModel, Belief, Observation, ObserverAction, Outcome, Transition
 from agr_plan.compile.sanity import check_model
 from agr_plan.compile.target import TargetModel
-from agr_plan.compile.target_models import (TARGET_MODELS, TargetModelSpec, load_entry_point_models, load_plugin,
-                                            register_target_model, target_model_spec, unregister_target_model)
+from agr_plan.compile.target_models import (
+    TARGET_MODELS,
+    TargetModelSpec,
+    load_entry_point_models,
+    load_plugin,
+    register_target_model,
+    target_model_spec,
+    unregister_target_model,
+)
 from agr_plan.compile.variants import PENALTY, VARIANTS, register_variant, variant_spec
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.task.ground import ground

@@ -90,6 +90,13 @@ class Budget:
     def elapsed(self) -> float:
         return time.perf_counter() - self.start
 
+    def restart(self) -> None:
+        """Count afresh from now: a new episode of the online observer
+        (its time and node limits hold per episode)."""
+        self.start = time.perf_counter()
+        self.nodes = 0
+        self.stopped_by = None
+
     def time_left(self) -> float | None:
         """Seconds until the time limit (at least 0; None without one): what
         a solver that runs an external program may give it."""

@@ -320,7 +320,6 @@ class ParallelTrials:
         """Take in each helper's message of :data:`SLACK` rounds ago (the
         first rounds have none), pass it on, and send each helper what is
         new for it."""
-        search = self.search
         self._rounds += 1
         if self._rounds > SLACK and not self._take_in():
             return  # the time is up: the search stops now, with what it has

@@ -21,8 +21,9 @@ L in expectation, and replanning later only raises the vectors it follows.
 A step whose node is already solved to the gap, or whose belief has
 collapsed onto one goal, answers at once.  The belief is updated exactly
 from the compiled model (:meth:`AgrModel.outcomes`).  The episode's
-``budget`` (its memory limit) bounds all steps together; once it is spent,
-steps answer from the bounds they have.
+``budget`` (its memory limit above all) bounds all steps of an episode
+together (:meth:`reset` restarts its clock and node count); once it is
+spent, steps answer from the bounds they have.
 
 The executor has the interface the simulator and
 :class:`~agr_plan.contingent.online.Policy` drive: ``reset()``, ``time``,
@@ -39,6 +40,8 @@ from typing import Callable
 from agr_plan.compile.model import AgrModel, Belief, Observation
 from agr_plan.contingent.anytime import AnytimeSearch, Node, relative_gap
 from agr_plan.contingent.budget import Budget
+from agr_plan.contingent.solver import recursion_headroom
+from agr_plan.errors import ExecutionError
 
 
 class ReplanningExecutor:
@@ -64,7 +67,9 @@ class ReplanningExecutor:
         self.reset()
 
     def reset(self) -> None:
-        """A new episode from the initial belief (the learned bounds stay)."""
+        """A new episode from the initial belief (the learned bounds stay;
+        the budget counts afresh)."""
+        self.budget.restart()
         self._node: Node = self._start
         self._belief: Belief = self.model.initial_belief()
         self.time = 0
@@ -112,21 +117,28 @@ class ReplanningExecutor:
         if self._chosen is None:
             n = self._node
             if n.t >= self.model.horizon:
-                raise ValueError(f"the horizon, t = {self.model.horizon}, is reached: no action is left")
-            self._think()
-            self._chosen = self.search.lower.action_of(n.t, n.lb_row, n.own).index
+                raise ExecutionError(f"the horizon, t = {self.model.horizon}, is reached: no action is left")
+            with recursion_headroom(self.model.horizon):  # in any process: a worker has the default limit
+                self._think()
+            chosen = self.search.lower.action_of(n.t, n.lb_row, n.own)
+            if chosen is None:
+                raise ExecutionError(f"no observer action applies at t = {n.t}")
+            self._chosen = chosen.index
         return self._chosen
 
     def update(self, action: int, observation: Observation) -> None:
         """Follow the observation of the step taken; a KeyError when the
         current belief rules it out (the state is then unchanged)."""
         m = self.model
+        if self.time >= m.horizon:
+            raise ExecutionError(f"the horizon, t = {m.horizon}, is reached: no step is left to observe")
         act = m.actions[action]
         outs = {o.observation: o for o in m.outcomes(self._belief, act)}
         if observation not in outs:
             raise KeyError(f"observation impossible under the current belief: {observation}")
         s = self.search
-        branch = s._branch_for(self._node, act)  # noqa: SLF001 - the search's own AND node of the action
+        with recursion_headroom(m.horizon):
+            branch = s._branch_for(self._node, act)  # noqa: SLF001 - the search's own AND node of the action
         observations = s.sparse.observations
         [child] = [c for o, c in zip(branch.outcomes, branch.children) if observations[o.obs] == observation]
         self._node = child

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agr_plan.compile.model import AgrModel, Belief, ObserverAction, Observation
+from agr_plan.compile.model import AgrModel, Belief, Observation, ObserverAction
 from agr_plan.task.task import SPREAD
 
 ROUND = 12  # digits of the canonical belief key, as Belief uses

@@ -10,7 +10,9 @@ goal-belief entropy H_g(t) of the observer's belief for ``t = 0 .. H``.
 Randomness: episode ``i`` of seed ``s`` uses its own generator
 ``random.Random(f"agr-plan:{s}:{i}")`` (string seeds are hashed with SHA-512,
 so they do not depend on PYTHONHASHSEED), hence results are identical
-whatever the number of worker processes.
+whatever the number of worker processes -- for a plan; the online observer
+decides on the clock, so its episodes depend on the machine and on how the
+episodes are chunked.
 """
 
 from __future__ import annotations

@@ -14,9 +14,9 @@ under a stochastic model) and returns the P_AGR reward of the step.
   (an own atom, or a sensed one); ``info["sensed"]`` names the atoms the
   step sensed (so a 0 there means "seen false"), ``info["action_mask"]``
   marks the actions applicable next;
-* an action whose precondition fails leaves the state as it is and earns
-  the variants' "very strong penalty" (``-10^6``), as the flat POMDP's
-  stationary export does;
+* an action whose precondition fails leaves the state as it is (as the
+  flat POMDP's stationary export does) and earns the variants' "very strong
+  penalty", ``-10^6`` (the export computes its own power of ten);
 * ``truncated`` at the horizon; episodes never terminate earlier.
 """
 
@@ -42,6 +42,8 @@ class AgrEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, problem: AgrProblem, options: SolveOptions | None = None, **settings: Any) -> None:
+        if options is not None and settings:
+            raise TypeError("give either `options` or settings by keyword, not both")
         options = options if options is not None else SolveOptions(**settings)
         options.check()
         with recursion_headroom(options.horizon):

@@ -23,9 +23,28 @@ from pathlib import Path
 
 from agr_plan.errors import Location, PddlSemanticError, PddlSyntaxError
 from agr_plan.pddl.ast import (
-    TRUE, Action, And, Atom, Domain, Effect, Equals, Formula, ForallEffect,
-    Literal, Not, Observe, Or, Params, Problem, Quantified, Reward, Sensor, When,
-    either_type, is_subtype, type_members,
+    TRUE,
+    Action,
+    And,
+    Atom,
+    Domain,
+    Effect,
+    Equals,
+    ForallEffect,
+    Formula,
+    Literal,
+    Not,
+    Observe,
+    Or,
+    Params,
+    Problem,
+    Quantified,
+    Reward,
+    Sensor,
+    When,
+    either_type,
+    is_subtype,
+    type_members,
 )
 from agr_plan.pddl.sexpr import Node, SList, Symbol, read_sexprs
 from agr_plan.pddl.source import read_source

@@ -115,7 +115,7 @@ def check_arrays(f: FlatArrays, names: tuple[tuple[str, ...], tuple[str, ...], t
     range, a probability outside [0, 1], a row that does not sum to 1, a
     reward that is not finite, or a bad start belief."""
     states, actions, observations = names
-    ns, na, no = f.n_states, f.n_actions, f.n_observations
+    ns, _, no = f.n_states, f.n_actions, f.n_observations
 
     def where(kind: str, row: int) -> str:
         a, s = divmod(int(row), ns)

@@ -82,7 +82,6 @@ class SarsopPlan:
         self.model = model
         self.frontier = SarsopFrontier(solution.policy)
         self._upper = solution.result.upper
-        self._beliefs: dict[tuple[int, Belief], Belief] = {}
 
     def plan_root(self) -> Hashable:
         return (0, self.model.initial_belief())
@@ -110,7 +109,9 @@ class SarsopSolver:
     binary; None: the one on PATH), ``sarsop_timeout`` (seconds; the
     budget's time left caps it) and ``precision`` (SARSOP's target gap).
     ``value`` is the exact H-step value of SARSOP's policy on the model
-    (belief-tree evaluation), ``exact`` whether that evaluation finished,
+    (belief-tree evaluation), ``exact`` whether SARSOP reached its target
+    gap (``precision``) and that evaluation finished (else ``stopped_by``
+    says which did not: SARSOP's own stop, or ``policy-evaluation``),
     ``[lower, upper]`` SARSOP's own bounds; the plan unrolls the policy
     ``options.plan_depth`` steps (the executor follows the alpha vectors
     from its frontier on)."""
@@ -129,6 +130,8 @@ class SarsopSolver:
         t0 = time.perf_counter()
         plan = build_plan_tree(source, unroll_depth=options.plan_depth)
         value = sol.value if sol.value is not None else float("nan")
-        return SolveResult(value, sol.result.lower, sol.result.upper, sol.value is not None, self.name,
-                           sol.result.stopped_by, 0, budget.elapsed(), plan, sol.result, source,
-                           time.perf_counter() - t0)
+        # done as asked: SARSOP reached its target gap and its policy's value is known
+        exact = sol.value is not None and sol.result.stopped_by == "precision"
+        stopped_by = None if exact else (sol.result.stopped_by if sol.value is not None else "policy-evaluation")
+        return SolveResult(value, sol.result.lower, sol.result.upper, exact, self.name, stopped_by, 0,
+                           budget.elapsed(), plan, sol.result, source, time.perf_counter() - t0)

@@ -21,8 +21,14 @@ from pathlib import Path
 from agr_plan.errors import GoalsError, Location, PddlSemanticError, PddlSyntaxError
 from agr_plan.pddl.ast import Domain, Problem
 from agr_plan.pddl.goals import parse_atom_list, parse_goals, parse_prior
-from agr_plan.pddl.loader import (check_domain_name, check_init, constants_of, merge_objects, objects_of,
-                                 uses_action_costs)
+from agr_plan.pddl.loader import (
+    check_domain_name,
+    check_init,
+    constants_of,
+    merge_objects,
+    objects_of,
+    uses_action_costs,
+)
 from agr_plan.pddl.parser import Scope, Vocabulary, parse_pddl_file
 from agr_plan.pddl.problem import AgrProblem, GoalHypothesis
 from agr_plan.recognize.observations import ObservedAction, parse_observations

@@ -13,8 +13,17 @@ from __future__ import annotations
 from html import escape
 
 from agr_plan.contingent.compact import PolicyGraph
-from agr_plan.viz.labels import (DETERMINISTIC_COLOUR, EDGE_COLOUR, LEGEND, PlanMeta, edge_label,
-                                 entropy_colour, short_goal_names, state_label, title_text)
+from agr_plan.viz.labels import (
+    DETERMINISTIC_COLOUR,
+    EDGE_COLOUR,
+    LEGEND,
+    PlanMeta,
+    edge_label,
+    entropy_colour,
+    short_goal_names,
+    state_label,
+    title_text,
+)
 
 _SHAPES = {
     "action": 'shape=box, style="rounded,filled"',

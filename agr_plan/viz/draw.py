@@ -15,8 +15,15 @@ from __future__ import annotations
 import io
 
 from agr_plan.errors import ExportError
-from agr_plan.viz.labels import (DETERMINISTIC_COLOUR, EDGE_COLOUR, FRONTIER_FILL, HORIZON_FILL, LEGEND,
-                                 entropy_colour, entropy_rgb)
+from agr_plan.viz.labels import (
+    DETERMINISTIC_COLOUR,
+    EDGE_COLOUR,
+    FRONTIER_FILL,
+    HORIZON_FILL,
+    LEGEND,
+    entropy_colour,
+    entropy_rgb,
+)
 from agr_plan.viz.scene import EDGE_PT, FONT, LINE, NODE_PT, Scene
 
 MARGIN = 0.3

@@ -10,7 +10,9 @@ step semantics, so the script needs no corridor of its own -- and the
 target's moves are drawn (seeded) from its policy for the chosen goal.
 Prints the episode's discounted return; without --goal, the mean over
 every goal (the prior of the corridor is uniform).  Flags after ``--`` go
-to ``agr-plan run`` (and to the world: e.g. ``--target-model boltzmann``).
+to ``agr-plan run``; the world mirrors ``--target-model``, ``--beta`` and
+``--horizon`` of them (other flags change the observer's model only, so
+the world would differ from the one it plans for).
 """
 
 from __future__ import annotations

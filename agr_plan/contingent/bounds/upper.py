@@ -26,13 +26,13 @@ be refreshed incrementally against the points added since its last check.
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from agr_plan.compile.model import AgrModel, ObserverAction
 from agr_plan.contingent.bounds import CornerBound
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.sparse import Grow, SparseModel, ragged
-
 
 #: the most cells (beliefs x step-local ids) :meth:`SawtoothUpperBound.refine_many`
 #: lays out densely; wider batches are refined one belief at a time
