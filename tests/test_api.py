@@ -155,3 +155,27 @@ def test_from_unified_planning_without_the_package_says_how_to_install_it(monkey
     monkeypatch.setitem(sys.modules, "unified_planning.model", None)
     with pytest.raises(agr_plan.errors.InputError, match="pip install unified-planning"):
         agr_plan.from_unified_planning(object(), object(), [])
+
+
+@pytest.mark.parametrize("call, needle", [
+    (lambda p: agr_plan.solve("x"), "problem must be an agr_plan.Problem"),
+    (lambda p: agr_plan.solve(None), "problem must be an agr_plan.Problem"),
+    (lambda p: agr_plan.solve(p, progress=5), "progress must be None or a function"),
+    (lambda p: agr_plan.solve(p, options="fast"), "options must be a SolveOptions"),
+    (lambda p: agr_plan.online("x", step_time=0.1), "problem must be an agr_plan.Problem"),
+    (lambda p: agr_plan.evaluate(p, SolveOptions()), "options must be an EvalOptions"),
+])
+def test_the_api_checks_its_arguments_before_any_work(monkeypatch, call, needle):
+    problem = agr_plan.load_text(*texts(1))
+    monkeypatch.setattr(application, "ground", lambda *a: pytest.fail("grounded before checking the arguments"))
+    with pytest.raises(TypeError, match=needle):
+        call(problem)
+
+
+@pytest.mark.parametrize("atoms", ["(at p1)", b"(at p1)", 5, [1]])
+def test_observe_wants_an_iterable_of_atom_strings(atoms):
+    policy = agr_plan.solve(agr_plan.load_text(*texts(1)), horizon=3).policy()
+    policy.action()
+    with pytest.raises(TypeError, match="atom"):
+        policy.observe(atoms)
+    assert policy.time == 0  # nothing was taken

@@ -187,3 +187,11 @@ def test_model_warnings_are_in_the_json_too(tmp_path, capsys):
     warnings = json.loads(out.out)["warnings"]
     assert len(warnings) == 1 and "goal (at p0) already holds" in warnings[0]
     assert f"agr-plan: warning: {warnings[0]}" in out.err
+
+
+def test_a_stdout_closed_from_the_start_is_an_error():
+    # `agr-plan ... >&-`: the output would go nowhere, so say so and exit non-zero (a pipe closed later is 141)
+    proc = subprocess.run(["sh", "-c", " ".join([sys.executable, "-m", "agr_plan", *CORRIDOR]) + " >&-"], cwd=ROOT,
+                          stderr=subprocess.PIPE, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == ["agr-plan: error: stdout is closed: there is nowhere to write the output"]

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Callable
 
 from agr_plan.application.options import EvalOptions
-from agr_plan.application.pipeline import build_model, solve
+from agr_plan.application.pipeline import build_model, check_call, solve
 from agr_plan.compile.model import AgrModel
 from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.replanning import ReplanningExecutor
@@ -63,6 +63,9 @@ def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task:
     exactly (NaN), its rows carry the planning seconds per step and the
     bounds after the first step.  Its decisions depend on the clock, so
     its episodes depend on the machine and on the chunking."""
+    if not isinstance(options, EvalOptions):
+        raise TypeError(f"options must be an EvalOptions, got {type(options).__name__}")
+    check_call(problem, options.solve, progress=progress)
     options.check()
     task = task if task is not None else ground(problem)
     rows, per_variant, exact, solved = [], {}, {}, {}

@@ -15,7 +15,7 @@ the remaining horizon.  The options' budgets bound the whole episode
 from __future__ import annotations
 
 from agr_plan.application.options import SolveOptions
-from agr_plan.application.pipeline import build_model, with_goal_reward
+from agr_plan.application.pipeline import build_model, check_call, with_goal_reward
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.online import Policy
 from agr_plan.contingent.replanning import ReplanningExecutor
@@ -61,6 +61,7 @@ def online(problem: AgrProblem, options: SolveOptions | None = None, *, step_tim
     if options is not None and not isinstance(options, SolveOptions):
         raise TypeError(f"options must be a SolveOptions, got {type(options).__name__}")
     options = options if options is not None else SolveOptions(**settings)  # type: ignore[arg-type]
+    check_call(problem, options)
     options.check()
     check_finite("step_time", step_time, minimum=0.0)
     check_finite("seed", seed, integer=True)

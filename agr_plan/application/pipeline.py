@@ -109,6 +109,21 @@ class Solution:
         return functools.partial(PlanExecutor, self.model, self.plan)
 
 
+def check_call(problem: object, options: object, **callbacks: object) -> None:
+    """The arguments of a pipeline, checked at the boundary: ``problem`` an
+    :class:`AgrProblem`, ``options`` a :class:`SolveOptions`, every callback
+    None or callable -- a ``TypeError`` naming the parameter otherwise,
+    before any work."""
+    if not isinstance(problem, AgrProblem):
+        raise TypeError(f"problem must be an agr_plan.Problem (from agr_plan.load or agr_plan.load_text), "
+                        f"got {type(problem).__name__}")
+    if not isinstance(options, SolveOptions):
+        raise TypeError(f"options must be a SolveOptions, got {type(options).__name__}")
+    for name, fn in callbacks.items():
+        if fn is not None and not callable(fn):
+            raise TypeError(f"{name} must be None or a function, got {type(fn).__name__}")
+
+
 # the solvers of the application: the searches of agr_plan.contingent and
 # SARSOP on the export (the one solver that needs the POMDP layer)
 if SarsopSolver.name not in SOLVERS:
@@ -149,6 +164,7 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
     (``model.warnings``) as soon as the model is compiled, before the
     search.  ``started`` (a ``time.perf_counter()`` reading) is when the
     budgets started counting (default: now)."""
+    check_call(problem, options, progress=progress, warn=warn)
     options.check()
     budget = Budget(options.limits, start=started)
     timings: dict[str, float] = {}

@@ -155,6 +155,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm(os.getpid()))
     try:
+        if sys.stdout is None:  # started with stdout closed (`agr-plan ... >&-`): the output would go nowhere
+            _say(err, "agr-plan: error: stdout is closed: there is nowhere to write the output")
+            return exits.INPUT
         _load_plugins(plugins)
         parser = build_parser()
         names = FlagNames(parser)

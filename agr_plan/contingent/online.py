@@ -121,8 +121,13 @@ class Policy:
         """Take the step's observation: ``atoms`` are the atoms that hold
         after the step (every atom not listed is false); what the observer
         owns or senses is kept, the rest ignored."""
-        if isinstance(atoms, str):
-            atoms = [atoms]
+        if isinstance(atoms, (str, bytes)) or not isinstance(atoms, Iterable):
+            raise TypeError(f"atoms must be an iterable of atom strings such as ['(at p1)'], "
+                            f"got {type(atoms).__name__} {atoms!r:.60}")
+        atoms = list(atoms)
+        for text in atoms:
+            if not isinstance(text, str):
+                raise TypeError(f"each atom must be a string such as '(at p1)', got {type(text).__name__}")
         a = self._action_index()
         action = self.model.actions[a]
         state = 0

@@ -58,7 +58,7 @@ def find_pomdpsol(path: str | None = None) -> str:
     """The ``pomdpsol`` to run: ``path`` if given (it must be an executable
     file), else the one on ``PATH``; :class:`ExportError` otherwise."""
     if path is not None:
-        p = Path(path)
+        p = Path(path).absolute()  # against the working directory now, before anything changes it
         if p.is_dir():
             p = p / BINARY
         if not (p.is_file() and os.access(p, os.X_OK)):

@@ -57,3 +57,11 @@ def test_evaluate_with_the_sarsop_solver_simulates_its_plan(tmp_path, problem):
     [row] = res.rows
     want = sum(10 * 0.95 ** t for t in range(6))
     assert row.exact == pytest.approx(want) and row.mean == pytest.approx(want) and row.std == pytest.approx(0.0)
+
+
+def test_a_relative_pomdpsol_path_is_taken_from_the_working_directory(tmp_path, problem, monkeypatch):
+    names = [a.name for a in agr_plan.solve(problem, horizon=1, solver="exact").model.actions]
+    fake_pomdpsol(tmp_path / "bin", action=names.index("(work)"))
+    monkeypatch.chdir(tmp_path)  # SARSOP then runs in a temporary folder of its own
+    sol = agr_plan.solve(problem, horizon=6, solver="sarsop", pomdpsol="./bin/pomdpsol")
+    assert sol.value == pytest.approx(sum(10 * 0.95 ** t for t in range(6)), abs=1e-9)
