@@ -342,7 +342,8 @@ def run_cell(shared: None, t: CellTask) -> dict:
             "target_model": c.target_model, **{p: set_params.get(p) for p in target_parameter_names()},
             "goal_reward": c.goal_reward, "episodes": row.episodes,
             "seed": t.seed, "mean": row.mean, "std": row.std, "stderr": row.stderr, "min": row.min, "max": row.max,
-            "exact_value": row.exact, "exact": res.exact[c.variant], "solved": res.solved[c.variant], "final_entropy": final}
+            "exact_value": row.exact, "exact": res.exact[c.variant], "solved": res.solved[c.variant],
+            "final_entropy": final}
 
 
 @dataclass

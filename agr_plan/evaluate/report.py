@@ -96,8 +96,8 @@ def write_returns(rows: list[ReturnsRow], out: Path) -> None:
     fields = ["variant", "episodes", "mean", "std", "min", "max", "exact"]
     if any(r.first_lower is not None for r in rows):
         fields += list(ONLINE_FIELDS)
-    write_text(out / "returns.csv", _csv([fields] + [[r.variant, r.episodes] + [_number(getattr(r, k)) for k in fields[2:]]
-                                                     for r in rows]))
+    write_text(out / "returns.csv", _csv([fields] + [[r.variant, r.episodes]
+                                                     + [_number(getattr(r, k)) for k in fields[2:]] for r in rows]))
     # strict JSON: a value that is not a number (no SARSOP value) is null, with the reason beside it
     write_text(out / "returns.json", dumps([r.as_dict() for r in rows]) + "\n")
     write_text(out / "returns.md", returns_markdown(rows))
