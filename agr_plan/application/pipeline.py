@@ -39,7 +39,14 @@ from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.exact import SearchStats
 from agr_plan.contingent.online import Policy
 from agr_plan.contingent.plantree import PlanExecutor, PlanNode
-from agr_plan.contingent.solver import SOLVERS, Progress, recursion_headroom, register_solver, solve_model
+from agr_plan.contingent.solver import (
+    SOLVERS,
+    Progress,
+    prepare_solver,
+    recursion_headroom,
+    register_solver,
+    solve_model,
+)
 from agr_plan.options import declarations
 from agr_plan.pddl.problem import AgrProblem
 from agr_plan.pomdp.bridge import SarsopSolver
@@ -166,6 +173,8 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
     budgets started counting (default: now)."""
     check_call(problem, options, progress=progress, warn=warn)
     options.check()
+    settings = {d.name: getattr(options, d.name) for d in declarations(options)}
+    prepare_solver(options.solver, settings)  # e.g. SARSOP's binary, before any work
     budget = Budget(options.limits, start=started)
     timings: dict[str, float] = {}
     with recursion_headroom(options.horizon):
@@ -173,7 +182,6 @@ def solve(problem: AgrProblem, options: SolveOptions = SolveOptions(), *, task: 
         for w in model.warnings if warn is not None else ():
             warn(w)
         t0 = time.perf_counter()
-        settings = {d.name: getattr(options, d.name) for d in declarations(options)}
         result = solve_model(model, budget.limits, options.solver, progress, budget, workers=options.workers,
                              plan_depth=options.plan_depth, settings=settings)
         t1 = time.perf_counter()

@@ -25,7 +25,6 @@ from agr_plan.evaluate.report import RETURNS_FILES, returns_markdown
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_dir
-from agr_plan.pomdp.sarsop import find_pomdpsol
 
 NAME = "evaluate"
 HELP = "simulate episodes per variant: returns table and entropy plots"
@@ -74,8 +73,6 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     options = eval_options(args)
     check_scheduler(args.scheduler)
     check_output_dir(args.out, option="--out", files=RETURNS_FILES, inputs=input_paths(args))
-    if options.solve.solver == "sarsop":
-        find_pomdpsol(options.solve.pomdpsol)  # fail before solving anything
     problem = load_problem(args)
     with make_engine(args.scheduler, options.workers) as engine:
         result = application.evaluate(problem, options, progress=lambda v: progress_bar(f"{v:5s}"), engine=engine)

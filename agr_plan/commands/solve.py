@@ -23,11 +23,13 @@ from agr_plan.commands.common import (
 from agr_plan.commands.exits import BUDGET, OK
 from agr_plan.commands.flags import FlagNames, add_declared, alias_declarations
 from agr_plan.contingent.compact import STYLES
+from agr_plan.contingent.solver import solver_named
 from agr_plan.errors import OptionError
 from agr_plan.jsonout import dumps
 from agr_plan.options import declarations
 from agr_plan.outfiles import check_output_path
 from agr_plan.pomdp import export as pomdp_export
+from agr_plan.pomdp.bridge import SarsopSolver
 from agr_plan.pomdp.sarsop import find_pomdpsol
 from agr_plan.progress import ProgressLine
 from agr_plan.viz import FORMATS, PICTURES, PlanMeta, render_text, write_tree
@@ -86,13 +88,13 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     pomdp = pomdp_export.PomdpOptions(export_pomdp=args.export_pomdp, time_indexed=args.time_indexed,
                                       sarsop=args.sarsop)
     pomdp.check()
-    uses_sarsop = pomdp.sarsop or options.solver == "sarsop"
-    if not uses_sarsop:
-        for name, value in (("pomdpsol", options.pomdpsol), ("precision", options.precision)):
-            if value is not None:
-                raise OptionError("needs `sarsop`", parameter=name)
-    if uses_sarsop:
+    reads = set(getattr(solver_named(options.solver), "reads", ()))
+    if pomdp.sarsop:  # SARSOP beside the search reads its settings too
+        reads |= set(SarsopSolver.reads)
         find_pomdpsol(options.pomdpsol)  # fail before solving anything
+    for name, value in (("pomdpsol", options.pomdpsol), ("precision", options.precision)):
+        if value is not None and name not in reads:
+            raise OptionError("needs `sarsop`", parameter=name)
     inputs = input_paths(args)
     for path in args.tree:
         check_output_path(path, option="--tree", formats=FORMATS, inputs=inputs)

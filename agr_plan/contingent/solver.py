@@ -133,6 +133,18 @@ class Solver(Protocol):
               progress: ProgressFn = None) -> SolveResult: ...
 
 
+def prepare_solver(name: str, settings: Mapping[str, object]) -> Solver:
+    """The solver ``name``, its own checks of ``settings`` run first: a
+    solver may declare ``reads`` (the solve options it takes from
+    ``settings``) and ``prepare(settings)`` (raise before any work, e.g.
+    when an external program is missing)."""
+    solver = solver_named(name)
+    prepare = getattr(solver, "prepare", None)
+    if prepare is not None:
+        prepare(settings)
+    return solver
+
+
 @contextmanager
 def recursion_headroom(horizon: int) -> Iterator[None]:
     """Raise the recursion limit for a search of ``horizon`` steps (the

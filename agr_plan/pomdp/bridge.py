@@ -17,7 +17,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Hashable
+from typing import Hashable, Mapping
 
 from agr_plan.compile.model import AgrModel, Belief
 from agr_plan.contingent.budget import Budget
@@ -117,6 +117,12 @@ class SarsopSolver:
     from its frontier on)."""
 
     name = "sarsop"
+    #: the solve options this solver reads from ``options.settings``
+    reads = ("pomdpsol", "sarsop_timeout", "precision")
+
+    def prepare(self, settings: Mapping[str, object]) -> None:
+        """Fail before any work when ``pomdpsol`` cannot be run."""
+        find_pomdpsol(settings.get("pomdpsol"))  # type: ignore[arg-type]
 
     def solve(self, model: AgrModel, options: SearchOptions, budget: Budget, *,
               progress: ProgressFn = None) -> SolveResult:
