@@ -222,11 +222,12 @@ def main() -> int:
     ap.add_argument("--instances", default=",".join(INSTANCES))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-pouct", action="store_true", help="leave pomdp-py's POUCT out")
+    ap.add_argument("--name", default="online", help="the results' name in bench/results/ (default online)")
     args = ap.parse_args()
     if args.quick:
         args.episodes, args.step_times, args.instances = 10, "0.05", "corridor-boltzmann"
     step_times = [float(s) for s in args.step_times.split(",")]
-    results = Results("online", quick=args.quick)
+    results = Results(args.name, quick=args.quick)
     results.note(f"{args.episodes} episodes a row (seed {args.seed}); step times {args.step_times} s")
     try:
         import pomdp_py  # noqa: F401
