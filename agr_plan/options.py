@@ -201,8 +201,6 @@ def check_parameters(owner: str, declared: Mapping[str, Declaration], values: Ma
             raise OptionError(f"is not a parameter of {owner} (its parameters: {known})", parameter=str(name))
     out: dict[str, object] = {}
     for name, d in declared.items():
-        if not isinstance(d, Declaration):  # declared by its default alone
-            d = Declaration(name=name, kind=float, default=d)
         value = values.get(name, d.default)
         if value is None:
             raise OptionError(f"is required by {owner} (its parameters: {known})", parameter=name)

@@ -135,23 +135,12 @@ def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int
     return total, top == goal and p > 0.5, converged, planned
 
 
-class Online:
-    def __init__(self, model, step_time: float) -> None:
-        self.ex = ReplanningExecutor(model, Budget(SearchLimits()), step_time=step_time)
+class Executing:
+    """A controller over an executor of ours (the online observer's or a
+    plan's), which tracks its own belief."""
 
-    def reset(self, goal, state) -> None:
-        self.ex.reset()
-
-    def act(self) -> int:
-        return self.ex.action()
-
-    def observe(self, a, observation, state) -> None:
-        self.ex.update(a, observation)
-
-
-class Plan:
-    def __init__(self, model, plan) -> None:
-        self.ex = PlanExecutor(model, plan)
+    def __init__(self, executor) -> None:
+        self.ex = executor
 
     def reset(self, goal, state) -> None:
         self.ex.reset()
@@ -245,13 +234,15 @@ def main() -> int:
             model, _ = build_model(problem, inst.options)
             methods: list[tuple[str, object]] = [("always-work", lambda: AlwaysWork(model))]
             for s in step_times:
-                methods.append((f"online {s:g} s", lambda s=s: Online(model, s)))
+                methods.append((f"online {s:g} s", lambda s=s: Executing(
+                    ReplanningExecutor(model, Budget(SearchLimits()), step_time=s))))
                 if have_pouct:
                     methods.append((f"pouct-random {s:g} s", lambda s=s: Pouct(model, s, "random")))
                     methods.append((f"pouct-task {s:g} s", lambda s=s: Pouct(model, s, "task")))
                 total = s * model.horizon
                 offline = dataclasses.replace(inst.options, time_limit=total, solver="anytime")
-                methods.append((f"offline {total:g} s", lambda offline=offline: Plan(model, solve(problem, offline).plan)))
+                methods.append((f"offline {total:g} s", lambda offline=offline: Executing(
+                    PlanExecutor(model, solve(problem, offline).plan))))
             for name, make in methods:
                 results.mark()
                 row = results.timed([inst.name, name, *evaluate(model, make(), args.episodes, args.seed)])

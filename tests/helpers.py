@@ -9,11 +9,9 @@ no expected value is computed by calling the code under test.
 from __future__ import annotations
 
 import copy
-
 import re
 from collections import deque
 from pathlib import Path
-
 
 from agr_plan.compile import compile_agr
 from agr_plan.compile.target_models import target_model_spec
@@ -362,8 +360,8 @@ class CorridorSpec:
 def solve_plan(problem, variant: str = "agr", horizon: int = 30, max_nodes: int | None = None):
     """(model, search result, plan root) of ``problem`` solved by the AND-OR
     search (with a node budget when ``max_nodes`` is given)."""
-    from agr_plan.contingent.plantree import build_plan_tree
     from agr_plan.contingent.exact import AndOrSearch, SearchLimits
+    from agr_plan.contingent.plantree import build_plan_tree
     model = compile_agr(problem, variant, horizon)
     search = AndOrSearch(model, SearchLimits(max_nodes=max_nodes))
     result = search.solve()
@@ -402,6 +400,15 @@ def brute_force(model, t0: int = 0, belief=None) -> float:
 def executor_value(model, root) -> float:
     """Exact expected discounted return of PlanExecutor over every
     observation branch (executors are branched by shallow copies)."""
+    from agr_plan.contingent.plantree import PlanExecutor
+    return running_value(model, PlanExecutor(model, root))
+
+
+def running_value(model, executor) -> float:
+    """Exact expected discounted return of running ``executor`` (anything
+    with ``action()``, ``update(action, observation)``, ``belief`` and
+    ``time``) from its current step, over every observation branch (a
+    shallow copy each)."""
     gamma = model.discount
 
     def v(ex, t: int) -> float:
@@ -416,8 +423,7 @@ def executor_value(model, root) -> float:
             total += o.probability * (o.reward + gamma * v(child, t + 1))
         return total
 
-    from agr_plan.contingent.plantree import PlanExecutor
-    return v(PlanExecutor(model, root), 0)
+    return v(executor, executor.time)
 
 
 def reference_corners(model, informed: bool):

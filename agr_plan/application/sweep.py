@@ -92,8 +92,7 @@ def _parameter_kind(name: str) -> type:
     for m in TARGET_MODELS.values():
         d = m.parameters.get(name)
         if d is not None:
-            kind = getattr(d, "kind", float)
-            return kind if kind in (int, float, str, bool) else float
+            return d.kind if d.kind in (int, float, str, bool) else float
     return float
 
 
@@ -302,7 +301,7 @@ def _parameter_cells(model: str, grid: dict[str, list[float]]) -> list[tuple[tup
     takes its declared default."""
     combos: list[tuple[tuple[str, float], ...]] = [()]
     for name, declared in TARGET_MODELS[model].parameters.items():
-        values = grid.get(name, [getattr(declared, "default", declared)])
+        values = grid.get(name, [declared.default])
         combos = [c + ((name, value),) for c in combos for value in values]
     return combos
 

@@ -43,8 +43,6 @@ def target_parameter_declarations() -> dict[str, Declaration]:
     out: dict[str, Declaration] = {}
     for spec in TARGET_MODELS.values():
         for name, d in spec.parameters.items():
-            if not isinstance(d, Declaration):
-                d = Declaration(name=name, kind=float, default=d)
             out.setdefault(name, d)
     return out
 

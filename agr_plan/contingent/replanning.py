@@ -19,8 +19,9 @@ Acting on that policy is what makes the reported lower bound honest: from
 a node of lower bound L, following the vector that attains L earns at least
 L in expectation, and replanning later only raises the vectors it follows.
 A step whose node is already solved to the gap, or whose belief has
-collapsed onto one goal, answers at once.  The belief is updated exactly
-from the compiled model (:meth:`AgrModel.outcomes`).  The episode's
+collapsed onto one goal, answers at once.  The belief is updated exactly:
+it is the search's node of the observation taken, the posterior of the
+compiled model's step.  The episode's
 ``budget`` (its memory limit above all) bounds all steps of an episode
 together (:meth:`reset` restarts its clock and node count); once it is
 spent, steps answer from the bounds they have.
@@ -132,16 +133,15 @@ class ReplanningExecutor:
         m = self.model
         if self.time >= m.horizon:
             raise ExecutionError(f"the horizon, t = {m.horizon}, is reached: no step is left to observe")
-        act = m.actions[action]
-        outs = {o.observation: o for o in m.outcomes(self._belief, act)}
-        if observation not in outs:
-            raise KeyError(f"observation impossible under the current belief: {observation}")
         s = self.search
         with recursion_headroom(m.horizon):
-            branch = s._branch_for(self._node, act)  # noqa: SLF001 - the search's own AND node of the action
+            branch = s._branch_for(self._node, m.actions[action])  # noqa: SLF001 - the search's own AND node
         observations = s.sparse.observations
-        [child] = [c for o, c in zip(branch.outcomes, branch.children) if observations[o.obs] == observation]
-        self._node = child
-        self._belief = outs[observation].belief
+        # the branch's children are the posteriors of its observations (those of positive probability)
+        children = [c for o, c in zip(branch.outcomes, branch.children) if observations[o.obs] == observation]
+        if not children:
+            raise KeyError(f"observation impossible under the current belief: {observation}")
+        self._node = children[0]
+        self._belief = s.sparse.belief(self._node.ids, self._node.probs)
         self.time += 1
         self._chosen = None

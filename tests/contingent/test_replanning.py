@@ -19,6 +19,7 @@ from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.replanning import ReplanningExecutor
 from agr_plan.errors import AgrError, OptionError
 from agr_plan.generators.corridor import corridor_files
+from tests.helpers import running_value
 
 TOL = 1e-9
 
@@ -29,20 +30,8 @@ def corridor(n: int):
 
 
 def online_value(model, executor) -> float:
-    """The exact expected discounted return of running ``executor`` from
-    its current step, over every observation branch (a copy each)."""
-    def v(e, t: int) -> float:
-        if t >= model.horizon:
-            return 0.0
-        a = e.action()
-        assert model.actions[a] in model.applicable(e.belief)
-        total = 0.0
-        for o in model.outcomes(e.belief, model.actions[a]):
-            child = copy.copy(e)
-            child.update(a, o.observation)
-            total += o.probability * (o.reward + model.discount * v(child, t + 1))
-        return total
-    return v(executor, executor.time)
+    """The exact expected discounted return of running the observer from its current step."""
+    return running_value(model, executor)
 
 
 class Ticks:
