@@ -16,7 +16,7 @@ import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 from agr_plan.application.options import EvalOptions
 from agr_plan.application.pipeline import build_model, check_call, solve
@@ -49,6 +49,10 @@ class EvalResult:
     goal_names: tuple[str, ...] = ()
     action_names: dict[str, tuple[str, ...]] = dataclasses.field(default_factory=dict)
     atom_names: tuple[str, ...] = ()
+    #: the run's PDDL names and its goals, for the figures' titles
+    #: (:attr:`AgrProblem.title`, :meth:`AgrProblem.goals_summary`)
+    title: str = ""
+    goals_summary: str = ""
 
 
 def online_executor(model: AgrModel, limits: SearchLimits, step_time: float, gap: float | None,
@@ -97,20 +101,23 @@ def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task:
                            progress(v) if progress else None, engine, traces=not options.no_traces)
         per_variant[v] = eps
         rows.append(returns_row(v, eps, value))
-    return EvalResult(tuple(rows), per_variant, exact, solved, tuple(warnings), task.goal_names, actions, task.atoms)
+    return EvalResult(tuple(rows), per_variant, exact, solved, tuple(warnings), task.goal_names, actions, task.atoms,
+                      problem.title, problem.goals_summary())
 
 
-def write_outputs(result: EvalResult, out: Path, domain: str = "", fmt: str = "png") -> list[Path]:
+def write_outputs(result: EvalResult, out: Path, title: str | None = None, fmt: str = "png") -> list[Path]:
     """The returns table, entropy data and figure, the returns figure
-    (``domain`` in the titles; ``fmt`` png, svg or pdf) and, where the
-    episodes kept them, the traces (``episodes.jsonl``) in ``out``."""
+    (``fmt`` png, svg or pdf; titled with ``title``, by default the PDDL
+    names of the run, and its goals) and, where the episodes kept them,
+    the traces (``episodes.jsonl``) in ``out``."""
+    title = result.title if title is None else title
     make_dir(out, "`out`")
     write_returns(list(result.rows), out)
     write_entropy_csv(result.episodes, out)
-    plot_entropy(result.episodes, out / "entropy.png", domain)
+    plot_entropy(result.episodes, out / "entropy.png", title, result.goals_summary)
     written = [out / n for n in RETURNS_FILES]
     returns_plot = out / f"returns.{fmt}"
-    plot_returns(list(result.rows), returns_plot, domain)
+    plot_returns(list(result.rows), returns_plot, title, result.goals_summary)
     written.append(returns_plot)
     if any(e.marginals for eps in result.episodes.values() for e in eps):  # unless traces were off
         write_traces(result, out / TRACES)
@@ -130,18 +137,32 @@ def _observation(obs, atoms: tuple[str, ...]) -> dict:
     return {"own": own, "sensed": sensed}
 
 
-def write_traces(result: EvalResult, path: Path) -> None:
-    """``episodes.jsonl``: one line per episode, variants in the order run,
+def trace_records(result: EvalResult) -> Iterator[dict]:
+    """The traces of ``result``'s episodes, variants in the order run,
     episodes in order: ``{"variant", "episode", "goal", "return", "steps":
     [{"t", "action", "observation", "reward", "goals"}]}`` (``goals``: the
-    belief's goal marginals after the step, by goal text)."""
+    belief's goal marginals after the step, by goal text); none for
+    episodes that kept no trace."""
     goals, atoms = result.goal_names, result.atom_names
+    for v, eps in result.episodes.items():
+        names = result.action_names[v]
+        for i, e in enumerate(eps):
+            if not e.marginals:
+                continue
+            steps = [{"t": t, "action": names[a], "observation": _observation(o, atoms), "reward": r,
+                      "goals": {goals[g]: p for g, p in enumerate(m)}}
+                     for t, (a, o, r, m) in enumerate(zip(e.actions, e.observations, e.rewards, e.marginals))]
+            yield {"variant": v, "episode": i, "goal": goals[e.goal], "return": e.discounted_return, "steps": steps}
+
+
+def trace_line(record: dict) -> str:
+    """One trace as its line of ``episodes.jsonl`` (deterministic JSON)."""
+    return dumps(record, indent=None) + "\n"
+
+
+def write_traces(result: EvalResult, path: Path) -> None:
+    """``episodes.jsonl``: one line per episode (:func:`trace_records`),
+    written atomically."""
     with atomic_output(path, "w") as f:
-        for v, eps in result.episodes.items():
-            names = result.action_names[v]
-            for i, e in enumerate(eps):
-                steps = [{"t": t, "action": names[a], "observation": _observation(o, atoms), "reward": r,
-                          "goals": {goals[g]: p for g, p in enumerate(m)}}
-                         for t, (a, o, r, m) in enumerate(zip(e.actions, e.observations, e.rewards, e.marginals))]
-                f.write(dumps({"variant": v, "episode": i, "goal": goals[e.goal], "return": e.discounted_return,
-                               "steps": steps}, indent=None) + "\n")
+        for record in trace_records(result):
+            f.write(trace_line(record))

@@ -42,7 +42,8 @@ tidy row per cell, numbers printed with fixed precision),
 ``sweep.parquet`` when pyarrow is installed, ``sweep.md``, and figures of
 the mean return ± standard error: ``sweep-variants.png`` per variant and
 domain, and ``sweep-<axis>.png`` for each swept numeric axis (a line per
-variant and target model); the other axes at their first value.
+variant and target model); the other axes at their first value; and, unless
+traces are off, ``traces/cell-<n>.jsonl`` per cell (:func:`write_cell_traces`).
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from agr_plan.application.evaluate import evaluate
+from agr_plan.application.evaluate import evaluate, trace_line, trace_records
 from agr_plan.application.options import EvalOptions, SolveOptions
 from agr_plan.compile import TARGET_MODELS, VARIANTS
 from agr_plan.compile.target_models import models_taking
@@ -318,13 +319,19 @@ class CellTask:
     episodes: int
     seed: int
     base: SolveOptions
+    #: the cell's number (from 1, the row of sweep.csv), and whether its
+    #: episodes keep their traces
+    number: int = 0
+    traces: bool = False
 
 
 def run_cell(shared: None, t: CellTask) -> dict:
     """One cell through the library pipeline (an engine task): load the
     domain's texts (:func:`agr_plan.pddl.loader.load_agr_sources`) and :func:`evaluate`
     with one variant (the cell's goal reward through its options), episodes
-    in this worker."""
+    in this worker.  With ``t.traces`` the row carries the episodes' trace
+    lines under ``"traces"`` (:func:`trace_records`, each with ``"cell"``:
+    the cell's number)."""
     c, f = t.cell, t.domain.files
     def src(role: str, name: str) -> Source | None:
         return Source(name, f[role]) if role in f else None
@@ -337,7 +344,7 @@ def run_cell(shared: None, t: CellTask) -> dict:
                                 target_model=c.target_model, target_parameters=dict(c.target_parameters),
                                 goal_reward=c.goal_reward)
     res = evaluate(problem, EvalOptions(solve=solve, variants=(c.variant,), episodes=t.episodes, seed=t.seed,
-                                        workers=1))
+                                        workers=1, no_traces=not t.traces))
     [row] = res.rows
     eps = res.episodes[c.variant]
     final = sum(e.entropy[-1] for e in eps) / len(eps)
@@ -347,7 +354,8 @@ def run_cell(shared: None, t: CellTask) -> dict:
             "goal_reward": c.goal_reward, "episodes": row.episodes,
             "seed": t.seed, "mean": row.mean, "std": row.std, "stderr": row.stderr, "min": row.min, "max": row.max,
             "exact_value": row.exact, "exact": res.exact[c.variant], "solved": res.solved[c.variant],
-            "final_entropy": final}
+            "final_entropy": final,
+            **({"traces": [trace_line({"cell": t.number, **r}) for r in trace_records(res)]} if t.traces else {})}
 
 
 @dataclass
@@ -366,23 +374,29 @@ def cell_key(cell: Cell) -> str:
 def run_sweep(config: SweepConfig, engine: Engine | None = None,
               progress: Callable[[int, int], None] | None = None, *,
               done: Mapping[str, dict] | None = None,
-              record: Callable[[str, dict], None] | None = None) -> SweepResult:
+              record: Callable[[str, dict], None] | None = None,
+              traces: Callable[[int, list[str]], None] | None = None) -> SweepResult:
     """Every cell of ``config`` on ``engine`` (default: this process).
     ``done``: rows of cells finished by an earlier run, by :func:`cell_key`
     (not run again); ``record(key, row)`` is called as each cell finishes,
-    before the next is awaited (a log that keeps the finished cells)."""
+    before the next is awaited (a log that keeps the finished cells);
+    ``traces(i, lines)``, when given, receives cell ``i``'s episode traces
+    (:func:`run_cell`) just before its record."""
     engine = engine if engine is not None else Engine(1)
     done = {} if done is None else done
     by_name = {d.name: d for d in config.domains}
     keys = [cell_key(c) for c in config.cells]
     rows: dict[int, dict] = {i: dict(done[k]) for i, k in enumerate(keys) if k in done}
     todo = [i for i in range(len(keys)) if i not in rows]
-    tasks = [CellTask(by_name[config.cells[i].domain], config.cells[i], config.episodes, config.seed, config.base)
-             for i in todo]
+    tasks = [CellTask(by_name[config.cells[i].domain], config.cells[i], config.episodes, config.seed, config.base,
+                      i + 1, traces is not None) for i in todo]
     if progress is not None and rows:
         progress(len(rows), len(keys))
     for j, row in engine.map(run_cell, None, tasks):
         i = todo[j]
+        lines = row.pop("traces", None)
+        if traces is not None and lines is not None:
+            traces(i, lines)
         rows[i] = row
         if record is not None:
             record(keys[i], row)
@@ -497,6 +511,31 @@ def _plot(result: SweepResult, axis: str, path: Path) -> None:
         fig.suptitle(f"other axes at {held}", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
+
+
+#: the folder of a sweep's traces: one JSON-lines file per cell
+TRACES_DIR = "traces"
+
+
+def trace_path(out: Path, i: int, cells: int) -> Path:
+    """Where cell ``i`` (from 0) of ``cells`` keeps its traces:
+    ``traces/cell-<number>.jsonl``, numbered from 1 as the rows of
+    sweep.csv, zero-padded so that the names sort in cell order."""
+    return out / TRACES_DIR / f"cell-{i + 1:0{len(str(cells))}d}.jsonl"
+
+
+def write_cell_traces(out: Path, i: int, cells: int, lines: list[str]) -> Path:
+    """Cell ``i``'s traces (its episodes' lines of :func:`run_cell`), in
+    the format of evaluate's episodes.jsonl with ``"cell"`` added, written
+    atomically: an interrupted sweep leaves no partial file."""
+    path = trace_path(out, i, cells)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ExportError(f"cannot create {path.parent}: {e.strerror}") from None
+    with atomic_output(path, "w") as f:
+        f.writelines(lines)
+    return path
 
 
 def write_sweep(result: SweepResult, out: Path) -> list[Path]:

@@ -81,7 +81,7 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     with make_engine(args.scheduler, options.workers) as engine:
         result = application.evaluate(problem, options, progress=lambda v: progress_bar(f"{v:5s}"), engine=engine)
     print_warnings(result.warnings, args)
-    paths = application.write_outputs(result, Path(args.out), Path(args.domain).parent.name, fmt=args.format)
+    paths = application.write_outputs(result, Path(args.out), fmt=args.format)
     if args.json:
         print(dumps([r.as_dict() for r in result.rows]))
     else:

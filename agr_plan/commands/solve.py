@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from agr_plan import application
 from agr_plan.application import SolveOptions
@@ -117,7 +116,7 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
         raise
     timings = {"parse": parse_seconds, **sol.timings}
     model, task, tree = sol.model, sol.task, sol.plan
-    meta = PlanMeta(Path(args.domain).parent.name, options.variant, options.horizon, options.discount)
+    meta = PlanMeta(problem.title, options.variant, options.horizon, options.discount, problem.goals_summary())
     for path in args.tree:
         write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
     if pomdp.requested:

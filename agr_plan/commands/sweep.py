@@ -13,15 +13,25 @@ import time
 from collections.abc import Mapping
 from pathlib import Path
 
-from agr_plan.application.sweep import CELL_FIELDS, load_sweep, run_sweep, sweep_markdown, write_sweep
+from agr_plan.application.options import EvalOptions
+from agr_plan.application.sweep import (
+    CELL_FIELDS,
+    TRACES_DIR,
+    load_sweep,
+    run_sweep,
+    sweep_markdown,
+    write_cell_traces,
+    write_sweep,
+)
 from agr_plan.commands.common import add_solve_options, solve_options
 from agr_plan.commands.evaluate import add_scheduler
 from agr_plan.commands.exits import BUDGET, OK
-from agr_plan.commands.flags import FlagNames
+from agr_plan.commands.flags import FlagNames, add_declared
 from agr_plan.engine import check_scheduler, make_engine
 from agr_plan.errors import OptionError
 from agr_plan.evaluate.simulate import progress_bar
 from agr_plan.jsonout import clean
+from agr_plan.options import declarations
 from agr_plan.outfiles import JsonLinesLog, check_output_dir
 
 NAME = "sweep"
@@ -47,6 +57,7 @@ def add_parser(sub) -> None:
                    help=f"refuse a grid of more cells than this before any work (default {MAX_CELLS})")
     p.add_argument("--resume", action="store_true",
                    help=f"continue the sweep in --out: the cells in its {CELLS} are not run again")
+    add_declared(p, EvalOptions, skip=[d.name for d in declarations(EvalOptions) if d.name != "no_traces"])
     g = p.add_argument_group("solve options of every cell (the configuration's top level and grid override them)")
     add_solve_options(g, skip=CELL_FIELDS)
 
@@ -73,10 +84,12 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     if cells > args.max_cells:
         raise OptionError(f"the grid of {args.config} has {cells} cells, more than {args.max_cells}: raise "
                           f"{names.flag('max_cells')} to run it", parameter="max_cells")
-    if not args.resume:  # a new sweep: an earlier one's cells and settings go, as its tables do
+    if not args.resume:  # a new sweep: an earlier one's cells, settings and traces go, as its tables do
         for name in (CELLS, SETTINGS):
             if (out / name).is_file():
                 (out / name).unlink()
+        for old in sorted((out / TRACES_DIR).glob("cell-*.jsonl")) if (out / TRACES_DIR).is_dir() else ():
+            old.unlink()
     print(f"sweep {args.config}: {cells} cells x {config.episodes} episodes", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     settings = {"format": 1, "config": hashlib.sha256(Path(args.config).read_bytes()).hexdigest(),
@@ -86,7 +99,9 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
         done = {line["key"]: line["row"] for line in log.lines if "key" in line and "row" in line}
         with make_engine(args.scheduler, args.workers) as engine:
             result = run_sweep(config, engine, progress_bar("cells"), done=done,
-                               record=lambda key, row: log.append({"key": key, "row": row}))
+                               record=lambda key, row: log.append({"key": key, "row": row}),
+                               traces=None if args.no_traces else
+                               lambda i, lines: write_cell_traces(out, i, cells, lines))
     seconds = time.perf_counter() - t0
     paths = write_sweep(result, out)
     if args.json:
@@ -95,5 +110,6 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
         print(f"sweep {args.config}: {len(result.rows)} cells x {config.episodes} episodes in {seconds:.1f} s "
               f"({engine.name}, {engine.workers} worker{'s' * (engine.workers != 1)})")
         print(sweep_markdown(result), end="")
-        print("wrote " + ", ".join(str(p) for p in paths))
+        print("wrote " + ", ".join(str(p) for p in paths) +
+              ("" if args.no_traces else f" and the episodes' traces in {out / TRACES_DIR}/"))
     return OK if all(result.solved) else BUDGET

@@ -3,7 +3,7 @@ step the mean normalised entropy (dots) and its min-max range (vertical
 bars); the transitions between adjacent steps as line segments whose
 opacity grows with their frequency.  One panel per variant, always in the
 order AGR, UB, LB-A, LB-T (:data:`agr_plan.compile.VARIANTS`), whatever
-order the episodes were run in; the domain in the title, a legend below.
+order the episodes were run in; the run's PDDL names and goals in the title, a legend below.
 The PNG is byte-identical across runs and written atomically."""
 
 from __future__ import annotations
@@ -26,16 +26,18 @@ def panel_order(variants) -> list[str]:
     return sorted(variants, key=lambda v: (rank.get(v, len(rank)), v))
 
 
-def plot_entropy(per_variant: dict[str, list[Episode]], path: Path, domain: str = "") -> None:
+def plot_entropy(per_variant: dict[str, list[Episode]], path: Path, title: str = "", goals: str = "") -> None:
     """Write :func:`entropy_figure` as a PNG to ``path``."""
-    fig = entropy_figure(per_variant, domain)
+    fig = entropy_figure(per_variant, title, goals)
     with atomic_output(path, "wb", encoding=None) as f:
         fig.savefig(f, format=Path(path).suffix.lstrip(".").lower() or "png", dpi=110,
                     metadata={"Software": None})
 
 
-def entropy_figure(per_variant: dict[str, list[Episode]], domain: str = ""):
-    """The figure (a matplotlib ``Figure``, no pyplot state)."""
+def entropy_figure(per_variant: dict[str, list[Episode]], title: str = "", goals: str = ""):
+    """The figure (a matplotlib ``Figure``, no pyplot state); ``title``
+    (the run's PDDL names, :attr:`AgrProblem.title`) opens the heading,
+    ``goals`` (:meth:`AgrProblem.goals_summary`) is its second line."""
     try:
         import matplotlib
         from matplotlib.figure import Figure
@@ -68,8 +70,9 @@ def entropy_figure(per_variant: dict[str, list[Episode]], domain: str = ""):
         for k in range(len(names), rows * cols):
             axes[k // cols][k % cols].axis("off")
         episodes = len(next(iter(per_variant.values()))) if per_variant else 0
-        fig.suptitle((f"{domain}: " if domain else "") +
-                     f"goal-belief entropy per time step ({episodes} episodes per variant)")
+        fig.suptitle((f"{title}: " if title else "") +
+                     f"goal-belief entropy per time step ({episodes} episodes per variant)" +
+                     (f"\n{goals}" if goals else ""), fontsize=11 if goals else None)
         handles = [Line2D([], [], color=MEAN, marker="o", ls="none", ms=4, label="mean over episodes"),
                    Line2D([], [], color=RANGE, lw=2.0, alpha=0.6, label="min\u2013max over episodes"),
                    Line2D([], [], color=TRANSITION, lw=1.0,
@@ -83,11 +86,12 @@ def entropy_figure(per_variant: dict[str, list[Episode]], domain: str = ""):
 RETURN, EXACT = "tab:blue", "tab:red"
 
 
-def returns_figure(rows, domain: str = ""):
+def returns_figure(rows, title: str = "", goals: str = ""):
     """Mean discounted return per variant (order of :data:`VARIANTS`) with
     its confidence interval at 1.96 standard errors, and the plan's
     exact expected value beside it where it is known (a matplotlib
-    ``Figure``, no pyplot state)."""
+    ``Figure``, no pyplot state); ``title`` and ``goals`` as for
+    :func:`entropy_figure`."""
     try:
         import matplotlib
         from matplotlib.figure import Figure
@@ -111,7 +115,8 @@ def returns_figure(rows, domain: str = ""):
         ax.set_ylabel("discounted return")
         ax.grid(alpha=0.2, axis="y")
         episodes = by[names[0]].episodes if names else 0
-        ax.set_title((f"{domain}: " if domain else "") + f"returns ({episodes} episodes per variant)", fontsize=10)
+        ax.set_title((f"{title}: " if title else "") + f"returns ({episodes} episodes per variant)" +
+                     (f"\n{goals}" if goals else ""), fontsize=10 if not goals else 8)
         handles = [Line2D([], [], color=RETURN, marker="o", ls="none", label="mean, 95 % confidence interval")]
         if exact:
             handles.append(Line2D([], [], color=EXACT, marker="x", ls="none", mew=2, label="the plan's exact value"))
@@ -120,12 +125,12 @@ def returns_figure(rows, domain: str = ""):
     return fig
 
 
-def plot_returns(rows, path: Path, domain: str = "") -> None:
+def plot_returns(rows, path: Path, title: str = "", goals: str = "") -> None:
     """Write :func:`returns_figure` to ``path`` (format from its suffix:
     png, svg or pdf), byte-identical across runs."""
     import matplotlib
 
-    fig = returns_figure(rows, domain)
+    fig = returns_figure(rows, title, goals)
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
     metadata = {"Software": None} if fmt == "png" else ({"Date": None} if fmt == "svg" else {"CreationDate": None})
     # a fixed salt for SVG's element ids: the same figure, the same bytes

@@ -49,6 +49,31 @@ class AgrProblem:
     #: "observer-domain", "target-init" and "observer-init" (the problems'
     #: :init), "predicate NAME" (where it is declared)
     locations: dict[str, Location] = field(default_factory=dict, compare=False)
+    #: the PDDL names the run is known by: the target's domain and the
+    #: observer's problem (its domain's name when it has no problem file)
+    domain_name: str = ""
+    problem_name: str = ""
+
+    @property
+    def title(self) -> str:
+        """The run's name for figure titles: ``"target-domain / observer-problem"``
+        from the PDDL ``define`` headers (not the files' folders)."""
+        return " / ".join(n for n in (self.domain_name, self.problem_name) if n)
+
+    def goals_summary(self, width: int = 100) -> str:
+        """The candidate goals as a figure's second line, in file order, at
+        most ``width`` characters where it can: as many goals from the
+        first as fit (at least one), an ellipsis and the last, e.g. ``"21 goals: (passed
+        m10), (passed m9), (passed m8), ..., (passed p10)"`` (a goal of
+        several atoms in braces)."""
+        names = [f"{{{g}}}" if len(g.atoms) > 1 else str(g) for g in self.goals]
+        head = f"{len(names)} goal{'s' * (len(names) != 1)}: "
+        shown = names
+        for k in range(len(names) - 1, 1, -1):  # the first and the last goal always show
+            if len(head + ", ".join(shown)) <= width:
+                break
+            shown = names[:k - 1] + ["\u2026", names[-1]]
+        return head + ", ".join(shown)
 
     def objects_of(self, typ: str) -> tuple[str, ...]:
         """All objects of ``typ`` or a subtype, sorted."""

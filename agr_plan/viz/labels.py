@@ -36,12 +36,15 @@ DETERMINISTIC_COLOUR = "#999999"
 
 @dataclass(frozen=True, slots=True)
 class PlanMeta:
-    """What the title says about the run."""
+    """What the title says about the run: ``title``, its PDDL names
+    (:attr:`agr_plan.pddl.problem.AgrProblem.title`), and ``goals``, the
+    candidate goals (:meth:`~agr_plan.pddl.problem.AgrProblem.goals_summary`)."""
 
-    domain: str = ""
+    title: str = ""
     variant: str = ""
     horizon: int | None = None
     discount: float | None = None
+    goals: str = ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,7 +153,7 @@ def edge_label(e: PolicyEdge) -> str | None:
 def title_text(meta: PlanMeta, graph: PolicyGraph) -> tuple[str, str]:
     """(title, subtitle): the run, and what is drawn."""
     root = graph.root.first
-    parts = [meta.domain or "plan"]
+    parts = [meta.title or "plan"]
     if meta.variant:
         parts.append(f"variant {meta.variant}")
     if meta.horizon is not None:
@@ -161,6 +164,8 @@ def title_text(meta: PlanMeta, graph: PolicyGraph) -> tuple[str, str]:
                  f"V in [{root.lower:.4f}, {root.upper:.4f}]")
     what = ("compact policy graph" if graph.style == "compact" else "full plan tree")
     sub = f"{what}: {len(graph.states)} nodes for {graph.plan_nodes} plan nodes"
+    if meta.goals:
+        sub += f" \u00b7 {meta.goals}"
     return " \u00b7 ".join(parts), sub
 
 

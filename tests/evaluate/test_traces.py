@@ -79,3 +79,55 @@ def test_the_returns_figure_in_another_format(tmp_path, fmt, magic, capsys):
     assert (out / f"returns.{fmt}").read_bytes().startswith(magic)
     assert not (out / "episodes.jsonl").exists()
     assert f"returns.{fmt}" in capsys.readouterr().out
+
+
+def _check_trace(d: dict, discount: float, horizon: int) -> None:
+    steps = d["steps"]
+    assert [s["t"] for s in steps] == list(range(horizon))
+    assert sum(s["reward"] * discount ** s["t"] for s in steps) == pytest.approx(d["return"], abs=1e-9)
+    for s in steps:
+        assert sum(s["goals"].values()) == pytest.approx(1.0)
+
+
+def test_online_episodes_keep_their_traces(tmp_path, capsys):
+    out = tmp_path / "ev"
+    code = main(["evaluate", str(KITCHEN / "domain.pddl"), str(KITCHEN / "observer.pddl"), "--goals",
+                 str(KITCHEN / "goals.txt"), "--horizon", "6", "--discount", "0.9", "--episodes", "3",
+                 "--variants", "agr", "--workers", "1", "--scheduler", "processes", "--policy", "online",
+                 "--step-time", "0.01", "--out", str(out)])
+    capsys.readouterr()
+    assert code == 0
+    lines = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    assert [d["episode"] for d in lines] == [0, 1, 2]
+    for d in lines:
+        _check_trace(d, 0.9, 6)
+    returns = json.loads((out / "returns.json").read_text())
+    row = returns[0] if isinstance(returns, list) else returns["rows"][0]
+    assert row["mean"] == pytest.approx(sum(d["return"] for d in lines) / 3, abs=1e-6)
+
+
+def test_sweep_cells_keep_their_traces(tmp_path, capsys):
+    from tests.evaluate.test_sweep_resume import sweep, write_config
+
+    cfg = write_config(tmp_path / "s.toml", horizons=(6,), episodes=4)
+    out = tmp_path / "o"
+    assert sweep(str(cfg), "--out", str(out)) == 0
+    capsys.readouterr()
+    with open(out / "sweep.csv") as f:
+        import csv
+        rows = list(csv.DictReader(f))
+    files = sorted((out / "traces").iterdir())
+    assert [p.name for p in files] == [f"cell-{i}.jsonl" for i in range(1, len(rows) + 1)]
+    for n, (row, path) in enumerate(zip(rows, files), start=1):
+        lines = [json.loads(x) for x in path.read_text().splitlines()]
+        assert [(d["cell"], d["variant"], d["episode"]) for d in lines] == [(n, row["variant"], i) for i in range(4)]
+        for d in lines:
+            _check_trace(d, float(row["discount"]), int(row["horizon"]))
+        # the cell's mean return in sweep.csv is the mean of its traced returns
+        assert float(row["mean"]) == pytest.approx(sum(d["return"] for d in lines) / 4, abs=1e-4)
+    before = {p.name: p.read_bytes() for p in files}
+    assert sweep(str(cfg), "--out", str(out), "--resume") == 0  # nothing left to run: the traces stay
+    assert {p.name: p.read_bytes() for p in sorted((out / "traces").iterdir())} == before
+    assert sweep(str(cfg), "--out", str(out), "--no-traces") == 0  # a new sweep: the old traces go
+    capsys.readouterr()
+    assert not list((out / "traces").iterdir())
