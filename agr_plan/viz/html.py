@@ -70,6 +70,7 @@ def _node_svg(scene: Scene, n: int) -> str:
 
 
 def _edge_svg(scene: Scene, k: int) -> str:
+    """Edge ``k``'s path (its label is drawn apart, :func:`_label_svg`)."""
     e = scene.edges[k]
     pts = [(x * PX + MARGIN, y * PX + MARGIN) for x, y in scene.layout.routes[(e.source, e.target)]]
     d = f"M{_f(pts[0][0])},{_f(pts[0][1])}"
@@ -77,17 +78,24 @@ def _edge_svg(scene: Scene, k: int) -> str:
         d += " C" + " ".join(f"{_f(px)},{_f(py)}" for px, py in pts[i:i + 3])
     colour = EDGE_COLOUR if e.lines else DETERMINISTIC_COLOUR
     marker = "arrow" if e.lines else "arrow-grey"
-    parts = [f'<g class="edge" data-from="{e.source}" data-to="{e.target}">',
-             f'<path d="{d}" stroke="{colour}" marker-end="url(#{marker})"/>']
-    if e.lines and (e.source, e.target) in scene.layout.labels:
-        lx, ly = scene.layout.labels[(e.source, e.target)]
-        lx, ly = lx * PX + MARGIN, ly * PX + MARGIN
-        lh = LINE * EDGE_PT / 72.0 * PX
-        top = ly - len(e.lines) * lh / 2
-        for i, line in enumerate(e.lines):
-            parts.append(f'<text class="elabel" x="{_f(lx)}" y="{_f(top + (i + 0.5) * lh)}">{escape(line)}</text>')
-    parts.append("</g>")
-    return "".join(parts)
+    return (f'<g class="edge" data-from="{e.source}" data-to="{e.target}">'
+            f'<path d="{d}" stroke="{colour}" marker-end="url(#{marker})"/></g>')
+
+
+def _label_svg(scene: Scene, k: int) -> str:
+    """Edge ``k``'s label, shown and hidden with its edge (the same
+    ``data-from``/``data-to``), or nothing for an unlabelled edge.  Labels
+    are drawn after every path, so that no edge is painted over a label."""
+    e = scene.edges[k]
+    if not e.lines or (e.source, e.target) not in scene.layout.labels:
+        return ""
+    lx, ly = scene.layout.labels[(e.source, e.target)]
+    lx, ly = lx * PX + MARGIN, ly * PX + MARGIN
+    lh = LINE * EDGE_PT / 72.0 * PX
+    top = ly - len(e.lines) * lh / 2
+    texts = "".join(f'<text class="elabel" x="{_f(lx)}" y="{_f(top + (i + 0.5) * lh)}">{escape(line)}</text>'
+                    for i, line in enumerate(e.lines))
+    return f'<g class="edge label" data-from="{e.source}" data-to="{e.target}">{texts}</g>'
 
 
 def _tooltip(scene: Scene, n: int) -> str:
@@ -278,6 +286,7 @@ def render_html(scene: Scene) -> str:
     svg = [f'<svg id="plan" width="{_f(width)}" height="{_f(height)}" '
            f'viewBox="0 0 {_f(width)} {_f(height)}" role="img"><defs>{defs}</defs>']
     svg += [_edge_svg(scene, k) for k in range(len(scene.edges))]
+    svg += [_label_svg(scene, k) for k in range(len(scene.edges))]
     svg += [_node_svg(scene, n) for n in sorted(scene.nodes)]
     svg.append("</svg>")
     legend = " &nbsp; ".join(escape(text) for _, text in LEGEND)

@@ -17,8 +17,12 @@ parent's right side to the child's left side, and its label's centre.
    regression (pool adjacent violators) under the order and the minimum
    gaps, so nodes never overlap;
 5. columns: each layer as wide as its widest node, the gap before it as
-   wide as the widest edge label placed there (labels sit just before the
-   child they lead to, where sibling labels cannot overlap).
+   wide as the widest edge label placed there: the layer's label lane.
+   Every edge into the layer ends its curve where the lane starts and runs
+   level from there to its box; a labelled edge carries its label at the
+   start of that level run, the labelled edges into one node stacked, and
+   a node is spaced by the taller of its box and its stack -- so no curve
+   crosses a label and no two labels meet.
 
 ``graphviz`` -- the same graph with fixed node sizes through ``dot -Tplain``
 (rankdir LR; edges without arrowheads so splines end on the boundary),
@@ -206,13 +210,20 @@ def _python_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
     for d in size:
         if d < 0:
             size[d] = (col_w[lay[d]], size[d][1])
-    # rows: alternate pulls towards parents and children, exact per layer
+    # rows: alternate pulls towards parents and children, exact per layer;
+    # a node takes the height of its box or of the stack of labels leading
+    # into it, whichever is taller, so that stacks of neighbours never meet
+    stack = {v: 0.0 for v in size}
+    for e in edges:
+        if e.label is not None:
+            stack[e.target] += e.label[1]
+    tall = {v: max(size[v][1], stack[v]) for v in size}
     y: dict[int, float] = {}
     for k in range(n_layers):
         acc = 0.0
         for v in order[k]:
-            y[v] = acc + size[v][1] / 2
-            acc += size[v][1] + NODE_GAP
+            y[v] = acc + tall[v] / 2
+            acc += tall[v] + NODE_GAP
 
     def settle(k: int, nbrs: dict[int, list[int]]) -> None:
         vs = order[k]
@@ -220,7 +231,7 @@ def _python_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
         for v in vs:
             ps = [y[w] for w in nbrs[v]]
             want.append(sum(ps) / len(ps) if ps else y[v])
-        seps = [(size[a][1] + size[b][1]) / 2 + NODE_GAP for a, b in zip(vs, vs[1:])]
+        seps = [(tall[a] + tall[b]) / 2 + NODE_GAP for a, b in zip(vs, vs[1:])]
         for v, yy in zip(vs, _isotonic(want, seps)):
             y[v] = yy
 
@@ -231,8 +242,8 @@ def _python_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
             settle(k, up)
     for k in range(n_layers - 2, -1, -1):
         settle(k, down)
-    top = min(y[v] - size[v][1] / 2 for v in y)
-    bottom = max(y[v] + size[v][1] / 2 for v in y)
+    top = min(y[v] - tall[v] / 2 for v in y)
+    bottom = max(y[v] + tall[v] / 2 for v in y)
     for v in y:
         y[v] -= top
     centres = {v: (xs[lay[v]], y[v]) for v in lay}
@@ -251,6 +262,11 @@ def _python_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
         for e in es:
             lead[(e.source, e.target)] = acc + e.label[1] / 2  # type: ignore[index]
             acc += e.label[1]  # type: ignore[index]
+    # every edge into layer k ends its curve at the layer's label lane
+    # (left of the widest label placed there) and runs level from there to
+    # its box: in the lane and the column nothing but level lines and the
+    # labels on them, so no curve crosses a label
+    lane = [xs[k] - col_w[k] / 2 - label_w[k] for k in range(n_layers)]
     for e in edges:
         chain = chains[(e.source, e.target)]
         pts: list[Point] = []
@@ -262,16 +278,16 @@ def _python_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
                 pts.extend([pts[-1], p0, p0])
             else:
                 pts.append(p0)
-            if b == e.target and e.label is not None:
-                # an S-curve to a level lead-in carrying the label, then straight on
+            labelled = b == e.target and e.label is not None
+            if labelled:  # level on its own lead-in, stacked with the others into b
                 p1 = (p1[0], lead[(e.source, e.target)])
-                q = (p1[0] - e.label[0] - 2 * LABEL_PAD, p1[1])
-                dx = (q[0] - p0[0]) / 2
-                pts.extend([(p0[0] + dx, p0[1]), (q[0] - dx, q[1]), q, q, p1, p1])
-                labels[(e.source, e.target)] = ((q[0] + p1[0]) / 2, p1[1])
-            else:
-                dx = (p1[0] - p0[0]) / 2
-                pts.extend([(p0[0] + dx, p0[1]), (p1[0] - dx, p1[1]), p1])
+            q = (min(lane[lay[b]], p1[0]), p1[1])
+            dx = (q[0] - p0[0]) / 2
+            pts.extend([(p0[0] + dx, p0[1]), (q[0] - dx, q[1]), q])
+            if q != p1:
+                pts.extend([q, p1, p1])
+            if labelled:
+                labels[(e.source, e.target)] = (q[0] + LABEL_PAD + e.label[0] / 2, p1[1])  # type: ignore[index]
         routes[(e.source, e.target)] = tuple(pts)
     width = xs[-1] + col_w[-1] / 2
     return Layout(width, bottom - top, {v: c for v, c in centres.items() if v >= 0},

@@ -127,3 +127,47 @@ def test_hover_shows_the_full_belief(page):
     root = dom(page, "")
     rows = re.findall(r"<tr><td>(.*?)</td><td>", re.search(r'<aside id="details".*?</aside>', root, re.S).group(0))
     assert len(rows) == 21  # the root's belief: every goal
+
+
+#: run in the page after its own script: every edge label's text box as the
+#: browser lays it out (its fonts, not our estimate) against every other
+#: edge's path (sampled every 2 px), every other label and every node box
+_OVERLAPS = r"""<script>
+(function () {
+  const shrink = 0.5, found = [];
+  const inside = (p, b) => p.x > b.x + shrink && p.x < b.x + b.width - shrink &&
+                           p.y > b.y + shrink && p.y < b.y + b.height - shrink;
+  const meets = (a, b) => a.x + shrink < b.x + b.width && b.x + shrink < a.x + a.width &&
+                          a.y + shrink < b.y + b.height && b.y + shrink < a.y + a.height;
+  const key = g => g.dataset.from + '>' + g.dataset.to;
+  const labels = Array.from(document.querySelectorAll('g.edge.label')).map(g => [key(g), g.getBBox()]);
+  const paths = Array.from(document.querySelectorAll('g.edge:not(.label) path')).map(p => [key(p.parentNode), p]);
+  const boxes = Array.from(document.querySelectorAll('g.node')).map(g => [g.dataset.id, g.getBBox()]);
+  labels.forEach(([k, b], i) => {
+    paths.forEach(([k2, p]) => {
+      if (k2 === k) return;
+      const n = p.getTotalLength();
+      for (let s = 0; s <= n; s += 2) if (inside(p.getPointAtLength(s), b)) { found.push('edge ' + k2 + ' over label ' + k); break; }
+    });
+    labels.forEach(([k2, b2], j) => { if (j > i && meets(b, b2)) found.push('label ' + k2 + ' over label ' + k); });
+    boxes.forEach(([id, b2]) => { if (meets(b, b2)) found.push('node ' + id + ' over label ' + k); });
+  });
+  document.documentElement.dataset.labels = String(labels.length);
+  document.documentElement.dataset.overlaps = JSON.stringify(found);
+})();
+</script>"""
+
+
+@pytest.mark.parametrize("domain,horizon", [("corridor", 30), ("kitchen", 10)])
+def test_no_label_is_overlapped_in_the_browser(tmp_path, domain, horizon):
+    model, _, root = solve_plan(load_bundled(domain), horizon=horizon)
+    path = tmp_path / "plan.html"
+    write_tree(root, model.task.goal_names, path, meta=PlanMeta(domain, "agr", horizon, 0.95))
+    html = path.read_text()
+    probe = tmp_path / "probe.html"
+    probe.write_text(html.replace("</body>", _OVERLAPS + "</body>"))
+    text = chromium(tmp_path, "--dump-dom", probe.as_uri()).stdout
+    labels = int(re.search(r'data-labels="(\d+)"', text).group(1))
+    overlaps = re.search(r"data-overlaps=\"([^\"]*)\"", text).group(1).replace("&quot;", '"')
+    assert labels == html.count('class="edge label"') > 0
+    assert overlaps == "[]"

@@ -23,7 +23,7 @@ from agr_plan.pddl.loader import load_agr_problem
 from agr_plan.viz import FORMATS, PlanMeta, render_json, render_text, write_tree
 from agr_plan.viz.dot import render_policy_dot
 from agr_plan.viz.labels import entropy_colour, short_goal_names, top_goals
-from agr_plan.viz.scene import build_scene
+from agr_plan.viz.scene import build_scene, label_size
 from tests.helpers import load_bundled, solve_plan
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -181,6 +181,54 @@ def test_layout_boxes_do_not_overlap_and_edges_join_boxes(solved, engine, style)
         assert lay.centres[e.target][0] > lay.centres[e.source][0]  # time flows to the right
         if e.lines:
             assert (e.source, e.target) in lay.labels
+
+
+def _bezier_points(pts, n: int = 60):
+    """Points along a piecewise cubic Bezier (control points P0 C C P1 ...)."""
+    import numpy as np
+
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    parts = []
+    for i in range(0, len(pts) - 3, 3):
+        p0, p1, p2, p3 = (np.array(p) for p in pts[i:i + 4])
+        parts.append((1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t ** 2 * p2 + t ** 3 * p3)
+    return np.vstack(parts)
+
+
+@pytest.fixture(scope="module")
+def solved_kitchen():
+    """The kitchen's plan: labelled edges into nodes of unequal widths and
+    two parents' labels into one node (where labels used to be crossed)."""
+    model, _, root = solve_plan(load_bundled("kitchen"), horizon=10)
+    return model, root
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("style", ["compact", "full"])
+@pytest.mark.parametrize("which", ["solved", "solved_map", "solved_kitchen"])
+def test_no_label_is_crossed_by_an_edge_or_meets_a_label_or_box(request, which, engine, style):
+    """The label boxes of the layout (issue #28, item 7), against every other
+    edge's curve sampled here from its control points, every other label
+    and every node box."""
+    model, root = request.getfixturevalue(which)
+    g = compact_policy(root) if style == "compact" else full_policy(root)
+    scene = build_scene(g, model.task.goal_names, META, engine)
+    lay = scene.layout
+    labels = {(e.source, e.target): (lay.labels[(e.source, e.target)], label_size(e.lines))
+              for e in scene.edges if e.lines}
+    assert labels and set(labels) <= set(lay.labels)
+    tol = 0.01
+    for k, (c, size) in labels.items():
+        for e in scene.edges:
+            if (e.source, e.target) != k:
+                pts = _bezier_points(lay.routes[(e.source, e.target)])
+                hits = (abs(pts[:, 0] - c[0]) < size[0] / 2 - tol) & (abs(pts[:, 1] - c[1]) < size[1] / 2 - tol)
+                assert not hits.any(), f"edge {(e.source, e.target)} crosses the label of {k}"
+        for k2, (c2, size2) in labels.items():
+            if k2 > k:
+                assert not _boxes_overlap((c, size), (c2, size2)), (k, k2)
+        for n, sn in scene.nodes.items():
+            assert not _boxes_overlap((c, size), (lay.centres[n], sn.size)), (k, n)
 
 
 def test_figures_are_byte_identical(solved_map, tmp_path):
