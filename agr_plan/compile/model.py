@@ -464,7 +464,8 @@ class AgrModel:
         if not obs.sensed:
             return "none"
         true = [self.task.atoms[i] for i in bits(obs.values)]
-        return " ".join(true) if true else "nothing (" + str(bin(obs.sensed).count("1")) + " atoms false)"
+        n = bin(obs.sensed).count("1")
+        return " ".join(true) if true else f"nothing ({n} atom{'s' * (n != 1)} false)"
 
     def state_label(self, state: int) -> str:
         return " ".join(self.task.atoms[i] for i in bits(state) if i < len(self.task.atoms))
