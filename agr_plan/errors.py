@@ -108,6 +108,15 @@ class ExportError(AgrError):
     """A POMDP export or external-solver bridge failed."""
 
 
+class ToolError(ExportError):
+    """An external program agr-plan runs (SARSOP's ``pomdpsol``) crashed,
+    failed, hung past its limit or wrote what cannot be read: neither bad
+    input nor a bug of agr-plan's (exit code 4).  The message says which,
+    with the end of the program's output."""
+
+    exit_code = 4
+
+
 class BudgetError(AgrError):
     """A limit (``limit``: ``time-limit`` or ``max-memory``) ran out in a
     stage before the search (``stage``: ``parse``, ``ground``,

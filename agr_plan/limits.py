@@ -1,5 +1,6 @@
-"""The limits the stages before the search check: parsing, grounding and
-compiling (the target's distances and policies).
+"""The limits the stages outside the search check: parsing, grounding and
+compiling (the target's distances and policies) before it, the POMDP
+export (flattening and writing) after it.
 
 The search counts its own budgets (:mod:`agr_plan.contingent.budget`) and,
 when one runs out, still answers with the bounds found so far.  The stages
@@ -12,7 +13,9 @@ naming the limit and the stage, and no bound (exit code 3).  Memory the same
 way: a stage whose work takes the peak memory to the memory limit stops (a
 limit the process was already above before any work, the interpreter and
 its imports, cannot be kept by stopping a stage: then the stages run and
-the search answers at once with crude bounds).
+the search answers at once with crude bounds).  The export after the search
+checks the same limit: past it the export stops and writes no file, and
+the search's plan and bounds stand.
 
 A :class:`StageLimit` is passed explicitly to the stages that can take long,
 which call it with their name every so often (a few thousand tokens, atoms
@@ -33,7 +36,20 @@ STAGE_SLACK = 0.75
 
 
 def peak_memory_mb() -> float:
-    """Peak resident memory of this process in MiB (0 where unknown)."""
+    """Peak resident memory of this process in MiB (0 where unknown).
+
+    On Linux the high-water mark of this process's own address space
+    (``VmHWM`` of /proc/self/status): ``getrusage``'s ``ru_maxrss`` survives
+    ``exec``, so a process started by a large parent (a test runner, a
+    shell in a big session) would read the parent's peak as its own and
+    stop at once.  Elsewhere ``ru_maxrss``."""
+    try:
+        with open("/proc/self/status", "rb") as f:
+            for line in f:
+                if line.startswith(b"VmHWM:"):
+                    return int(line.split()[1]) / 1024  # kB
+    except (OSError, ValueError, IndexError):
+        pass
     try:
         import resource
     except ImportError:  # not on this platform
@@ -66,15 +82,22 @@ class StageLimit:
         if self.deadline is not None and now > self.deadline:
             raise BudgetError("time-limit", stage, now - self.start,
                               f"the time limit of {self.time_limit:g} s ran out while {_doing(stage)} "
-                              f"({now - self.start:.2f} s in): no bound exists yet")
+                              f"({now - self.start:.2f} s in): {_left(stage)}")
         self._calls += 1
         if self._memory_checked and self._calls % 16 == 0:
             peak = peak_memory_mb()
             if peak >= self.max_memory_mb:
                 raise BudgetError("max-memory", stage, now - self.start,
                                   f"the memory limit of {self.max_memory_mb:g} MB was reached while "
-                                  f"{_doing(stage)} (peak {peak:.0f} MB): no bound exists yet")
+                                  f"{_doing(stage)} (peak {peak:.0f} MB): {_left(stage)}")
+
+
+def _left(stage: str) -> str:
+    """What a stop in ``stage`` leaves: the export runs after the search
+    (its bounds stand), the other stages before it."""
+    return "no file was written" if stage == "export" else "no bound exists yet"
 
 
 def _doing(stage: str) -> str:
-    return {"parse": "parsing", "ground": "grounding", "compile": "compiling"}.get(stage, f"in stage {stage}")
+    return {"parse": "parsing", "ground": "grounding", "compile": "compiling", "export": "writing the POMDP export",
+            "plan": "extracting the plan"}.get(stage, f"in stage {stage}")

@@ -127,3 +127,64 @@ def test_a_large_map_stops_before_the_search_within_the_promise(tmp_path):
     assert f"ran out while {dict(parse='parsing', ground='grounding', compile='compiling')[out['stopped_in']]}" \
         in proc.stderr and "Traceback" not in proc.stderr
     assert wall <= 1.2 * limit + 1.0 + 1.5, wall  # + the interpreter's start and the imports
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc (Linux)")
+def test_the_peak_memory_is_this_process_own_not_its_parents():
+    """A process started by a large parent reads its own peak (getrusage's
+    ru_maxrss survives exec: on Linux the child would read the parent's)."""
+    import numpy as np
+
+    ballast = np.ones(300 * 1024 * 1024 // 8)  # 300 MB in the parent
+    code = "from agr_plan.limits import peak_memory_mb; print(peak_memory_mb())"
+    ours = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    assert ballast.sum() > 0
+    assert 0 < ours < 200
+
+
+def test_the_export_stops_at_the_limit_and_writes_no_file(map8, tmp_path):
+    """Flattening and writing check the stage limit (stage "export"); an
+    export stopped mid-file leaves nothing behind."""
+    from agr_plan.pomdp import export as pomdp_export
+    from agr_plan.pomdp.cassandra import write_cassandra
+    from agr_plan.pomdp.flat import flatten
+
+    problem, task, inst = map8
+    model = compile_agr(problem, horizon=inst.horizon, discount=inst.discount, task=task)
+    with pytest.raises(BudgetError, match="while writing the POMDP export .*no file was written") as info:
+        pomdp_export.run(pomdp_export.PomdpOptions(export_pomdp=str(tmp_path / "m.pomdp")), model, None,
+                         check=expired())
+    assert info.value.stage == "export"
+    flat = flatten(model)  # the writer checks too, between chunks of lines
+    with pytest.raises(BudgetError):
+        write_cassandra(flat, tmp_path / "m.pomdp", check=expired())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_export_and_solve_export_keep_the_time_limit(tmp_path):
+    """On the command line (a subprocess, timed here): export stops with
+    exit 3 and names the stage; solve --export-pomdp keeps its plan and
+    bounds and says that the export was not written."""
+    inst = scaled_map(8, 8, 4, 0)
+    for name, text in inst.files.items():
+        (tmp_path / name).write_text(text)
+    common = [str(tmp_path / "domain.pddl"), str(tmp_path / "observer.pddl"), "--goals", str(tmp_path / "goals.txt"),
+              "--horizon", str(inst.horizon), "--discount", str(inst.discount), "--time-limit", "0.01", "--json"]
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "agr_plan", "export", *common, "--out", str(tmp_path / "m.pomdp")],
+                          capture_output=True, text=True, timeout=600)
+    wall = time.perf_counter() - t0
+    assert proc.returncode == 3, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["pomdp"] is None and out["stopped_by"] == "time-limit"
+    assert out["stopped_in"] in ("parse", "ground", "compile", "export") and "Traceback" not in proc.stderr
+    assert not (tmp_path / "m.pomdp").exists()
+    assert wall <= 1.2 * 0.01 + 1.0 + 1.5, wall  # + the interpreter's start and the imports
+    proc = subprocess.run([sys.executable, "-m", "agr_plan", "solve", *common, "--export-pomdp",
+                           str(tmp_path / "m.pomdp")], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 3, proc.stderr
+    if proc.stdout.strip():  # the model compiled within the slack: the plan's bounds stand
+        out = json.loads(proc.stdout)
+        assert out["lower"] <= out["upper"] and out["pomdp"] is None and out["pomdp_stopped_by"] == "time-limit"
+        assert "no file was written; the plan and bounds above stand" in proc.stderr
+    assert not (tmp_path / "m.pomdp").exists()

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from agr_plan.application.options import EvalOptions
-from agr_plan.application.pipeline import build_model, check_call, solve
+from agr_plan.application.pipeline import build_model, check_call, solve, stage_limit
 from agr_plan.compile.model import AgrModel
 from agr_plan.contingent.budget import Budget, SearchLimits
 from agr_plan.contingent.replanning import ReplanningExecutor
@@ -78,7 +78,7 @@ def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task:
         raise TypeError(f"options must be an EvalOptions, got {type(options).__name__}")
     check_call(problem, options.solve, progress=progress)
     options.check()
-    task = task if task is not None else ground(problem)
+    task = task if task is not None else ground(problem, stage_limit(options.solve))
     rows, per_variant, exact, solved = [], {}, {}, {}
     warnings: dict[str, None] = {}
     actions: dict[str, tuple[str, ...]] = {}
@@ -86,7 +86,7 @@ def evaluate(problem: AgrProblem, options: EvalOptions = EvalOptions(), *, task:
         solve_options = options.solve_options(v)
         if options.step_time is not None:
             with recursion_headroom(solve_options.horizon):
-                model, _ = build_model(problem, solve_options, task)
+                model, _ = build_model(problem, solve_options, task, check=stage_limit(solve_options))
             make = functools.partial(online_executor, model, solve_options.limits, options.step_time,
                                      solve_options.gap, options.seed)
             value, exact[v], solved[v] = math.nan, False, True

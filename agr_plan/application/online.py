@@ -15,7 +15,7 @@ the remaining horizon.  The options' budgets bound the whole episode
 from __future__ import annotations
 
 from agr_plan.application.options import SolveOptions
-from agr_plan.application.pipeline import build_model, check_call, with_goal_reward
+from agr_plan.application.pipeline import build_model, check_call, stage_limit, with_goal_reward
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.online import Policy
 from agr_plan.contingent.replanning import ReplanningExecutor
@@ -71,7 +71,7 @@ def online(problem: AgrProblem, options: SolveOptions | None = None, *, step_tim
         check_finite("setup_time", setup_time, minimum=0.0)
     budget = Budget(options.limits)
     with recursion_headroom(options.horizon):
-        model, _ = build_model(problem, options)
+        model, _ = build_model(problem, options, check=stage_limit(options, budget.start))
         executor = ReplanningExecutor(model, budget, step_time=float(step_time), gap=options.gap, seed=seed,
                                       setup_time=None if setup_time is None else float(setup_time))
     return OnlineObserver(executor, with_goal_reward(problem, options))

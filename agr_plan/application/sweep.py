@@ -218,6 +218,10 @@ def load_sweep(path: str | Path, base: SolveOptions = SolveOptions()) -> SweepCo
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as e:
         raise _err(path, f"cannot read the sweep configuration: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        line = path.read_bytes()[:e.start].count(b"\n") + 1
+        raise InputError(f"not UTF-8 text (byte 0x{e.object[e.start]:02x}): a sweep configuration is TOML, "
+                         "which is UTF-8", Location(str(path), line, 1)) from None
     except tomllib.TOMLDecodeError as e:
         raise _err(path, f"not valid TOML: {e}") from None
     top_keys = _top_keys()

@@ -77,7 +77,7 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     check_scheduler(args.scheduler)
     check_output_dir(args.out, option="--out", files=(*RETURNS_FILES, TRACES, f"returns.{args.format}"),
                      inputs=input_paths(args))
-    problem = load_problem(args)
+    problem = load_problem(args, application.stage_limit(options.solve))
     with make_engine(args.scheduler, options.workers) as engine:
         result = application.evaluate(problem, options, progress=lambda v: progress_bar(f"{v:5s}"), engine=engine)
     print_warnings(result.warnings, args)

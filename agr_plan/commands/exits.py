@@ -7,6 +7,7 @@ OK = 0
 INTERNAL = 1
 INPUT = 2
 BUDGET = 3
+TOOL = 4
 #: check found warnings only: not a clean answer, not bad input (the budget's code, as its row says)
 WARNINGS = BUDGET
 #: 128 + the signal's number, as a shell reports a process killed by it
@@ -21,6 +22,8 @@ TABLE: tuple[tuple[int, str], ...] = (
     (INPUT, "bad input or option (one line on stderr: file:line:col: message)"),
     (BUDGET, "stopped by a budget (--max-nodes, --time-limit, --max-memory): the bounds reached so far are printed; "
              "check: warnings only"),
+    (TOOL, "an external program (SARSOP's pomdpsol) crashed, failed, hung past its limit or wrote what cannot be "
+           "read: the message says which, with the end of its output"),
     (INTERRUPTED, "interrupted (Ctrl-C / SIGINT)"),
     (BROKEN_PIPE, "stdout was closed by its reader (agr-plan ... | head)"),
     (TERMINATED, "terminated (SIGTERM)"),

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from agr_plan.application import build_model
+from agr_plan.application import build_model, stage_limit
 from agr_plan.commands.common import (
     add_input,
     add_solve_options,
@@ -18,6 +18,7 @@ from agr_plan.commands.common import (
 )
 from agr_plan.commands.exits import OK
 from agr_plan.commands.flags import FlagNames
+from agr_plan.errors import BudgetError
 from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_path
 from agr_plan.pomdp import export as pomdp_export
@@ -45,9 +46,15 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     pomdp.check()
     check_output_path(args.out, option="--out", formats=pomdp_export.WRITERS, inputs=input_paths(args))
     t0 = time.perf_counter()
-    model, _ = build_model(load_problem(args), options)
-    print_warnings(model.warnings, args)
-    out = pomdp_export.run(pomdp, model, None)
+    limit = stage_limit(options, t0)  # parsing, grounding, compiling and the export itself
+    try:
+        model, _ = build_model(load_problem(args, limit), options, check=limit)
+        print_warnings(model.warnings, args)
+        out = pomdp_export.run(pomdp, model, None, check=limit)
+    except BudgetError as e:
+        if args.json:  # what stopped it and where; no file was written
+            print(dumps({"pomdp": None, "stopped_by": e.limit, "stopped_in": e.stage, "seconds": e.seconds}))
+        raise
     out["pomdp"]["seconds"]["compile"] = time.perf_counter() - t0 - sum(out["pomdp"]["seconds"].values())
     if args.json:
         print(dumps(out))

@@ -22,7 +22,7 @@ import argparse
 import json
 import sys
 
-from agr_plan.application import online
+from agr_plan.application import online, stage_limit
 from agr_plan.commands.common import add_input, add_solve_options, load_problem, print_warnings, solve_options
 from agr_plan.commands.exits import OK
 from agr_plan.commands.flags import FlagNames
@@ -65,7 +65,7 @@ def _atoms(line: str, number: int) -> list[str]:
 
 def run(args: argparse.Namespace, names: FlagNames) -> int:
     options = solve_options(args)
-    observer = online(load_problem(args), options, step_time=args.step_time, seed=args.seed,
+    observer = online(load_problem(args, stage_limit(options)), options, step_time=args.step_time, seed=args.seed,
                       setup_time=args.setup_time)
     print_warnings(observer.model.warnings, args)
     number = 0

@@ -119,11 +119,16 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
     meta = PlanMeta(problem.title, options.variant, options.horizon, options.discount, problem.goals_summary())
     for path in args.tree:
         write_tree(tree, task.goal_names, path, style=args.tree_style, meta=meta)
+    export_stopped: BudgetError | None = None
     if pomdp.requested:
         t0 = time.perf_counter()
         settings = pomdp_export.SarsopSettings(pomdpsol=options.pomdpsol, sarsop_timeout=options.sarsop_timeout,
                                                precision=options.precision)
-        pomdp_out = pomdp_export.run(pomdp, model, sol.value if sol.exact else None, settings)
+        try:  # within the run's limits: past them the plan's bounds stand, without the export
+            pomdp_out = pomdp_export.run(pomdp, model, sol.value if sol.exact else None, settings,
+                                         check=application.stage_limit(options, started))
+        except BudgetError as e:
+            pomdp_out, export_stopped = {"pomdp": None, "pomdp_stopped_by": e.limit}, e
         timings["pomdp"] = time.perf_counter() - t0
     else:
         pomdp_out = {}
@@ -131,6 +136,9 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
         print(dumps({**_json(sol, options, timings), **pomdp_out}))
     else:
         _print_text(args, sol, timings, pomdp_out)
+    if export_stopped is not None:
+        print(f"agr-plan: {export_stopped}; the plan and bounds above stand", file=sys.stderr)
+        return BUDGET
     return OK if sol.solved else BUDGET
 
 

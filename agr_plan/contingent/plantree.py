@@ -18,6 +18,7 @@ least the node's lower bound.
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Hashable, Iterator, Protocol
@@ -155,13 +156,16 @@ MAX_PLAN_NODES = 5000
 
 
 def build_plan_tree(source: PlanSource, max_nodes: int | None = MAX_PLAN_NODES,
-                    unroll_depth: int | None = None) -> PlanNode:
+                    unroll_depth: int | None = None, deadline: float | None = None) -> PlanNode:
     """Extract the plan a solver returns (the best action at every node it
     reaches) as a DAG; ids are given in breadth-first order.  Past
-    ``max_nodes`` nodes, and below ``unroll_depth`` steps from the root
-    (None: no such limit), unexplored nodes become frontier nodes (the
-    executor continues with the solver's frontier policy there): the plan
-    is unrolled beyond the nodes the solver explored only within both."""
+    ``max_nodes`` nodes, below ``unroll_depth`` steps from the root, and
+    after ``deadline`` (a ``time.perf_counter()`` reading: the run's time
+    limit, :meth:`~agr_plan.contingent.budget.Budget.stage_deadline`; None:
+    no such limit), unexplored nodes become frontier nodes (the executor
+    continues with the solver's frontier policy there): the plan is unrolled
+    beyond the nodes the solver explored only within all three.  Its
+    bounds are the solver's either way."""
     model = source.model
     root_key = source.plan_root()
     ids: dict[Hashable, int] = {root_key: 0}
@@ -173,7 +177,8 @@ def build_plan_tree(source: PlanSource, max_nodes: int | None = MAX_PLAN_NODES,
         key = order[i]
         d = depth[i]
         i += 1
-        unroll = (max_nodes is None or len(order) < max_nodes) and (unroll_depth is None or d < unroll_depth)
+        unroll = ((max_nodes is None or len(order) < max_nodes) and (unroll_depth is None or d < unroll_depth)
+                  and (deadline is None or time.perf_counter() < deadline))
         step = source.plan_step(key, unroll)
         steps[key] = step
         for _, _, _, ck in step.children:

@@ -192,7 +192,7 @@ class ExactSolver:
     def result(search: AndOrSearch, r: SearchResult, budget: Budget) -> SolveResult:
         """The solve result of a finished (or stopped) exact search, its plan extracted."""
         t0 = time.perf_counter()
-        plan = build_plan_tree(search)
+        plan = build_plan_tree(search, deadline=budget.stage_deadline())
         return SolveResult(r.value, r.lower, r.upper, r.exact, "exact", r.stats.stopped_by,
                            r.stats.expanded, budget.elapsed(), plan, r.stats, search, time.perf_counter() - t0)
 
@@ -230,7 +230,7 @@ class AnytimeSolver:
             finally:
                 helpers.close()
             t0 = time.perf_counter()
-            plan = build_plan_tree(search, unroll_depth=options.plan_depth)
+            plan = build_plan_tree(search, unroll_depth=options.plan_depth, deadline=budget.stage_deadline())
             stopped = r.stats.stopped_by if r.stats.stopped_by not in ("exact",) else None
             return SolveResult(r.value, r.lower, r.upper, r.exact, "anytime", stopped,
                                r.stats.expanded + r.stats.helper_expanded + r.stats.exact_nodes, budget.elapsed(),

@@ -134,7 +134,7 @@ class SarsopSolver:
         sol = solve_with_sarsop(model, True, settings.get("pomdpsol"), timeout, settings.get("precision"))
         source = SarsopPlan(model, sol)
         t0 = time.perf_counter()
-        plan = build_plan_tree(source, unroll_depth=options.plan_depth)
+        plan = build_plan_tree(source, unroll_depth=options.plan_depth, deadline=budget.stage_deadline())
         value = sol.value if sol.value is not None else float("nan")
         # done as asked: SARSOP reached its target gap and its policy's value is known
         exact = sol.value is not None and sol.result.stopped_by == "precision"

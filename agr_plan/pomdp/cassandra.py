@@ -41,7 +41,7 @@ from __future__ import annotations
 import functools
 from decimal import Decimal
 from pathlib import Path
-from typing import IO, Iterable, Iterator
+from typing import IO, Callable, Iterable, Iterator
 
 import numpy as np
 
@@ -154,13 +154,15 @@ def reward_lines(pomdp: FlatPomdp) -> Iterator[str]:
             yield f"R: {A[a]} : {S[s]} : * : * {number(float(row[s]))}"
 
 
-def write_cassandra(pomdp: FlatPomdp, out: str | Path | IO[str]) -> IndexMaps:
+def write_cassandra(pomdp: FlatPomdp, out: str | Path | IO[str],
+                    check: Callable[[str], None] | None = None) -> IndexMaps:
     """Write ``pomdp`` as a ``.pomdp`` file (a path or a text stream).
 
     Refuses (:class:`ExportError`) a model whose transition or observation
     rows or start belief do not sum to 1, or whose names are not valid
-    mnemonics.  Returns the index maps the file uses."""
+    mnemonics.  Returns the index maps the file uses.  ``check``: a stage
+    limit, as for :func:`~agr_plan.pomdp.flat.write_lines`."""
     pomdp.check()
     check_names(pomdp)
-    write_lines(cassandra_lines(pomdp), out, "utf-8")
+    write_lines(cassandra_lines(pomdp), out, "utf-8", check)
     return pomdp.index_maps()

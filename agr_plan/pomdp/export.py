@@ -25,6 +25,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from agr_plan.compile.model import AgrModel
 from agr_plan.errors import ExportError, OptionError
@@ -78,10 +79,13 @@ class PomdpOptions:
 
 
 def run(options: PomdpOptions, model: AgrModel, search_value: float | None,
-        sarsop: SarsopSettings = SarsopSettings()) -> dict:
+        sarsop: SarsopSettings = SarsopSettings(), check: Callable[[str], None] | None = None) -> dict:
     """Export ``model`` / run SARSOP as the options ask; ``{}`` when they ask
     for neither.  ``search_value`` is the AND-OR search's value (or None),
-    reported next to SARSOP's bounds."""
+    reported next to SARSOP's bounds.  ``check``: the run's stage limit
+    (:class:`agr_plan.limits.StageLimit`), checked while flattening and
+    writing (stage ``"export"``); past it the export stops with
+    :class:`~agr_plan.errors.BudgetError` and leaves no file."""
     options.check()
     if not options.requested:
         return {}
@@ -90,9 +94,9 @@ def run(options: PomdpOptions, model: AgrModel, search_value: float | None,
     with tempfile.TemporaryDirectory(prefix="agr-plan-pomdp-") as tmp:
         path = Path(options.export_pomdp) if options.export_pomdp is not None else Path(tmp) / "model.pomdp"
         t0 = time.perf_counter()
-        flat = flatten(model, time_indexed)
+        flat = flatten(model, time_indexed, check=check)
         t1 = time.perf_counter()
-        index = WRITERS[path.suffix.lower()](flat, path)
+        index = WRITERS[path.suffix.lower()](flat, path, check)
         t2 = time.perf_counter()
         out: dict = {"pomdp": {
             "file": str(path) if options.export_pomdp is not None else None,

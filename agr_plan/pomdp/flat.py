@@ -50,7 +50,7 @@ import re
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Hashable, Iterable
+from typing import IO, Callable, Hashable, Iterable
 
 from agr_plan.compile.model import AgrModel, Observation
 from agr_plan.errors import ExportError
@@ -229,12 +229,15 @@ def _penalty(max_abs_reward: float, length: float) -> float:
     return -(10.0 ** math.ceil(math.log10(bound)))
 
 
-def flatten(model: AgrModel, time_indexed: bool = False, max_states: int = MAX_STATES) -> FlatPomdp:
+def flatten(model: AgrModel, time_indexed: bool = False, max_states: int = MAX_STATES,
+            check: Callable[[str], None] | None = None) -> FlatPomdp:
     """The reachable flat POMDP of ``model`` (see the module docstring).
 
     Raises :class:`ExportError` when more than ``max_states`` flat states are
     reachable, or when the model breaks what the flat formats assume (an
-    observation that is not a function of the action and the next state)."""
+    observation that is not a function of the action and the next state).
+    ``check``: a stage limit (:class:`agr_plan.limits.StageLimit`), called
+    with ``"export"`` for every hypothesis expanded."""
     if max_states < 1:
         raise ExportError(f"the state limit must be positive, got {max_states}")
     actions = model.actions
@@ -249,6 +252,8 @@ def flatten(model: AgrModel, time_indexed: bool = False, max_states: int = MAX_S
 
     def expand(g: int, s: int) -> list[tuple[int, int]]:
         """Fill the rows of hypothesis (g, s); return its successors."""
+        if check is not None:
+            check("export")
         own = s & own_mask
         succ = []
         for a in actions:
@@ -393,16 +398,20 @@ def flatten(model: AgrModel, time_indexed: bool = False, max_states: int = MAX_S
         inapplicable_reward=penalty if used_penalty else None)
 
 
-def write_lines(lines: Iterable[str], out: str | Path | IO[str], encoding: str = "utf-8") -> None:
+def write_lines(lines: Iterable[str], out: str | Path | IO[str], encoding: str = "utf-8",
+                check: Callable[[str], None] | None = None) -> None:
     """Write ``lines`` (no newlines) to a path or a text stream, in chunks;
     :class:`ExportError` when the file cannot be written or encoded.  A path
     is written atomically (:func:`agr_plan.outfiles.atomic_output`): a
-    failure or signal mid-export leaves the old file as it was."""
+    failure, a signal or a stage limit (``check``, called with ``"export"``
+    for every chunk) mid-export leaves the old file as it was."""
     def emit(f: IO[str]) -> None:
         chunk: list[str] = []
         for line in lines:
             chunk.append(line)
             if len(chunk) >= 4096:
+                if check is not None:
+                    check("export")
                 f.write("\n".join(chunk) + "\n")
                 chunk.clear()
         if chunk:

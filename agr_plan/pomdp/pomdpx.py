@@ -25,7 +25,7 @@ Byte-identical across runs and hash seeds, like the ``.pomdp`` writer.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import IO, Iterator
+from typing import IO, Callable, Iterator
 
 import numpy as np
 
@@ -114,11 +114,13 @@ def _enum(names: tuple[str, ...]) -> Iterator[str]:
     return iter(lines)
 
 
-def write_pomdpx(pomdp: FlatPomdp, out: str | Path | IO[str]) -> IndexMaps:
+def write_pomdpx(pomdp: FlatPomdp, out: str | Path | IO[str],
+                 check: Callable[[str], None] | None = None) -> IndexMaps:
     """Write ``pomdp`` as a ``.pomdpx`` file (a path or a text stream);
-    the same checks as :func:`~agr_plan.pomdp.cassandra.write_cassandra`.
-    Returns the index maps the file uses."""
+    the same checks (and stage limit ``check``) as
+    :func:`~agr_plan.pomdp.cassandra.write_cassandra`.  Returns the index
+    maps the file uses."""
     pomdp.check()
     check_names(pomdp)
-    write_lines(pomdpx_lines(pomdp), out, "ISO-8859-1")
+    write_lines(pomdpx_lines(pomdp), out, "ISO-8859-1", check)
     return pomdp.index_maps()

@@ -19,15 +19,17 @@ add ``-fcommon`` to ``CFLAGS``) and put ``pomdpsol`` on ``PATH``.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
-import subprocess
+import signal
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from agr_plan.errors import ExportError
+from agr_plan import procs
+from agr_plan.errors import ExportError, ToolError
 from agr_plan.pomdp.policy import AlphaVectorPolicy
 
 BINARY = "pomdpsol"
@@ -75,7 +77,7 @@ def parse_output(text: str) -> dict:
     """The final bounds, time and stop reason from ``pomdpsol``'s stdout."""
     rows = _ROW.findall(text)
     if not rows:
-        raise ExportError("pomdpsol printed no progress table; its output ends with:\n" + _tail(text))
+        raise ToolError("pomdpsol printed no progress table; its output ends with:\n" + _tail(text))
     t, trials, _, lower, upper, _, alphas, _ = rows[-1]
     low = text.lower()
     if "target precision reached" in low:
@@ -89,6 +91,26 @@ def parse_output(text: str) -> dict:
     m = _LOADING.search(text)
     return {"lower": float(lower), "upper": float(upper), "seconds": float(t), "trials": int(trials),
             "alphas": int(alphas), "stopped_by": stopped, "loading_seconds": float(m.group(1)) if m else None}
+
+
+def _read_policy(path: Path) -> AlphaVectorPolicy:
+    try:
+        return AlphaVectorPolicy.read(path)
+    except ExportError as e:
+        raise ToolError(f"pomdpsol wrote a policy that cannot be read: {e}") from None
+
+
+def _signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
+
+
+def _discard(path: Path) -> None:
+    """Remove what a failed run may have left of its policy file."""
+    with contextlib.suppress(OSError):
+        path.unlink()
 
 
 def _tail(text: str, lines: int = 8) -> str:
@@ -125,23 +147,30 @@ def run_sarsop(model_file: str | Path, policy_file: str | Path | None = None, po
     if policy.exists():
         policy.unlink()
     start = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                              errors="replace", timeout=hard_limit, cwd=str(policy.parent.resolve()))
-    except subprocess.TimeoutExpired:
-        raise ExportError(f"pomdpsol did not finish within {hard_limit:.0f} s; it was stopped") from None
+    try:  # in its own process group: a timeout or an interrupt leaves nothing running
+        done = procs.run(cmd, cwd=str(policy.parent.resolve()), timeout=hard_limit)
     except OSError as e:
-        raise ExportError(f"cannot run {exe}: {e.strerror}") from None
+        raise ToolError(f"cannot run {exe}: {e.strerror}") from None
     wall = time.perf_counter() - start
-    out = proc.stdout
-    if proc.returncode != 0:
-        raise ExportError(f"pomdpsol failed (exit code {proc.returncode}) on {model}:\n{_tail(out)}")
+    out = done.stdout + done.stderr
+    if done.timed_out:
+        _discard(policy)
+        given = f"--sarsop-timeout {timeout:g} s, which does not count loading the model" if timeout is not None \
+            else "no --sarsop-timeout"
+        raise ToolError(f"pomdpsol did not finish within {hard_limit:g} s ({given}); it was stopped")
+    if done.returncode < 0:
+        _discard(policy)
+        raise ToolError(f"pomdpsol crashed ({_signal_name(-done.returncode)}) on {model}; an error of the "
+                          f"external tool, its output ends with:\n{_tail(out)}")
+    if done.returncode != 0:
+        _discard(policy)
+        raise ToolError(f"pomdpsol failed (exit code {done.returncode}) on {model}:\n{_tail(out)}")
     if "ERROR" in out and not policy.exists():
-        raise ExportError(f"pomdpsol could not read {model}:\n{_tail(out)}")
+        raise ToolError(f"pomdpsol could not read {model}:\n{_tail(out)}")
     info = parse_output(out)
     if not policy.exists():
-        raise ExportError(f"pomdpsol wrote no policy file {policy}:\n{_tail(out)}")
+        raise ToolError(f"pomdpsol wrote no policy file {policy}:\n{_tail(out)}")
     return SarsopResult(lower=info["lower"], upper=info["upper"], seconds=info["seconds"],
                         loading_seconds=info["loading_seconds"], wall_seconds=wall, stopped_by=info["stopped_by"],
-                        trials=info["trials"], alphas=info["alphas"], policy=AlphaVectorPolicy.read(policy),
+                        trials=info["trials"], alphas=info["alphas"], policy=_read_policy(policy),
                         policy_file=policy, output=out)

@@ -10,6 +10,8 @@ compiled model (no bounds, no pruning, every applicable action);
 
 from __future__ import annotations
 
+import time
+
 import math
 
 import numpy as np
@@ -254,3 +256,19 @@ def test_memory_is_read_on_the_first_check_and_softens_precomputations():
     assert soft.soft_spent() and not soft.spent()
     roomy = Budget(SearchLimits(max_memory_mb=peak * 10))
     assert not roomy.soft_spent() and not roomy.spent()
+
+
+def test_a_plan_extracted_past_its_deadline_leaves_the_rest_to_the_frontier(tmp_path):
+    """Plan extraction checks the run's time limit (issue #26): past the
+    deadline no node is unrolled beyond what the search explored, the
+    root's bounds are the search's, and running the cut plan (its frontier
+    policy below) still earns at least its lower bound, exactly."""
+    m = compile_corridor(tmp_path, 2, horizon=7, target_model="boltzmann", target_parameters={"beta": 1.0})
+    search, r = anytime(m, gap=0.2)  # ended by the gap: the plan is unrolled past the explored nodes
+    full = build_plan_tree(search, unroll_depth=m.horizon)
+    cut = build_plan_tree(search, unroll_depth=m.horizon, deadline=time.perf_counter() - 1.0)
+    assert (cut.lower, cut.upper) == (full.lower, full.upper) == (r.lower, r.upper)
+    n_full, n_cut = sum(1 for _ in full.walk()), sum(1 for _ in cut.walk())
+    assert n_cut < n_full
+    assert any(n.status == "frontier" for n in cut.walk())
+    assert executor_value(m, cut) >= cut.lower - TOL

@@ -126,3 +126,11 @@ def test_bad_configurations_name_file_and_key(tmp_path, text, message):
     with pytest.raises(InputError) as info:
         load_sweep(path)
     assert str(info.value).startswith(f"{path}: ") and message in str(info.value)
+
+
+def test_a_configuration_that_is_not_utf8_is_named_as_such(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes('episodes = 10\n# caf\u00e9\n'.encode("latin-1"))
+    with pytest.raises(InputError) as info:
+        load_sweep(path)
+    assert str(info.value).startswith(f"{path}:2:1: not UTF-8 text (byte 0xe9)")

@@ -73,6 +73,56 @@ def test_a_failing_binary_reports_its_output(tmp_path):
         run_sarsop(model, pomdpsol=str(exe))
 
 
+def _script(path, body: str):
+    path.write_text("#!/bin/sh\n" + body)
+    path.chmod(0o755)
+    return path
+
+
+def test_a_crashing_binary_is_named_as_the_external_tool_s_crash(tmp_path):
+    exe = _script(tmp_path / "pomdpsol", "echo 'Loading the model ...'\nkill -SEGV $$\n")
+    model = tmp_path / "m.pomdp"
+    model.write_text(TIGER)
+    with pytest.raises(ExportError, match="(?s)pomdpsol crashed \\(SIGSEGV\\).*external tool.*Loading the model"):
+        run_sarsop(model, pomdpsol=str(exe))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.pomdp", "pomdpsol"]
+
+
+def test_a_hanging_binary_is_stopped_with_everything_it_started(tmp_path):
+    """Past the hard limit the whole process group goes, a child the tool
+    started included (its pid is written where the test can find it)."""
+    import os
+    import time
+
+    exe = _script(tmp_path / "pomdpsol", f"sleep 300 &\necho $! > {tmp_path}/child.pid\nwait\n")
+    model = tmp_path / "m.pomdp"
+    model.write_text(TIGER)
+    t0 = time.perf_counter()
+    with pytest.raises(ExportError, match="did not finish within 1 s \\(--sarsop-timeout 0.5 s.*it was stopped"):
+        run_sarsop(model, pomdpsol=str(exe), timeout=0.5, hard_limit=1.0)
+    assert time.perf_counter() - t0 < 30
+    child = int((tmp_path / "child.pid").read_text())
+    for _ in range(50):  # the kill is delivered at once; give the kernel a moment to reap
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail(f"the tool's child {child} is still running")
+    assert not (tmp_path / "m.policy").exists()
+
+
+def test_an_unreadable_policy_is_named(tmp_path):
+    exe = _script(tmp_path / "pomdpsol", "echo '  Time   |#Trial |#Backup |LBound    |UBound    |Precision  |#Alphas |#Beliefs'\n"
+                  "echo '  0.09    27      603      247.733    247.733    -1.0767e-09 277      130'\n"
+                  'while [ "$1" != "--output" ]; do shift; done\necho "not a policy" > "$2"\n')
+    model = tmp_path / "m.pomdp"
+    model.write_text(TIGER)
+    with pytest.raises(ExportError, match="m.policy: not a SARSOP policy file"):
+        run_sarsop(model, pomdpsol=str(exe))
+
+
 # --------------------------------------------------------------------------- the real solver
 
 

@@ -65,3 +65,33 @@ def test_a_relative_pomdpsol_path_is_taken_from_the_working_directory(tmp_path, 
     monkeypatch.chdir(tmp_path)  # SARSOP then runs in a temporary folder of its own
     sol = agr_plan.solve(problem, horizon=6, solver="sarsop", pomdpsol="./bin/pomdpsol")
     assert sol.value == pytest.approx(sum(10 * 0.95 ** t for t in range(6)), abs=1e-9)
+
+
+@pytest.mark.parametrize("script,first_line", [
+    ("echo 'Loading ...'\nkill -SEGV $$\n", "pomdpsol crashed (SIGSEGV)"),
+    ("echo 'ERROR: no such state'\nexit 4\n", "pomdpsol failed (exit code 4)"),
+])
+def test_a_failing_pomdpsol_on_the_command_line(tmp_path, script, first_line):
+    """One error line that says what happened (the tool's output after it),
+    exit 4, and no temporary folder left behind."""
+    import os
+    import subprocess
+    import sys
+
+    exe = tmp_path / "pomdpsol"
+    exe.write_text("#!/bin/sh\n" + script)
+    exe.chmod(0o755)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    f = corridor_files(1)
+    for name, text in f.items():
+        (tmp_path / name).write_text(text)
+    proc = subprocess.run([sys.executable, "-m", "agr_plan", str(tmp_path / "domain.pddl"),
+                           str(tmp_path / "observer.pddl"), "--goals", str(tmp_path / "goals.txt"), "--horizon", "4",
+                           "--solver", "sarsop", "--pomdpsol", str(exe)], capture_output=True, text=True,
+                          env={**os.environ, "TMPDIR": str(scratch)}, timeout=120)
+    assert proc.returncode == 4, proc.stderr  # the exit-code table's "an external program failed"
+    first = proc.stderr.splitlines()[0]
+    assert first.startswith("agr-plan: error: ") and first_line in first, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert list(scratch.iterdir()) == []
