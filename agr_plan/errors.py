@@ -126,6 +126,12 @@ class BudgetError(AgrError):
 
     exit_code = 3
 
+    #: certified bounds on the optimal value known when it stopped (None:
+    #: none yet; a stop while compiling has the grounded task's trivial
+    #: ones, :func:`agr_plan.compile.trivial.trivial_bounds`)
+    lower: float | None = None
+    upper: float | None = None
+
     def __init__(self, limit: str, stage: str, seconds: float, message: str) -> None:
         self.limit = limit
         self.stage = stage

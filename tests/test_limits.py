@@ -122,8 +122,11 @@ def test_a_large_map_stops_before_the_search_within_the_promise(tmp_path):
                            "boltzmann", "--time-limit", str(limit), directory=tmp_path)
     assert proc.returncode == 3, proc.stderr
     out = json.loads(proc.stdout)
-    assert out["lower"] is None and out["upper"] is None and out["stopped_by"] == "time-limit"
-    assert out["stopped_in"] in ("parse", "ground", "compile")
+    assert out["stopped_by"] == "time-limit" and out["stopped_in"] in ("parse", "ground", "compile")
+    if out["stopped_in"] == "compile":  # the grounded task's trivial bounds
+        assert out["upper"] is not None and (out["lower"] is None or out["lower"] <= out["upper"])
+    else:
+        assert out["lower"] is None and out["upper"] is None
     assert f"ran out while {dict(parse='parsing', ground='grounding', compile='compiling')[out['stopped_in']]}" \
         in proc.stderr and "Traceback" not in proc.stderr
     assert wall <= 1.2 * limit + 1.0 + 1.5, wall  # + the interpreter's start and the imports
@@ -188,3 +191,25 @@ def test_export_and_solve_export_keep_the_time_limit(tmp_path):
         assert out["lower"] <= out["upper"] and out["pomdp"] is None and out["pomdp_stopped_by"] == "time-limit"
         assert "no file was written; the plan and bounds above stand" in proc.stderr
     assert not (tmp_path / "m.pomdp").exists()
+
+
+@pytest.mark.parametrize("variant", ["agr", "ub", "lb-a", "lb-t"])
+def test_a_stop_while_compiling_carries_the_task_s_trivial_bounds(variant):
+    """They bracket the exact value the search finds (issue #26: when no
+    belief has a bound yet, the certified bounds that always exist)."""
+    from agr_plan.application import SolveOptions, build_model, solve
+
+    problem = corridor()
+    options = SolveOptions(variant=variant, horizon=12)
+    with pytest.raises(BudgetError) as info:
+        build_model(problem, options, ground(problem), check=expired())
+    e = info.value
+    assert e.stage == "compile" and e.lower is not None and e.upper is not None
+    assert f"[{e.lower:.4f}, {e.upper:.4f}]" in str(e)
+    exact = solve(problem, options)
+    assert exact.exact
+    assert e.lower - 1e-9 <= exact.value <= e.upper + 1e-9
+    # by hand: work pays 10 a step and applies always (lb-t penalises it: then idle, 0), the goal reward 200 once
+    weight = sum(0.95 ** k for k in range(12))
+    assert e.upper == pytest.approx(10 * weight + 200)
+    assert e.lower == pytest.approx(0.0 if variant == "lb-t" else 10 * weight)

@@ -15,8 +15,9 @@ call it:
    extracted; the budgets count from the start of the call (or from
    ``started``), so grounding and compiling spend them too -- past the
    slack of :mod:`agr_plan.limits` they stop with a
-   :class:`~agr_plan.errors.BudgetError` (no bound exists before the model
-   does);
+   :class:`~agr_plan.errors.BudgetError` (no bound from a belief exists
+   before the model does; a stop while compiling carries the grounded
+   task's trivial bounds, :mod:`agr_plan.compile.trivial`);
 3. the recursion limit is raised for the horizon around the work (the search
    and its bounds recurse once or twice per time step) and restored after,
    so no caller has to raise it.
@@ -37,6 +38,7 @@ from typing import Callable
 from agr_plan.application.options import SolveOptions
 from agr_plan.compile import compile_agr
 from agr_plan.compile.model import AgrModel
+from agr_plan.compile.trivial import trivial_bounds
 from agr_plan.contingent.anytime import AnytimeStats, relative_gap
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.exact import SearchStats
@@ -50,6 +52,7 @@ from agr_plan.contingent.solver import (
     register_solver,
     solve_model,
 )
+from agr_plan.errors import BudgetError
 from agr_plan.limits import StageLimit
 from agr_plan.options import declarations
 from agr_plan.pddl.problem import AgrProblem
@@ -170,8 +173,16 @@ def build_model(problem: AgrProblem, options: SolveOptions, task: GroundTask | N
     if task is None:
         task = ground(problem, check)
     t1 = time.perf_counter()
-    model = compile_agr(problem, options.variant, options.horizon, options.discount, options.target_model,
-                        task=task, target_parameters=options.parameters, check=check)
+    try:
+        model = compile_agr(problem, options.variant, options.horizon, options.discount, options.target_model,
+                            task=task, target_parameters=options.parameters, check=check)
+    except BudgetError as e:  # the grounded task already bounds the value
+        e.lower, e.upper = trivial_bounds(task, options.variant, options.horizon, options.discount,
+                                          problem.goal_reward, problem.observer_goal_reward)
+        low = "-inf" if e.lower is None else f"{e.lower:.4f}"
+        e.args = (str(e).replace("no bound exists yet", "no search bound exists yet") +
+                  f"; from the grounded task alone the value lies in [{low}, {e.upper:.4f}]",)
+        raise
     t2 = time.perf_counter()
     timings["ground"], timings["compile"] = t1 - t0, t2 - t1
     return model, task

@@ -110,8 +110,8 @@ def run(args: argparse.Namespace, names: FlagNames) -> int:
                                 warn=lambda w: print_warnings([w], args), started=started)
         line.close()
     except BudgetError as e:
-        if args.json:  # the same keys a stop in the search gives, with no bound yet
-            print(dumps({"lower": None, "upper": None, "value": None, "exact": False, "gap": None,
+        if args.json:  # the same keys a stop in the search gives; bounds only from the grounded task, if any
+            print(dumps({"lower": e.lower, "upper": e.upper, "value": None, "exact": False, "gap": None,
                          "stopped_by": e.limit, "stopped_in": e.stage, "seconds": e.seconds}))
         raise
     timings = {"parse": parse_seconds, **sol.timings}
