@@ -28,7 +28,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from agr_plan import procs
+import agr_plan.procs as procs
 from agr_plan.errors import ExportError, ToolError
 from agr_plan.pomdp.policy import AlphaVectorPolicy
 
