@@ -32,8 +32,24 @@ def expected_output(code: str) -> list[str]:
     return out
 
 
+@pytest.fixture
+def registries():
+    """The target models and variants as they were: the examples register
+    their own, which the tests of the registries must not see."""
+    from agr_plan.compile import TARGET_MODELS, VARIANTS
+    from agr_plan.compile.target_models import unregister_target_model
+    from agr_plan.compile.variants import unregister_variant
+
+    models, variants = set(TARGET_MODELS), set(VARIANTS)
+    yield
+    for name in set(TARGET_MODELS) - models:
+        unregister_target_model(name)
+    for name in set(VARIANTS) - variants:
+        unregister_variant(name)
+
+
 @pytest.mark.parametrize("page", ["docs/api.md", "README.md"])
-def test_the_python_examples_run_and_print_what_they_say(page, monkeypatch):
+def test_the_python_examples_run_and_print_what_they_say(page, monkeypatch, registries):
     monkeypatch.chdir(ROOT)
     namespace: dict = {"__name__": "__docs__"}
     ran = 0

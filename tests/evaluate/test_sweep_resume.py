@@ -105,7 +105,12 @@ def test_an_interrupt_keeps_every_finished_cell(tmp_path, sig, code):
     assert text.endswith("\n") and all(json.loads(line)["row"]["mean"] is not None for line in text.splitlines())
     assert 2 <= len(text.splitlines()) < 12
     assert not (out / "sweep.csv").exists()  # the tables are written only when every cell is done
-    assert sorted(os.listdir(out)) == ["cells.jsonl", "sweep-run.json"]
+    assert sorted(os.listdir(out)) == ["cells.jsonl", "sweep-run.json", "traces"]
+    # every finished cell's traces, whole; nothing partial (no temporary file)
+    traces = sorted(os.listdir(out / "traces"))
+    assert traces == [f"cell-{i:02d}.jsonl" for i in range(1, len(traces) + 1)] and len(traces) >= len(text.splitlines())
+    for name in traces:
+        assert all(json.loads(line)["cell"] == int(name[5:7]) for line in (out / "traces" / name).read_text().splitlines())
 
 
 def test_the_progress_bar_gives_the_rate_and_the_time_left(monkeypatch):
