@@ -119,10 +119,12 @@ class ToolError(ExportError):
 
 class BudgetError(AgrError):
     """A limit (``limit``: ``time-limit`` or ``max-memory``) ran out in a
-    stage before the search (``stage``: ``parse``, ``ground``,
-    ``compile``), ``seconds`` into the run, when no bound exists yet (the
-    search itself answers with the bounds it has instead).  Not a bug:
-    exit code 3."""
+    stage outside the search (``stage``: ``parse``, ``ground``,
+    ``compile`` before it, ``export`` after it), ``seconds`` into the run
+    (the search itself answers with the bounds it has instead).  The
+    message says what ran out where; the text adds what that leaves: no
+    file (an export), the grounded task's bounds (``lower``/``upper``, set
+    by a stop while compiling), or no bound yet.  Not a bug: exit code 3."""
 
     exit_code = 3
 
@@ -137,6 +139,16 @@ class BudgetError(AgrError):
         self.stage = stage
         self.seconds = seconds
         super().__init__(message)
+
+    def __str__(self) -> str:
+        said = super().__str__()
+        if self.stage == "export":
+            return f"{said}: no file was written"
+        if self.upper is not None:
+            low = "-inf" if self.lower is None else f"{self.lower:.4f}"
+            return (f"{said}: no search bound exists yet; from the grounded task alone the value lies in "
+                    f"[{low}, {self.upper:.4f}]")
+        return f"{said}: no bound exists yet"
 
 
 class ExecutionError(AgrError):

@@ -58,6 +58,13 @@ def peak_memory_mb() -> float:
     return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
 
 
+def stage_deadline(start: float, time_limit: float | None) -> float | None:
+    """The ``time.perf_counter()`` reading past which a stage outside the
+    search stops: ``STAGE_SHARE * time_limit + STAGE_SLACK`` after ``start``
+    (None without a time limit)."""
+    return None if time_limit is None else start + STAGE_SHARE * time_limit + STAGE_SLACK
+
+
 class StageLimit:
     """A run's time and memory limits as the stages before the search see
     them: ``limit(stage)`` raises :class:`~agr_plan.errors.BudgetError`
@@ -73,7 +80,7 @@ class StageLimit:
         self.time_limit = time_limit
         self.max_memory_mb = max_memory_mb
         self.start = time.perf_counter() if start is None else start
-        self.deadline = None if time_limit is None else self.start + STAGE_SHARE * time_limit + STAGE_SLACK
+        self.deadline = stage_deadline(self.start, time_limit)
         self._calls = 0
         self._memory_checked = max_memory_mb is not None and peak_memory_mb() < max_memory_mb
 
@@ -82,20 +89,14 @@ class StageLimit:
         if self.deadline is not None and now > self.deadline:
             raise BudgetError("time-limit", stage, now - self.start,
                               f"the time limit of {self.time_limit:g} s ran out while {_doing(stage)} "
-                              f"({now - self.start:.2f} s in): {_left(stage)}")
+                              f"({now - self.start:.2f} s in)")
         self._calls += 1
         if self._memory_checked and self._calls % 16 == 0:
             peak = peak_memory_mb()
             if peak >= self.max_memory_mb:
                 raise BudgetError("max-memory", stage, now - self.start,
                                   f"the memory limit of {self.max_memory_mb:g} MB was reached while "
-                                  f"{_doing(stage)} (peak {peak:.0f} MB): {_left(stage)}")
-
-
-def _left(stage: str) -> str:
-    """What a stop in ``stage`` leaves: the export runs after the search
-    (its bounds stand), the other stages before it."""
-    return "no file was written" if stage == "export" else "no bound exists yet"
+                                  f"{_doing(stage)} (peak {peak:.0f} MB)")
 
 
 def _doing(stage: str) -> str:

@@ -179,9 +179,6 @@ def build_model(problem: AgrProblem, options: SolveOptions, task: GroundTask | N
     except BudgetError as e:  # the grounded task already bounds the value
         e.lower, e.upper = trivial_bounds(task, options.variant, options.horizon, options.discount,
                                           problem.goal_reward, problem.observer_goal_reward)
-        low = "-inf" if e.lower is None else f"{e.lower:.4f}"
-        e.args = (str(e).replace("no bound exists yet", "no search bound exists yet") +
-                  f"; from the grounded task alone the value lies in [{low}, {e.upper:.4f}]",)
         raise
     t2 = time.perf_counter()
     timings["ground"], timings["compile"] = t1 - t0, t2 - t1

@@ -66,7 +66,7 @@ from agr_plan.engine import Engine
 from agr_plan.errors import ExportError, InputError, Location, OptionError, did_you_mean
 from agr_plan.generators.registry import GENERATORS
 from agr_plan.options import declaration, declarations
-from agr_plan.outfiles import atomic_output, write_bytes, write_text
+from agr_plan.outfiles import atomic_output, make_dir, write_bytes, write_text
 from agr_plan.pddl.loader import load_agr_sources
 from agr_plan.pddl.source import Source
 
@@ -533,10 +533,7 @@ def write_cell_traces(out: Path, i: int, cells: int, lines: list[str]) -> Path:
     the format of evaluate's episodes.jsonl with ``"cell"`` added, written
     atomically: an interrupted sweep leaves no partial file."""
     path = trace_path(out, i, cells)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ExportError(f"cannot create {path.parent}: {e.strerror}") from None
+    make_dir(path.parent, "`out`")
     with atomic_output(path, "w") as f:
         f.writelines(lines)
     return path

@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass
 
 from agr_plan.errors import OptionError
-from agr_plan.limits import STAGE_SHARE, STAGE_SLACK, peak_memory_mb
+from agr_plan.limits import peak_memory_mb, stage_deadline
 
 
 def machine_memory_mb() -> float | None:
@@ -98,11 +98,9 @@ class Budget:
     def stage_deadline(self) -> float | None:
         """The ``time.perf_counter()`` reading by which the stages after the
         search (plan extraction) must be done: the time limit's promise,
-        :data:`~agr_plan.limits.STAGE_SHARE` ``T +``
-        :data:`~agr_plan.limits.STAGE_SLACK` from the start, as for the
-        stages before it (None without a time limit)."""
-        lim = self.limits.time_limit
-        return None if lim is None else self.start + STAGE_SHARE * lim + STAGE_SLACK
+        as for the stages before it (:func:`agr_plan.limits.stage_deadline`;
+        None without a time limit)."""
+        return stage_deadline(self.start, self.limits.time_limit)
 
     def spent(self) -> bool:
         """True once any limit is reached (and from then on)."""

@@ -108,7 +108,6 @@ def _signal_name(number: int) -> str:
 
 
 def _discard(path: Path) -> None:
-    """Remove what a failed run may have left of its policy file."""
     with contextlib.suppress(OSError):
         path.unlink()
 
@@ -153,17 +152,16 @@ def run_sarsop(model_file: str | Path, policy_file: str | Path | None = None, po
         raise ToolError(f"cannot run {exe}: {e.strerror}") from None
     wall = time.perf_counter() - start
     out = done.stdout + done.stderr
+    if done.timed_out or done.returncode != 0:
+        _discard(policy)  # whatever a failed run left of it
     if done.timed_out:
-        _discard(policy)
         given = f"--sarsop-timeout {timeout:g} s, which does not count loading the model" if timeout is not None \
             else "no --sarsop-timeout"
         raise ToolError(f"pomdpsol did not finish within {hard_limit:g} s ({given}); it was stopped")
     if done.returncode < 0:
-        _discard(policy)
         raise ToolError(f"pomdpsol crashed ({_signal_name(-done.returncode)}) on {model}; an error of the "
                           f"external tool, its output ends with:\n{_tail(out)}")
     if done.returncode != 0:
-        _discard(policy)
         raise ToolError(f"pomdpsol failed (exit code {done.returncode}) on {model}:\n{_tail(out)}")
     if "ERROR" in out and not policy.exists():
         raise ToolError(f"pomdpsol could not read {model}:\n{_tail(out)}")

@@ -213,11 +213,12 @@ def _python_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
     # rows: alternate pulls towards parents and children, exact per layer;
     # a node takes the height of its box or of the stack of labels leading
     # into it, whichever is taller, so that stacks of neighbours never meet
-    stack = {v: 0.0 for v in size}
+    into: dict[int, list[LayoutEdge]] = {}  # the labelled edges into each node
     for e in edges:
         if e.label is not None:
-            stack[e.target] += e.label[1]
-    tall = {v: max(size[v][1], stack[v]) for v in size}
+            into.setdefault(e.target, []).append(e)
+    stack = {v: sum(e.label[1] for e in es) for v, es in into.items()}  # type: ignore[index]
+    tall = {v: max(size[v][1], stack.get(v, 0.0)) for v in size}
     y: dict[int, float] = {}
     for k in range(n_layers):
         acc = 0.0
@@ -251,14 +252,9 @@ def _python_layout(sizes: dict[int, tuple[float, float]], edges: list[LayoutEdge
     labels: dict[tuple[int, int], Point] = {}
     # labelled edges into one node: lead-ins stacked by the height of their labels
     lead: dict[tuple[int, int], float] = {}
-    into: dict[int, list[LayoutEdge]] = {}
-    for e in edges:
-        if e.label is not None:
-            into.setdefault(e.target, []).append(e)
     for t, es in into.items():
         es.sort(key=lambda e: centres[chains[(e.source, e.target)][-2]][1])
-        total = sum(e.label[1] for e in es)  # type: ignore[index]
-        acc = centres[t][1] - total / 2
+        acc = centres[t][1] - stack[t] / 2
         for e in es:
             lead[(e.source, e.target)] = acc + e.label[1] / 2  # type: ignore[index]
             acc += e.label[1]  # type: ignore[index]
