@@ -60,6 +60,16 @@ class Observation(NamedTuple):
     values: int
 
 
+def goal_entropy(marginal: tuple[float, ...]) -> float:
+    """Normalised entropy H_g of a goal marginal (the paper's Figure 3):
+    ``-Σ_g P(g) log P(g) / log |G|``, 0 for fewer than two goals."""
+    n = len(marginal)
+    if n < 2:
+        return 0.0
+    h = -sum(p * math.log(p) for p in marginal if p > 0)
+    return max(0.0, h / math.log(n))
+
+
 class Belief:
     """A distribution over hypotheses: ``entries`` = ((goal, state, p), ...)
     sorted by (goal, state).  Equality and hashing use ``key`` (probabilities
@@ -98,10 +108,7 @@ class Belief:
 
     def entropy(self, n_goals: int) -> float:
         """Normalised goal-belief entropy H_g (the paper's Figure 3)."""
-        if n_goals < 2:
-            return 0.0
-        h = -sum(p * math.log(p) for p in self.goal_marginal(n_goals) if p > 0)
-        return max(0.0, h / math.log(n_goals))
+        return goal_entropy(self.goal_marginal(n_goals))
 
     @property
     def some_state(self) -> int:

@@ -228,9 +228,11 @@ class TargetModel:
         return any(len(s) > 1 for s in self._succ.values())
 
     # -- the policy --------------------------------------------------------
-    def action_distribution(self, state: int, g: int) -> tuple[tuple[float, int], ...]:
+    def action_distribution(self, state: int, g: int, *, store: bool = True) -> tuple[tuple[float, int], ...]:
         """((π(a | s, g), operator index), ...) over the target's candidate
-        actions in ``state``; empty if the goal holds or cannot be reached."""
+        actions in ``state``; empty if the goal holds or cannot be reached.
+        ``store=False`` reads the cache but adds nothing to it (a caller
+        that keeps its own compact copy)."""
         x = state & self.mask
         key = state_key(g, x)
         cached = self._policy.get(key)
@@ -247,7 +249,8 @@ class TargetModel:
                 out = self._checked_rule(q, hx, x, g)
             else:
                 out = self.spec.rule(q, hx, self.parameters)
-        self._policy[key] = out
+        if store:
+            self._policy[key] = out
         return out
 
     def _rule_error(self, what: str, x: int, g: int) -> CompileError:
@@ -288,9 +291,10 @@ class TargetModel:
         raise self._rule_error(f"returned probabilities summing to {math.fsum(p for p, _ in dist):.12g}, not 1",
                                x, g)
 
-    def policy(self, state: int, g: int) -> list[tuple[float, int]]:
+    def policy(self, state: int, g: int, *, store: bool = True) -> list[tuple[float, int]]:
         """Distribution over the full successor state after the target's move:
-        it takes its drawn action if really applicable, else waits."""
+        it takes its drawn action if really applicable, else waits
+        (``store``: as for :meth:`action_distribution`)."""
         mask = self._move_mask
         x = state & mask
         key = state_key(g, x)
@@ -299,12 +303,13 @@ class TargetModel:
             # computed on x alone: preconditions, effect conditions and goals
             # read only ``mask``, and moves write only the target's atoms
             out: dict[int, float] = {}
-            for p, i in self.action_distribution(x, g):
+            for p, i in self.action_distribution(x, g, store=store):
                 op = self.relaxed[i].op
                 nxt = op.apply(x) if op.precondition.holds(x) else x
                 out[nxt] = out.get(nxt, 0.0) + p
             moves = tuple(sorted(((p, y) for y, p in out.items()), key=lambda t: t[1])) or ((1.0, x),)
-            self._moves[key] = moves
+            if store:
+                self._moves[key] = moves
         rest = state & ~mask  # disjoint from every y: the order by state is kept
         return [(p, rest | y) for p, y in moves]
 

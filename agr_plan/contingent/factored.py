@@ -61,17 +61,20 @@ class FactoredSteps:
             hit = self._own_step[key] = ((own & ~delete) | add, op.reward(own) + action.penalty)
         return hit
 
-    def moves(self, goal: int, hidden: int) -> tuple[tuple[float, int, float], ...]:
+    def moves(self, goal: int, hidden: int, *, store: bool = True) -> tuple[tuple[float, int, float], ...]:
         """((probability, hidden', goal reward paid), ...) of the target's
         move from ``hidden`` for ``goal`` (no move once the goal holds), in
-        the order of :meth:`AgrModel.step`."""
+        the order of :meth:`AgrModel.step`.  ``store=False`` reads the
+        tables (this one's and the target model's) but adds nothing to them:
+        for a caller that keeps the rows in its own compact form
+        (:mod:`~agr_plan.contingent.tracking`)."""
         key = (goal, hidden)
         hit = self._moves.get(key)
         if hit is None:
             m = self.model
             g = m.task.goals[goal]
             keep = m._keep[goal]  # noqa: SLF001 - the model's own abstraction, applied as its step does
-            moves = [(1.0, hidden)] if g.holds(hidden) else m.target.policy(hidden, goal)
+            moves = [(1.0, hidden)] if g.holds(hidden) else m.target.policy(hidden, goal, store=store)
             out = []
             for q, s2 in moves:
                 r = 0.0
@@ -79,7 +82,9 @@ class FactoredSteps:
                     s2 |= m.goal_flag
                     r = m.goal_reward
                 out.append((q, s2 & keep, r))
-            hit = self._moves[key] = tuple(out)
+            hit = tuple(out)
+            if store:
+                self._moves[key] = hit
         return hit
 
     def sensed(self, action: ObserverAction, own: int) -> int:

@@ -38,6 +38,7 @@ class Executor(Protocol):
 
     @property
     def belief(self) -> Belief: ...
+    def goal_marginal(self) -> tuple[float, ...]: ...
     def reset(self) -> None: ...
     def action(self) -> int: ...
     def update(self, action: int, observation: Observation) -> None: ...
@@ -114,7 +115,7 @@ class Policy:
         """The observer's posterior over the goals: goal text -> probability,
         in the order of the goals file."""
         m = self.model
-        marginal = self._executor.belief.goal_marginal(m.n_goals)
+        marginal = self._executor.goal_marginal()
         return dict(zip(m.task.goal_names, marginal))
 
     def observe(self, atoms: Iterable[str]) -> None:
@@ -139,14 +140,15 @@ class Policy:
                 continue
             state |= 1 << i
         obs = self.model.observe(action, state)
-        outcomes = self.model.outcomes(self._executor.belief, action)
-        if all(o.observation != obs for o in outcomes):
+        try:
+            self._executor.update(a, obs)  # raises KeyError, changing nothing, if the belief rules it out
+        except KeyError:
+            outcomes = self.model.outcomes(self._executor.belief, action)
             possible = "; ".join(self._describe(o.observation) for o in outcomes[:4])
             more = f" (and {len(outcomes) - 4} more)" if len(outcomes) > 4 else ""
             raise ExecutionError(
                 f"impossible observation at t = {self.time} after {action.name}: received "
-                f"{self._describe(obs)}; the belief allows {possible}{more}")
-        self._executor.update(a, obs)
+                f"{self._describe(obs)}; the belief allows {possible}{more}") from None
         self._next = None
 
     def _describe(self, obs: Observation) -> str:

@@ -233,6 +233,10 @@ class PlanExecutor:
             raise ValueError("this plan has frontier nodes but no frontier policy")
         return self.frontier.action(self.time, self._belief)
 
+    def goal_marginal(self) -> tuple[float, ...]:
+        """The posterior over the goals."""
+        return self._belief.goal_marginal(self.model.n_goals)
+
     def update(self, action: int, observation: Observation) -> None:
         n = self.node
         m = self.model

@@ -28,11 +28,12 @@ together (:meth:`reset` restarts its clock and node count); once it is
 spent, steps answer from the bounds they have.  Once the memory limit is
 reached the search builds nothing more (no transition row, node, vector
 or point): the observer follows the plan (alpha vector) its last action
-came from, updating its belief exactly by the model's step function, and
-reports crude bounds -- what it earns is still at least every lower bound
-it reported before.  The target model's tables (h*, its policy per state)
-still grow with the target states the belief moves into, so the limit is
-not a hard ceiling on a model whose target wanders over a large space.
+came from, updating its belief exactly with numpy vectors over (goal,
+hidden part) (:class:`~agr_plan.contingent.tracking.BeliefTracker`, whose
+compact rows are all that grows then: tens of bytes per target state the
+belief moves into, not the model's per-state tables), and reports crude
+bounds -- what it earns is still at least every lower bound it reported
+before.
 
 Precomputations keep to the clock too: the first bounds must fit in
 ``setup_time`` (default :func:`default_setup_time`), and whatever a step's
@@ -55,12 +56,16 @@ from __future__ import annotations
 import time
 from typing import Callable
 
+import numpy as np
+
 from agr_plan.compile.model import AgrModel, Belief, Observation
 from agr_plan.contingent.anytime import AnytimeSearch, Node, relative_gap
 from agr_plan.contingent.bounds.lower import AlphaVector, crude_lower, goal_rewards_lower
 from agr_plan.contingent.bounds.upper import CrudeBound
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.solver import recursion_headroom
+from agr_plan.contingent.sparse import Grow
+from agr_plan.contingent.tracking import BeliefTracker, Vectors
 from agr_plan.errors import ExecutionError
 
 #: the first bounds may take at least this long (seconds) ...
@@ -97,6 +102,7 @@ class ReplanningExecutor:
         budget.within(self.setup_time)
         self.search = AnytimeSearch(model, budget, seed=seed)
         self._crude_upper: CrudeBound | None = None
+        self._tracker: BeliefTracker | None = None  # its rows stay across episodes
         self._start = self.search.root
         #: seconds of trials per step taken so far, in order
         self.step_seconds: list[float] = []
@@ -107,18 +113,32 @@ class ReplanningExecutor:
         the budget counts afresh)."""
         self.budget.restart()
         self._node: Node = self._start
-        self._belief: Belief = self.model.initial_belief()
+        self._belief: Belief = self.model.initial_belief()  # the search node's, until the memory limit
         self.time = 0
         self._chosen: int | None = None
         self._vector: AlphaVector | None = None  # the plan the chosen action came from
         #: set once the memory limit is reached: the plan followed from then
-        #: on, with no search (see :meth:`_follow`)
+        #: on, with no search (see :meth:`_follow`), and the belief's vectors
         self.following: AlphaVector | None = None
+        self._vectors: Vectors | None = None  # the belief past the memory limit
+
+    def _start_following(self, vector: AlphaVector) -> None:
+        self.following = vector
+        if self._tracker is None:
+            self._tracker = BeliefTracker(self.model, self.search.sparse.factored)
+        self._vectors = self._tracker.vectors(self._belief)
 
     @property
     def belief(self) -> Belief:
         """The exact posterior over hypotheses after the steps taken."""
-        return self._belief
+        return self._belief if self._vectors is None else self._tracker.belief(self._vectors)
+
+    def goal_marginal(self) -> tuple[float, ...]:
+        """The posterior over the goals (without building :attr:`belief`
+        past the memory limit)."""
+        if self._vectors is None:
+            return self._belief.goal_marginal(self.model.n_goals)
+        return self._tracker.goal_marginal(self._vectors)
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -138,16 +158,34 @@ class ReplanningExecutor:
         limit: below, what any plan earns at the least (the own-task plan's
         programme value where that is what is followed); above, the crude
         corners (:class:`~agr_plan.contingent.bounds.upper.CrudeBound`)."""
-        t, lower = self.time, self.search.lower
-        own = self._belief.some_state & self.model.own_mask
+        t, lower, m = self.time, self.search.lower, self.model
+        tracker, v = self._tracker, self._vectors
+        own = v.own
         own_task = lower.own_task
         if self.following.policy is own_task and own_task.own_closed:
-            lo = own_task.value(t, own) + goal_rewards_lower(self.model)
+            lo = own_task.value(t, own) + goal_rewards_lower(m)
         else:
-            lo = float(crude_lower(self.model)[t])
+            lo = float(crude_lower(m)[t])
         if self._crude_upper is None:
-            self._crude_upper = CrudeBound(self.model)
-        hi = sum(p * self._crude_upper.value(t, g, s) for g, s, p in self._belief.entries)
+            self._crude_upper = CrudeBound(m)
+            self._crude_tables: dict[tuple[str, int], list[Grow]] = {}
+        crude = self._crude_upper
+        # the crude corners read the target's atoms and the goal flags: kept
+        # per hidden part, and per own part where those atoms reach into it
+        own_key = own & (m.target.mask | m.goal_flag | m.observer_goal_flag)
+
+        def table(name: str) -> list[Grow]:
+            key = (name, own_key)
+            if key not in self._crude_tables:
+                self._crude_tables[key] = [Grow(np.float64, np.nan) for _ in range(m.n_goals)]
+            return self._crude_tables[key]
+
+        delays = tracker.per_hypothesis(v, table("delay"), lambda g, h: crude.goal_delay(g, own | h))
+        if m.observer_goal_reward > 0:
+            bonuses = tracker.per_hypothesis(v, table("bonus"), lambda g, h: crude.observer_bonus(own | h))
+        else:
+            bonuses = np.zeros(len(v))
+        hi = crude.expected(t, v.probs, delays.astype(np.int64), bonuses)
         return lo, max(lo, hi)
 
     def _settled(self, n: Node) -> bool:
@@ -179,10 +217,10 @@ class ReplanningExecutor:
             if self.time >= self.model.horizon:
                 raise ExecutionError(f"the horizon, t = {self.model.horizon}, is reached: no action is left")
             if self.following is None and self._out_of_memory():
-                self.following = self.search.lower.vector(self._node.t, self._node.lb_row)
+                self._start_following(self.search.lower.vector(self._node.t, self._node.lb_row))
             if self.following is not None:
                 vector = self.following
-                chosen = vector.action_at(self._belief.some_state & self.model.own_mask)
+                chosen = vector.action_at(self._vectors.own)
             else:
                 n = self._node
                 with recursion_headroom(self.model.horizon):  # in any process: a worker has the default limit
@@ -205,8 +243,8 @@ class ReplanningExecutor:
             raise ExecutionError(f"the horizon, t = {m.horizon}, is reached: no step is left to observe")
         if self.following is None and self._out_of_memory():
             # the plan of the action taken (the node's, if none was asked for)
-            self.following = self._vector if self._vector is not None and self._chosen == action \
-                else self.search.lower.vector(self._node.t, self._node.lb_row)
+            self._start_following(self._vector if self._vector is not None and self._chosen == action
+                                  else self.search.lower.vector(self._node.t, self._node.lb_row))
         if self.following is not None:
             self._follow(action, observation)
             return
@@ -224,36 +262,18 @@ class ReplanningExecutor:
         self._chosen = self._vector = None
 
     def _follow(self, action: int, observation: Observation) -> None:
-        """A step past the memory limit: the exact posterior by the model's
-        step function (or the factored one), in no search structure, and
-        the plan's next vector -- its child for this observation, else its
-        default (the own-task plan).  Following the plan it acted on, the
-        observer still earns at least the lower bounds it reported before;
-        if the action taken is not the plan's, the own-task plan continues."""
+        """A step past the memory limit: the exact posterior by the belief
+        tracker, in no search structure, and the plan's next vector -- its
+        child for this observation, else its default (the own-task plan).
+        Following the plan it acted on, the observer still earns at least the
+        lower bounds it reported before; if the action taken is not the
+        plan's, the own-task plan continues."""
         m = self.model
         a = m.actions[action]
-        weights: dict[tuple[int, int], float] = {}
-        factored = self.search.sparse.factored
-        if factored.factors[action]:  # the step from the parts (contingent/factored.py): the same successors
-            own_mask = m.own_mask
-            for g, s, p in self._belief.entries:
-                own = s & own_mask
-                own2, _ = factored.own_step(a, own)
-                sensed = factored.sensed(a, own2)
-                for q, hidden2, _ in factored.moves(g, s ^ own):
-                    if p * q > 0.0 and factored.observation(own2, sensed, hidden2) == observation:
-                        k = (g, own2 | hidden2)
-                        weights[k] = weights.get(k, 0.0) + p * q
-        else:
-            for g, s, p in self._belief.entries:
-                for tr in m.step(s, g, a, record=False):
-                    if tr.observation == observation and p * tr.probability > 0.0:
-                        k = (g, tr.state)
-                        weights[k] = weights.get(k, 0.0) + p * tr.probability
-        if not weights:
-            raise KeyError(f"observation impossible under the current belief: {observation}")
         vector = self.following
-        if self._chosen != action or vector.action_at(self._belief.some_state & m.own_mask) is not a:
+        on_plan = self._chosen == action and vector.action_at(self._vectors.own) is a
+        self._vectors = self._tracker.update(self._vectors, a, observation)  # a KeyError changes nothing
+        if not on_plan:
             nxt = self.search.lower.base[self.time + 1] if self.time + 1 < m.horizon else vector
         elif vector.policy is not None:
             nxt = vector.default
@@ -261,6 +281,5 @@ class ReplanningExecutor:
             obs = self.search.sparse._obs_ids.get(observation)  # noqa: SLF001 - interned ids, none added
             nxt = vector.children.get(obs, vector.default) if obs is not None else vector.default
         self.following = nxt if nxt is not None else vector
-        self._belief = Belief.from_weights(weights)
         self.time += 1
         self._chosen = self._vector = None

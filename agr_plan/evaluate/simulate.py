@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
-from agr_plan.compile.model import AgrModel, Belief, Observation
+from agr_plan.compile.model import AgrModel, Belief, Observation, goal_entropy
 from agr_plan.engine import Engine, make_engine
 from agr_plan.progress import ProgressLine
 
@@ -40,6 +40,7 @@ class Policy(Protocol):
     def update(self, action: int, observation: Observation) -> None: ...
     @property
     def belief(self) -> Belief: ...
+    def goal_marginal(self) -> tuple[float, ...]: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,8 +68,7 @@ def run_episode(model: AgrModel, policy: Policy, rng: random.Random, traces: boo
     init = model.initial_belief()
     state = next(s for g, s, _ in init.entries if g == goal)
     policy.reset()
-    n = model.n_goals
-    entropy = [policy.belief.entropy(n)]
+    entropy = [goal_entropy(policy.goal_marginal())]
     total, scale = 0.0, 1.0
     actions = []
     rewards: list[float] = []
@@ -90,12 +90,13 @@ def run_episode(model: AgrModel, policy: Policy, rng: random.Random, traces: boo
         scale *= model.discount
         state = tr.state
         policy.update(a, tr.observation)
-        entropy.append(policy.belief.entropy(n))
+        marginal = policy.goal_marginal()
+        entropy.append(goal_entropy(marginal))
         actions.append(a)
         if traces:
             rewards.append(tr.reward)
             observations.append(tr.observation)
-            marginals.append(policy.belief.goal_marginal(n))
+            marginals.append(marginal)
     seconds = sum(planned[before:]) if planned is not None else 0.0
     return Episode(goal, total, tuple(entropy), tuple(actions), seconds, first, tuple(rewards), tuple(observations),
                    tuple(marginals))

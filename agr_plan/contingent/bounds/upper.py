@@ -87,25 +87,55 @@ class CrudeBound:
         self._timing = self._cmax is not None and not observer_written & model.target.mask & ~model.target.provided
 
     def value(self, t: int, goal: int, state: int) -> float:
+        steps = self.model.horizon - t
+        if steps <= 0:
+            return 0.0
+        total = self.steps_total(t) + self.observer_bonus(state)
+        delay = self.goal_delay(goal, state)
+        if 0 <= delay < steps:
+            total += self.model.goal_reward * self.model.discount ** delay
+        return total
+
+    def steps_total(self, t: int) -> float:
+        """``Σ_k γ^k r_max`` over the steps left after ``t``."""
         m = self.model
         steps = m.horizon - t
         if steps <= 0:
             return 0.0
         g = m.discount
-        total = self.rmax * (steps if g == 1.0 else (1 - g ** steps) / (1 - g))
-        if m.goal_reward > 0 and not state & m.goal_flag:
-            delay = 0
-            if self._timing:
-                h = m.target.h(state, goal)
-                if h == math.inf:
-                    delay = None
-                else:
-                    delay = max(0, math.ceil(h / self._cmax - 1e-9) - 1)
-            if delay is not None and delay < steps:
-                total += m.goal_reward * g ** delay
-        if m.observer_goal_reward > 0 and not state & m.observer_goal_flag:
-            total += m.observer_goal_reward
-        return total
+        return self.rmax * (steps if g == 1.0 else (1 - g ** steps) / (1 - g))
+
+    def goal_delay(self, goal: int, state: int) -> int:
+        """The earliest step (from now) at which the goal reward can be paid
+        in ``state``: 0 where the target's timing is not a bound, -1 where no
+        positive goal reward is left to pay (paid, none, or the goal
+        unreachable)."""
+        m = self.model
+        if not m.goal_reward > 0 or state & m.goal_flag:
+            return -1
+        if not self._timing:
+            return 0
+        h = m.target.h(state, goal)
+        if h == math.inf:
+            return -1
+        return max(0, math.ceil(h / self._cmax - 1e-9) - 1)
+
+    def observer_bonus(self, state: int) -> float:
+        """The observer's own goal reward, where it is positive and unpaid."""
+        m = self.model
+        return m.observer_goal_reward if m.observer_goal_reward > 0 and not state & m.observer_goal_flag else 0.0
+
+    def expected(self, t: int, probs: np.ndarray, delays: np.ndarray, bonuses: np.ndarray) -> float:
+        """``Σ_h b(h) C_t(h)`` for a belief given per hypothesis by its
+        :meth:`goal_delay` and :meth:`observer_bonus` (what :meth:`value`
+        computes one hypothesis at a time)."""
+        m = self.model
+        steps = m.horizon - t
+        if steps <= 0:
+            return 0.0
+        paid = (delays >= 0) & (delays < steps)
+        goal = m.goal_reward * (probs[paid] * m.discount ** delays[paid].astype(np.float64)).sum()
+        return self.steps_total(t) * float(probs.sum()) + float(goal) + float(probs @ bonuses)
 
 
 class FullyObservableCorners:
