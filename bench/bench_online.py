@@ -5,7 +5,10 @@ confidence interval (1.96 standard errors), the success rate and the step at
 which the belief converges (Zhang et al. 2025: at the end the top goal is
 the true goal with probability above 0.5; the first step from which that
 holds to the end, averaged over the episodes that succeed), the mean
-planning seconds per step, and CPU beside wall seconds per row.
+planning seconds per step, in how many episodes the method's certified
+bounds were finite at every step (ours only), the process's peak memory
+after the row (rows run in order in one process: run a row alone, with
+``--methods``, for its own peak), and CPU beside wall seconds per row.
 
 Methods, at each step time S:
 
@@ -45,10 +48,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 import agr_plan  # noqa: E402
 from agr_plan.application import SolveOptions, build_model, solve  # noqa: E402
-from agr_plan.contingent.budget import Budget, SearchLimits  # noqa: E402
+from agr_plan.contingent.budget import Budget, SearchLimits, peak_memory_mb  # noqa: E402
+from agr_plan.contingent.factored import FactoredSteps  # noqa: E402
 from agr_plan.contingent.plantree import PlanExecutor  # noqa: E402
 from agr_plan.contingent.replanning import ReplanningExecutor  # noqa: E402
 from agr_plan.contingent.solver import recursion_headroom  # noqa: E402
+from agr_plan.contingent.tracking import BeliefTracker  # noqa: E402
 from agr_plan.generators import scale  # noqa: E402
 
 
@@ -87,27 +92,31 @@ INSTANCES = {
 
 
 class Marginal:
-    """Tracks the exact goal posterior of a run (for the metrics)."""
+    """Tracks the exact goal posterior of a run (for the metrics), with the
+    vectorised tracker the online observer uses past its memory limit (the
+    same posterior as ``AgrModel.outcomes``, tests/contingent/test_tracking.py)."""
 
     def __init__(self, model) -> None:
         self.model = model
-        self.belief = model.initial_belief()
+        self.tracker = BeliefTracker(model, FactoredSteps(model))
+        self.vectors = self.tracker.vectors(model.initial_belief())
 
     def update(self, action: int, observation) -> None:
-        for o in self.model.outcomes(self.belief, self.model.actions[action]):
-            if o.observation == observation:
-                self.belief = o.belief
-                return
-        raise RuntimeError("observation impossible under the tracked belief")
+        self.vectors = self.tracker.update(self.vectors, self.model.actions[action], observation)
+
+    def belief(self):
+        return self.tracker.belief(self.vectors)
 
     def top(self) -> tuple[int, float]:
-        marginal = self.belief.goal_marginal(self.model.n_goals)
+        marginal = self.tracker.goal_marginal(self.vectors)
         g = max(range(len(marginal)), key=lambda i: marginal[i])
         return g, marginal[g]
 
 
-def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int | None, float]:
-    """(return, success, convergence step, planning seconds) of one episode."""
+def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int | None, float, bool | None]:
+    """(return, success, convergence step, planning seconds, whether the
+    controller's certified bounds were finite at every step -- None if it
+    has none) of one episode."""
     goals = [g for g, p in enumerate(model.prior) if p > 0]
     goal = rng.choices(goals, weights=[model.prior[g] for g in goals])[0]
     starts = [(s, p) for g, s, p in model.initial_belief().entries if g == goal]
@@ -115,24 +124,28 @@ def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int
     controller.reset(goal, state)
     tracked = Marginal(model)
     total, disc, planned, converged = 0.0, 1.0, 0.0, None
+    finite = None
     for t in range(model.horizon):
         t0 = time.perf_counter()
         a = controller.act()
         planned += time.perf_counter() - t0
+        bounds = controller.bounds()
+        if bounds is not None:
+            finite = (finite is not False) and all(map(math.isfinite, bounds))
         moves = model.transitions(state, goal, model.actions[a])
         move = moves[0] if len(moves) == 1 else rng.choices(moves, weights=[m.probability for m in moves])[0]
         total += disc * move.reward
         disc *= model.discount
         state = move.state
-        controller.observe(a, move.observation, state)
         tracked.update(a, move.observation)
+        controller.observe(a, move.observation, state, tracked)
         top, p = tracked.top()
         if top == goal and p > 0.5:
             converged = t + 1 if converged is None else converged
         else:
             converged = None
     top, p = tracked.top()
-    return total, top == goal and p > 0.5, converged, planned
+    return total, top == goal and p > 0.5, converged, planned, finite
 
 
 class Executing:
@@ -148,7 +161,10 @@ class Executing:
     def act(self) -> int:
         return self.ex.action()
 
-    def observe(self, a, observation, state) -> None:
+    def bounds(self) -> tuple[float, float] | None:
+        return self.ex.bounds if hasattr(self.ex, "bounds") else None
+
+    def observe(self, a, observation, state, tracked) -> None:
         self.ex.update(a, observation)
 
 
@@ -163,7 +179,10 @@ class AlwaysWork:
     def act(self) -> int:
         return self.action
 
-    def observe(self, a, observation, state) -> None:
+    def bounds(self) -> None:
+        return None
+
+    def observe(self, a, observation, state, tracked) -> None:
         pass
 
 
@@ -183,11 +202,17 @@ class Pouct:
     def act(self) -> int:
         return self.planner.plan(self.agent).index
 
-    def observe(self, a, observation, state) -> None:
+    def bounds(self) -> None:
+        return None
+
+    def observe(self, a, observation, state, tracked) -> None:
         action = self.bridge.AgrAction(a, self.model.actions[a].name)
         obs = self.bridge.AgrObservation(observation)
         self.planner.update(self.agent, action, obs)
-        self.agent.set_belief(self.bridge.update_belief(self.model, self.agent.cur_belief, action, obs))
+        # the exact posterior (the run's tracked one: update_belief's own, computed faster)
+        self.t += 1
+        self.agent.set_belief(self.pomdp_py.Histogram(
+            {self.bridge.AgrState(g, s, self.t): p for g, s, p in tracked.belief().entries}))
 
 
 def evaluate(model, controller, episodes: int, seed: int) -> list[str]:
@@ -199,8 +224,10 @@ def evaluate(model, controller, episodes: int, seed: int) -> list[str]:
     ok = [r for r in runs if r[1]]
     steps = [r[2] for r in ok if r[2] is not None]
     per_step = sum(r[3] for r in runs) / (n * model.horizon)
+    finite = [r[4] for r in runs if r[4] is not None]
     return [str(n), f"{mean:.1f} ± {1.96 * sd / math.sqrt(n):.1f}", f"{len(ok) / n:.2f}",
-            f"{sum(steps) / len(steps):.1f}" if steps else "-", f"{per_step:.3f}"]
+            f"{sum(steps) / len(steps):.1f}" if steps else "-", f"{per_step:.3f}",
+            (f"{sum(finite)}/{len(finite)}" if finite else "-"), f"{peak_memory_mb():.0f}"]
 
 
 def main() -> int:
@@ -212,6 +239,10 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-pouct", action="store_true", help="leave pomdp-py's POUCT out")
     ap.add_argument("--name", default="online", help="the results' name in bench/results/ (default online)")
+    ap.add_argument("--max-memory", type=float, default=None, metavar="MB",
+                    help="the online observer's memory limit (default: SearchLimits' own, half the machine)")
+    ap.add_argument("--methods", default=None,
+                    help="only these methods, by the start of their names (e.g. online,pouct-task,always)")
     args = ap.parse_args()
     if args.quick:
         args.episodes, args.step_times, args.instances = 10, "0.05", "corridor-boltzmann"
@@ -224,7 +255,8 @@ def main() -> int:
     except ImportError:
         have_pouct = False
         results.note("pomdp-py is not installed: no POUCT rows")
-    header = ["instance", "method", "episodes", "mean ± 95 % CI", "success", "converges at step", "plan s / step"]
+    header = ["instance", "method", "episodes", "mean ± 95 % CI", "success", "converges at step", "plan s / step",
+              "finite bounds", "peak MB"]
     rows = []
     for key in args.instances.split(","):
         inst = INSTANCES[key]()
@@ -235,7 +267,7 @@ def main() -> int:
             methods: list[tuple[str, object]] = [("always-work", lambda: AlwaysWork(model))]
             for s in step_times:
                 methods.append((f"online {s:g} s", lambda s=s: Executing(
-                    ReplanningExecutor(model, Budget(SearchLimits()), step_time=s))))
+                    ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=args.max_memory)), step_time=s))))
                 if have_pouct:
                     methods.append((f"pouct-random {s:g} s", lambda s=s: Pouct(model, s, "random")))
                     methods.append((f"pouct-task {s:g} s", lambda s=s: Pouct(model, s, "task")))
@@ -243,6 +275,9 @@ def main() -> int:
                 offline = dataclasses.replace(inst.options, time_limit=total, solver="anytime")
                 methods.append((f"offline {total:g} s", lambda offline=offline: Executing(
                     PlanExecutor(model, solve(problem, offline).plan))))
+            if args.methods:
+                wanted = tuple(args.methods.split(","))
+                methods = [(name, make) for name, make in methods if name.startswith(wanted)]
             for name, make in methods:
                 results.mark()
                 row = results.timed([inst.name, name, *evaluate(model, make(), args.episodes, args.seed)])

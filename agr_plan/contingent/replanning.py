@@ -13,7 +13,10 @@ At each step :meth:`action` runs trials rooted at the current node for
 ``step_time`` seconds of wall-clock time (measured with
 :func:`time.perf_counter` around the trials only: compiling the model and
 the first bounds happen once, when the executor is made, within
-``setup_time``), stopping early
+``setup_time``; a trial cannot stop in the middle of its backups, so
+each step halts its trials early by the time the last steps' trials ran
+past their halt, halving the error every step, and a step takes
+``step_time`` on average), stopping early
 when the node's certified relative gap is at most ``gap`` or its bounds
 meet, and takes the action of the lower-bound (alpha-vector) policy there.
 Acting on that policy is what makes the reported lower bound honest: from
@@ -103,6 +106,10 @@ class ReplanningExecutor:
         self.search = AnytimeSearch(model, budget, seed=seed)
         self._crude_upper: CrudeBound | None = None
         self._tracker: BeliefTracker | None = None  # its rows stay across episodes
+        #: seconds a step's trials run past their halt (the backups of the last
+        #: trial): each step halts its trials this much before its time is up,
+        #: so that a step takes ``step_time`` on average
+        self._tail = 0.0
         self._start = self.search.root
         #: seconds of trials per step taken so far, in order
         self.step_seconds: list[float] = []
@@ -203,12 +210,22 @@ class ReplanningExecutor:
         start = self.clock()
         deadline = start + self.step_time
         self.budget.within(self.step_time)
-        s.halt_at = time.perf_counter() + self.step_time  # within a trial: real time, whatever the clock
+        real = time.perf_counter()
+        # within a trial: real time, whatever the clock, less the time the
+        # last trials took to back up past their halt (see _tail)
+        s.halt_at = real + max(0.0, self.step_time - self._tail)
+        timed_out = False
         while True:
             s.refresh(n)
-            if self._settled(n) or self.budget.spent() or self.clock() >= deadline:
+            if self._settled(n) or self.budget.spent():
+                break
+            if self.clock() >= deadline:
+                timed_out = True
                 break
             s.step()
+        if timed_out and self.clock is time.perf_counter:  # damped: half the overshoot (or the time unused)
+            over = time.perf_counter() - real - self.step_time
+            self._tail = min(self.step_time, max(0.0, self._tail + 0.5 * over))
         self.step_seconds.append(self.clock() - start)
 
     def action(self) -> int:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+import random
 import re
 
 import pytest
@@ -122,6 +123,47 @@ def test_past_the_memory_limit_it_follows_its_plan_and_builds_nothing(n, horizon
         ex.update(a, outcome.observation)
         assert ex.belief == outcome.belief  # exact, by the model's step
     assert ex.search.sparse._filled == built
+
+
+@pytest.mark.parametrize("target_model", ["optimal", "boltzmann"])
+def test_past_the_memory_limit_nothing_but_the_trackers_rows_grows(target_model):
+    """Following its plan past the memory limit, the observer's belief is
+    tracked in its own compact rows: the model's, the target model's and the
+    search's per-state tables stay as they were, over a whole episode played
+    by a separately compiled world, and the belief stays the exact posterior
+    (its goal marginal a distribution, the true goal never ruled out)."""
+    from agr_plan.contingent.budget import peak_memory_mb
+    peak = peak_memory_mb()
+    if peak <= 0:
+        pytest.skip("this platform does not report peak memory")
+    options = SolveOptions(horizon=12, target_model=target_model)
+    model, _ = build_model(corridor(3), options)
+    world, _ = build_model(corridor(3), options)
+    ex = ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=peak / 2)), step_time=1.0)
+    ex.action()
+    assert ex.following is not None
+
+    def tables():
+        factored = ex.search.sparse.factored
+        return (len(model.target._policy), len(model.target._moves), len(factored._moves), ex.search.sparse.size,
+                ex.search.sparse._filled)
+
+    before = tables()
+    rng = random.Random(0)
+    for episode in range(3):
+        ex.reset()
+        goal, state, _ = rng.choice(world.initial_belief().entries)
+        while ex.time < world.horizon:
+            a = ex.action()
+            moves = world.transitions(state, goal, world.actions[a])
+            move = rng.choices(moves, weights=[m.probability for m in moves])[0]
+            ex.update(a, move.observation)
+            state = move.state
+            marginal = ex.goal_marginal()
+            assert sum(marginal) == pytest.approx(1.0) and marginal[goal] > 0
+            assert all(map(math.isfinite, ex.bounds))
+    assert ex._tracker is not None and ex._tracker._n_rows > 0
+    assert tables() == before
 
 
 def test_what_earlier_steps_learned_stays_across_steps_and_episodes():
