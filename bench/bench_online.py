@@ -5,7 +5,8 @@ confidence interval (1.96 standard errors), the success rate and the step at
 which the belief converges (Zhang et al. 2025: at the end the top goal is
 the true goal with probability above 0.5; the first step from which that
 holds to the end, averaged over the episodes that succeed), the mean
-planning seconds per step, in how many episodes the method's certified
+planning seconds per step, the longest step (acting and taking the
+observation, the belief update included), in how many episodes the method's certified
 bounds were finite at every step (ours only), the process's peak memory
 after the row (rows run in order in one process: run a row alone, with
 ``--methods``, for its own peak), and CPU beside wall seconds per row.
@@ -20,7 +21,12 @@ Methods, at each step time S:
   seconds a step, with a uniform rollout or the observer's own task action;
 * ``offline H*S``: the anytime search's plan, solved once with the time the
   episode's steps would have had, then executed;
-* ``always-work``: the observer's own task action at every step.
+* ``always-work``: the observer's own task action at every step (of its
+  own-task actions applicable at the start, the one paying most there: on a
+  map, whose observer starts away from its work station, ``idle``);
+* ``own-task plan``: the observer's own task alone, blind to the target
+  (the lower bound's own-task programme: on a map, walk to the work
+  station and work).
 
 Episodes are seeded: episode i draws its goal and the target's moves from
 its own generator, the same for every method.  Machines are shared and
@@ -104,8 +110,8 @@ class Marginal:
     def update(self, action: int, observation) -> None:
         self.vectors = self.tracker.update(self.vectors, self.model.actions[action], observation)
 
-    def belief(self):
-        return self.tracker.belief(self.vectors)
+    def entries(self):
+        return self.tracker.entries(self.vectors)
 
     def top(self) -> tuple[int, float]:
         marginal = self.tracker.goal_marginal(self.vectors)
@@ -113,10 +119,11 @@ class Marginal:
         return g, marginal[g]
 
 
-def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int | None, float, bool | None]:
+def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int | None, float, bool | None, float]:
     """(return, success, convergence step, planning seconds, whether the
     controller's certified bounds were finite at every step -- None if it
-    has none) of one episode."""
+    has none --, the longest step: acting and taking the observation) of one
+    episode."""
     goals = [g for g, p in enumerate(model.prior) if p > 0]
     goal = rng.choices(goals, weights=[model.prior[g] for g in goals])[0]
     starts = [(s, p) for g, s, p in model.initial_belief().entries if g == goal]
@@ -124,11 +131,12 @@ def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int
     controller.reset(goal, state)
     tracked = Marginal(model)
     total, disc, planned, converged = 0.0, 1.0, 0.0, None
-    finite = None
+    finite, longest = None, 0.0
     for t in range(model.horizon):
         t0 = time.perf_counter()
         a = controller.act()
-        planned += time.perf_counter() - t0
+        acted = time.perf_counter() - t0
+        planned += acted
         bounds = controller.bounds()
         if bounds is not None:
             finite = (finite is not False) and all(map(math.isfinite, bounds))
@@ -138,14 +146,16 @@ def run_episode(model, controller, rng: random.Random) -> tuple[float, bool, int
         disc *= model.discount
         state = move.state
         tracked.update(a, move.observation)
+        t1 = time.perf_counter()
         controller.observe(a, move.observation, state, tracked)
+        longest = max(longest, acted + time.perf_counter() - t1)
         top, p = tracked.top()
         if top == goal and p > 0.5:
             converged = t + 1 if converged is None else converged
         else:
             converged = None
     top, p = tracked.top()
-    return total, top == goal and p > 0.5, converged, planned, finite
+    return total, top == goal and p > 0.5, converged, planned, finite, longest
 
 
 class Executing:
@@ -186,6 +196,30 @@ class AlwaysWork:
         pass
 
 
+class OwnTask:
+    """The observer's own task alone, as the lower bound's own-task plan
+    gives it (a programme over the step and the observer's own state:
+    walk to the work station and work, on a map), blind to the target."""
+
+    def __init__(self, model) -> None:
+        from agr_plan.contingent.bounds.lower import OwnTaskPolicy
+        from agr_plan.contingent.sparse import SparseModel
+        self.model = model
+        self.policy = OwnTaskPolicy(SparseModel(model))
+
+    def reset(self, goal, state) -> None:
+        self.t, self.own = 0, state & self.model.own_mask
+
+    def act(self) -> int:
+        return self.policy.action(self.t, self.own).index
+
+    def bounds(self) -> None:
+        return None
+
+    def observe(self, a, observation, state, tracked) -> None:
+        self.t, self.own = self.t + 1, observation.own
+
+
 class Pouct:
     def __init__(self, model, step_time: float, rollout: str) -> None:
         import pomdp_py
@@ -212,7 +246,7 @@ class Pouct:
         # the exact posterior (the run's tracked one: update_belief's own, computed faster)
         self.t += 1
         self.agent.set_belief(self.pomdp_py.Histogram(
-            {self.bridge.AgrState(g, s, self.t): p for g, s, p in tracked.belief().entries}))
+            {self.bridge.AgrState(g, s, self.t): p for g, s, p in tracked.entries()}))
 
 
 def evaluate(model, controller, episodes: int, seed: int) -> list[str]:
@@ -227,7 +261,8 @@ def evaluate(model, controller, episodes: int, seed: int) -> list[str]:
     finite = [r[4] for r in runs if r[4] is not None]
     return [str(n), f"{mean:.1f} ± {1.96 * sd / math.sqrt(n):.1f}", f"{len(ok) / n:.2f}",
             f"{sum(steps) / len(steps):.1f}" if steps else "-", f"{per_step:.3f}",
-            (f"{sum(finite)}/{len(finite)}" if finite else "-"), f"{peak_memory_mb():.0f}"]
+            f"{max(r[5] for r in runs):.2f}", (f"{sum(finite)}/{len(finite)}" if finite else "-"),
+            f"{peak_memory_mb():.0f}"]
 
 
 def main() -> int:
@@ -256,7 +291,7 @@ def main() -> int:
         have_pouct = False
         results.note("pomdp-py is not installed: no POUCT rows")
     header = ["instance", "method", "episodes", "mean ± 95 % CI", "success", "converges at step", "plan s / step",
-              "finite bounds", "peak MB"]
+              "longest step s", "finite bounds", "peak MB"]
     rows = []
     for key in args.instances.split(","):
         inst = INSTANCES[key]()
@@ -264,7 +299,8 @@ def main() -> int:
         with recursion_headroom(inst.options.horizon):
             results.mark()
             model, _ = build_model(problem, inst.options)
-            methods: list[tuple[str, object]] = [("always-work", lambda: AlwaysWork(model))]
+            methods: list[tuple[str, object]] = [("always-work", lambda: AlwaysWork(model)),
+                                                 ("own-task plan", lambda: OwnTask(model))]
             for s in step_times:
                 methods.append((f"online {s:g} s", lambda s=s: Executing(
                     ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=args.max_memory)), step_time=s))))

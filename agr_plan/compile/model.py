@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Iterable, NamedTuple
 
 from agr_plan.compile.target import TargetModel
 from agr_plan.compile.variants import variant_spec
@@ -95,8 +95,17 @@ class Belief:
 
     @staticmethod
     def from_weights(weights: dict[tuple[int, int], float]) -> "Belief":
-        total = sum(weights.values())
-        items = sorted(weights.items())
+        return Belief._normalised(sorted(weights.items()), sum(weights.values()))
+
+    @staticmethod
+    def from_items(items: Iterable[tuple[tuple[int, int], float]]) -> "Belief":
+        """The normalised belief of ``((goal, state), weight)`` pairs, each
+        hypothesis once (no dictionary: states of a grid world hash badly)."""
+        items = sorted(items)
+        return Belief._normalised(items, sum(w for _, w in items))
+
+    @staticmethod
+    def _normalised(items: list[tuple[tuple[int, int], float]], total: float) -> "Belief":
         entries = tuple((g, s, w / total) for (g, s), w in items)
         return Belief(entries, tuple((g, s, round(p, 12)) for g, s, p in entries))
 

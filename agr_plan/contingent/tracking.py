@@ -17,13 +17,13 @@ The posterior is the one :meth:`AgrModel.outcomes
 hypothesis (``tests/contingent/test_tracking.py``).  It is what the online
 observer follows past its memory limit
 (:mod:`~agr_plan.contingent.replanning`): the rows are kept here in
-compact form (about 20 bytes a successor), not in the model's and the
-target model's per-state tables, which cost kilobytes per state of a large
-map and would grow with every step.
+compact form (16 bytes a successor), not in the model's and the target
+model's per-state tables of Python tuples, which would grow with every
+state the belief moves into.
 
 Memory per hidden part met: its integer, one dictionary entry and 8 bytes
 per goal of row index; per row, 16 bytes and 16 bytes per successor; per
-sensed mask in the small cache (:data:`SENSED_CACHE`), 4 bytes per hidden
+sensed mask in the small cache (:data:`SENSED_CACHE`), 8 bytes per hidden
 part.
 """
 
@@ -37,6 +37,7 @@ import numpy as np
 from agr_plan.compile.model import AgrModel, Belief, Observation, ObserverAction
 from agr_plan.contingent.factored import FactoredSteps
 from agr_plan.contingent.sparse import Grow, ragged
+from agr_plan.task.task import SPREAD, state_key
 
 #: how many sensed masks keep their table of sensed values (one per own
 #: position the observer senses from, in practice; the oldest is dropped)
@@ -75,7 +76,7 @@ class BeliefTracker:
         self._own_mask = model.own_mask
         #: hidden parts met, numbered
         self.hiddens: list[int] = []
-        self._hidden_ids: dict[int, int] = {}
+        self._hidden_ids: dict[tuple[int, int], int] = {}  # (hidden % SPREAD, hidden) -> id
         self._row_of = [Grow(np.int64, -1) for _ in range(model.n_goals)]  # per goal, by hidden id
         self._start = Grow(np.int64, 0)
         self._length = Grow(np.int64, 0)
@@ -87,9 +88,10 @@ class BeliefTracker:
 
     # -- beliefs -----------------------------------------------------------
     def _intern(self, hidden: int) -> int:
-        k = self._hidden_ids.get(hidden)
+        key = (hidden % SPREAD, hidden)  # as task.state_key: grid states hash badly alone
+        k = self._hidden_ids.get(key)
         if k is None:
-            k = self._hidden_ids[hidden] = len(self.hiddens)
+            k = self._hidden_ids[key] = len(self.hiddens)
             self.hiddens.append(hidden)
         return k
 
@@ -117,11 +119,15 @@ class BeliefTracker:
         (entries sorted by (goal, state)); built on demand, then kept with
         the vectors."""
         if v._belief is None:  # noqa: SLF001 - the vectors' own cache
-            own, hiddens = v.own, self.hiddens
-            weights = {(g, own | hiddens[h]): p for g, h, p in zip(v.goals.tolist(), v.hidden.tolist(),
-                                                                     v.probs.tolist())}
-            v._belief = Belief.from_weights(weights)  # noqa: SLF001
+            # each (goal, hidden id) once: no dictionary
+            v._belief = Belief.from_items(((g, s), p) for g, s, p in self.entries(v))  # noqa: SLF001
         return v._belief  # noqa: SLF001
+
+    def entries(self, v: Vectors):
+        """``(goal, state, probability)`` of each hypothesis of ``v``, in the
+        vectors' order (not the :class:`Belief`'s), without building one."""
+        own, hiddens = v.own, self.hiddens
+        return ((g, own | hiddens[h], p) for g, h, p in zip(v.goals.tolist(), v.hidden.tolist(), v.probs.tolist()))
 
     def per_hypothesis(self, v: Vectors, table: list[Grow], value: Callable[[int, int], float]) -> np.ndarray:
         """``value(goal, hidden)`` at each hypothesis of ``v``, kept in
@@ -226,12 +232,12 @@ class BeliefTracker:
 
     def _update_by_steps(self, v: Vectors, action: ObserverAction, observation: Observation) -> Vectors:
         m, own, hiddens = self.model, v.own, self.hiddens
-        weights: dict[tuple[int, int], float] = {}
+        weights: dict[tuple[int, int, int], float] = {}  # state_key -> weight
         for g, h, p in zip(v.goals.tolist(), v.hidden.tolist(), v.probs.tolist()):
             for tr in m.step(own | hiddens[h], g, action, record=False):
                 if tr.observation == observation and p * tr.probability > 0.0:
-                    k = (g, tr.state)
+                    k = state_key(g, tr.state)
                     weights[k] = weights.get(k, 0.0) + p * tr.probability
         if not weights:
             raise KeyError(f"observation impossible under the current belief: {observation}")
-        return self.vectors(Belief.from_weights(weights))
+        return self.vectors(Belief.from_items(((g, s), w) for (g, _, s), w in weights.items()))

@@ -35,6 +35,7 @@ import pomdp_py
 from agr_plan.compile.model import AgrModel, Observation
 from agr_plan.contingent.budget import Budget
 from agr_plan.contingent.replanning import ReplanningExecutor
+from agr_plan.task.task import SPREAD
 
 
 class AgrState(pomdp_py.State):
@@ -44,7 +45,9 @@ class AgrState(pomdp_py.State):
         self.goal, self.bits, self.t = goal, bits, t
 
     def __hash__(self) -> int:
-        return hash((self.goal, self.bits, self.t))
+        # state_key's spread: an int hashes as its value mod 2^61 - 1, and
+        # the states of a grid world collide by the thousand without it
+        return hash((self.goal, self.bits % SPREAD, self.bits, self.t))
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, AgrState) and (self.goal, self.bits, self.t) == (other.goal, other.bits, other.t)
