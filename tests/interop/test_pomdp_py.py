@@ -93,3 +93,14 @@ def test_our_online_observer_as_a_pomdp_py_planner_earns_the_optimum():
     # the optimal target is deterministic: one episode per goal, weighted by the prior, is the expectation
     mean = sum(model.prior[g] * episode(model, ours, g, seed=0) for g in range(model.n_goals))
     assert mean == pytest.approx(exact, abs=1e-6)
+
+
+def test_states_a_grid_world_tells_apart_hash_apart():
+    """Python hashes an int as its value mod 2^61 - 1, so bits 3 and 64 hash
+    alike: states of a grid world that differ only by where the target
+    stands collide unless the state's hash spreads them (a 40x40 map's
+    beliefs, as histograms, then collide by the hundred)."""
+    assert hash(1 << 3) == hash(1 << 64)
+    states = [AgrState(0, (1 << p) | (1 << 200), 5) for p in range(3, 3 + 61 * 20, 61)]
+    assert len({hash(s) for s in states}) == len(states)
+    assert len(set(states)) == len(states) and AgrState(0, 1 << 64, 5) == AgrState(0, 1 << 64, 5)
