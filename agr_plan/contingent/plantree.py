@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Hashable, Iterator, Protocol
 
 from agr_plan.compile.model import AgrModel, Belief, Observation
+from agr_plan.contingent.factored import FactoredSteps
+from agr_plan.contingent.tracking import BeliefTracker, Vectors
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -214,15 +216,20 @@ class PlanExecutor:
         self.model = model
         self.root = root
         self.frontier = frontier if frontier is not None else root.frontier
+        self._tracker: BeliefTracker | None = None  # made when the tree's beliefs run out
         self.reset()
 
     def reset(self) -> None:
         self.node: PlanNode | None = self.root
-        self._belief = self.root.belief if self.root.belief is not None else self.model.initial_belief()
+        self._belief: Belief | None = self.root.belief if self.root.belief is not None \
+            else self.model.initial_belief()
+        self._vectors: Vectors | None = None  # the belief off the tree's stored ones
         self.time = 0
 
     @property
     def belief(self) -> Belief:
+        if self._belief is None:
+            self._belief = self._tracker.belief(self._vectors)
         return self._belief
 
     def action(self) -> int:
@@ -231,21 +238,34 @@ class PlanExecutor:
             return n.action_index
         if self.frontier is None:
             raise ValueError("this plan has frontier nodes but no frontier policy")
-        return self.frontier.action(self.time, self._belief)
+        return self.frontier.action(self.time, self.belief)
 
     def goal_marginal(self) -> tuple[float, ...]:
         """The posterior over the goals."""
+        if self._belief is None:
+            return self._tracker.goal_marginal(self._vectors)
         return self._belief.goal_marginal(self.model.n_goals)
 
     def update(self, action: int, observation: Observation) -> None:
+        """Follow the observation: within the tree, the child's posterior;
+        off it, the exact posterior by the belief tracker
+        (:mod:`~agr_plan.contingent.tracking`).  A KeyError, changing
+        nothing, when the current belief rules the observation out."""
         n = self.node
         m = self.model
-        outs = {o.observation: o for o in m.outcomes(self._belief, m.actions[action])}
-        if observation not in outs:
-            raise KeyError(f"observation impossible under the current belief: {observation}")
-        self._belief = outs[observation].belief
-        self.time += 1
+        child = None
         if n is not None and n.action_index == action and n.children:
-            self.node = n.child_for(observation)
+            try:
+                child = n.child_for(observation)
+            except KeyError:
+                raise KeyError(f"observation impossible under the current belief: {observation}") from None
+        if child is not None and child.belief is not None:
+            self._belief, self._vectors = child.belief, None
         else:
-            self.node = None
+            if self._tracker is None:
+                self._tracker = BeliefTracker(m, FactoredSteps(m))
+            v = self._vectors if self._vectors is not None else self._tracker.vectors(self._belief)
+            self._vectors = self._tracker.update(v, m.actions[action], observation)
+            self._belief = None
+        self.time += 1
+        self.node = child
