@@ -319,6 +319,7 @@ def main() -> int:
                 row = results.timed([inst.name, name, *evaluate(model, make(), args.episodes, args.seed)])
                 print(" | ".join(row), file=sys.stderr, flush=True)
                 rows.append(row)
+                results.write(header, rows)  # after every row: a long run stopped keeps the rows it has
     print(results.write(header, rows))
     return 0
 
