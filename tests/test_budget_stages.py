@@ -34,14 +34,18 @@ def big_map(tmp_path_factory):
     return d, inst
 
 
-#: runs the command and, whatever it does, reports its own peak memory last on stderr
+#: runs the command and, whatever it does, reports its own peak memory last
+#: on stderr -- as the budget reads it (VmHWM where there is one: getrusage's
+#: ru_maxrss keeps the high-water mark of the process that started it, here
+#: pytest's, across exec)
 MEASURED = """
-import resource, runpy, sys
+import runpy, sys
 sys.argv = ["agr_plan"] + sys.argv[1:]
 try:
     runpy.run_module("agr_plan", run_name="__main__")
 finally:
-    print("PEAK_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)
+    from agr_plan.limits import peak_memory_mb
+    print("PEAK_KB", round(peak_memory_mb() * 1024), file=sys.stderr)
 """
 
 
