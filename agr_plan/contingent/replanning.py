@@ -104,7 +104,10 @@ class ReplanningExecutor:
         self.setup_time = default_setup_time(step_time) if setup_time is None else setup_time
         budget.within(self.setup_time)
         self.search = AnytimeSearch(model, budget, seed=seed)
-        self._crude_upper: CrudeBound | None = None
+        self._crude_upper = CrudeBound(model)
+        #: the crude corners' per-hypothesis terms past the memory limit, by
+        #: (term, own atoms they read): one table per goal, by hidden part
+        self._crude_tables: dict[tuple[str, int], list[Grow]] = {}
         self._tracker: BeliefTracker | None = None  # its rows stay across episodes
         #: seconds a step's trials run past their halt (the backups of the last
         #: trial): each step halts its trials this much before its time is up,
@@ -173,19 +176,16 @@ class ReplanningExecutor:
             lo = own_task.value(t, own) + goal_rewards_lower(m)
         else:
             lo = float(crude_lower(m)[t])
-        if self._crude_upper is None:
-            self._crude_upper = CrudeBound(m)
-            self._crude_tables: dict[tuple[str, int], list[Grow]] = {}
         crude = self._crude_upper
         # the crude corners read the target's atoms and the goal flags: kept
         # per hidden part, and per own part where those atoms reach into it
         own_key = own & (m.target.mask | m.goal_flag | m.observer_goal_flag)
 
         def table(name: str) -> list[Grow]:
-            key = (name, own_key)
-            if key not in self._crude_tables:
-                self._crude_tables[key] = [Grow(np.float64, np.nan) for _ in range(m.n_goals)]
-            return self._crude_tables[key]
+            tables = self._crude_tables.get((name, own_key))
+            if tables is None:
+                tables = self._crude_tables[(name, own_key)] = [Grow(np.float64, np.nan) for _ in range(m.n_goals)]
+            return tables
 
         delays = tracker.per_hypothesis(v, table("delay"), lambda g, h: crude.goal_delay(g, own | h))
         if m.observer_goal_reward > 0:

@@ -134,18 +134,29 @@ class BeliefTracker:
         ``table`` (one :class:`Grow` per goal, by hidden id, ``nan`` where
         not computed yet) -- for values of the hidden part alone, such as a
         crude bound's goal delay."""
-        out = np.empty(len(v.probs))
+        hiddens = self.hiddens
+
+        def fill(g: int, k: int) -> None:
+            table[g].a[k] = value(g, hiddens[k])
+
+        return self._per_goal(v, table, np.isnan, fill)
+
+    def _per_goal(self, v: Vectors, tables: list[Grow], missing: Callable[[np.ndarray], np.ndarray],
+                  fill: Callable[[int, int], None]) -> np.ndarray:
+        """``tables[goal][hidden id]`` at each hypothesis of ``v``, after
+        ``fill(goal, hidden id)`` wherever ``missing`` marks the entry (once
+        per distinct entry; ``fill`` may intern new hidden parts)."""
+        out = np.empty(len(v.probs), dtype=tables[0].a.dtype)
+        n_hidden = len(self.hiddens)
         for g in np.unique(v.goals).tolist():
             sel = v.goals == g
             ids = v.hidden[sel]
-            a = table[g].ensure(len(self.hiddens))
-            vals = a[ids]
-            missing = np.flatnonzero(np.isnan(vals))
-            if len(missing):
-                hiddens = self.hiddens
-                for k in np.unique(ids[missing]).tolist():
-                    a[k] = value(g, hiddens[k])
-                vals = a[ids]
+            vals = tables[g].ensure(n_hidden)[ids]
+            gaps = missing(vals)
+            if gaps.any():
+                for k in np.unique(ids[gaps]).tolist():
+                    fill(g, k)
+                vals = tables[g].a[ids]
             out[sel] = vals
         return out
 
@@ -158,18 +169,7 @@ class BeliefTracker:
 
     def _rows_of(self, v: Vectors) -> np.ndarray:
         """The row of every hypothesis of ``v``, built where missing."""
-        rows = np.empty(len(v.probs), dtype=np.int64)
-        n_hidden = len(self.hiddens)
-        for g in np.unique(v.goals).tolist():
-            sel = np.flatnonzero(v.goals == g)
-            r = self._row_of[g].ensure(n_hidden)[v.hidden[sel]]
-            missing = np.flatnonzero(r < 0)
-            if len(missing):
-                for k in np.unique(v.hidden[sel[missing]]).tolist():
-                    self._build_row(g, k)
-                r = self._row_of[g].a[v.hidden[sel]]
-            rows[sel] = r
-        return rows
+        return self._per_goal(v, self._row_of, lambda r: r < 0, self._build_row)
 
     def _build_row(self, goal: int, hidden_id: int) -> None:
         moves = self.factored.moves(goal, self.hiddens[hidden_id], store=False)
