@@ -90,11 +90,11 @@ class CrudeBound:
         steps = self.model.horizon - t
         if steps <= 0:
             return 0.0
-        total = self.steps_total(t) + self.observer_bonus(state)
+        total = self.steps_total(t)
         delay = self.goal_delay(goal, state)
         if 0 <= delay < steps:
             total += self.model.goal_reward * self.model.discount ** delay
-        return total
+        return total + self.observer_bonus(state)  # summed in the order this bound always used
 
     def steps_total(self, t: int) -> float:
         """``Σ_k γ^k r_max`` over the steps left after ``t``."""
