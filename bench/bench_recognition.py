@@ -37,7 +37,16 @@ from tables import Results  # noqa: E402
 
 from agr_plan.engine import make_engine
 from agr_plan.recognize.batch import ResultsLog, run_settings
-from agr_plan.recognize.dataset import ProblemRecord, Summary, discover, natural_key, run_dataset, select
+from agr_plan.recognize.dataset import (
+    SMALL_ATOMS,
+    ProblemRecord,
+    Summary,
+    discover,
+    natural_key,
+    run_dataset,
+    select,
+    within_size,
+)
 from agr_plan.recognize.methods import MethodConfig, parse_methods
 
 METHODS = "lp,landmarks-gc,landmarks-uniq,rg2009,rg2010"
@@ -45,7 +54,7 @@ METHODS = "lp,landmarks-gc,landmarks-uniq,rg2009,rg2010"
 PUBLISHED = (("Γ^LP (Santos et al. 2021)", "0.94", "1.79", "0.12"),
              ("R&G (as reported there)", "0.95", "2.39", "-"))
 HEADER = ["dataset", "domain", "level", "method", "n", "fail", "ACC", "SPR", "top-1", "exp-prec", "AGR",
-          "wall s/problem", "CPU s/problem"]
+          "wall s/problem", "CPU s/problem", "longest wall s"]
 
 
 def row(dataset: str, domain: str, level: str, label: str, s: Summary) -> list[str]:
@@ -53,7 +62,7 @@ def row(dataset: str, domain: str, level: str, label: str, s: Summary) -> list[s
     cpu = "-" if s.mean_cpu_seconds is None else f"{s.mean_cpu_seconds:.3f}"
     return [dataset, domain, level, label, str(s.problems), str(s.failed), f"{s.accuracy:.3f}",
             f"{s.mean_spread:.2f}", f"{s.top1_rate:.3f}", f"{s.expected_precision:.3f}", agr,
-            f"{s.mean_seconds:.3f}", cpu]
+            f"{s.mean_seconds:.3f}", cpu, f"{s.max_seconds:.2f}" if s.solved else "-"]
 
 
 def main() -> int:
@@ -65,6 +74,9 @@ def main() -> int:
     ap.add_argument("--limit", type=int, default=2, help="problems per domain and level (default 2)")
     ap.add_argument("--levels", help="only these levels, comma-separated (default all)")
     ap.add_argument("--domains", help="only these domains, comma-separated (default all)")
+    ap.add_argument("--max-atoms", type=int, metavar="N",
+                    help=f"only problems whose grounded task has at most N atoms, before --limit ({SMALL_ATOMS}: "
+                         "the small problems, Ramirez & Geffner's instance sizes)")
     ap.add_argument("--workers", type=int, default=1, help="problems in parallel (default 1: timings undisturbed)")
     ap.add_argument("--time-limit", type=float, default=20.0, help="seconds per planner call (default 20)")
     ap.add_argument("--out", help="keep per-problem results here (resumable; one dataset only)")
@@ -87,7 +99,10 @@ def main() -> int:
     domains = args.domains.split(",") if args.domains else None
     for folder in args.datasets:
         name = Path(folder).resolve().name
-        sources = select(discover(folder), args.limit, levels, domains)
+        sources = select(discover(folder), None, levels, domains)
+        if args.max_atoms is not None:
+            sources = within_size(sources, args.max_atoms)
+        sources = select(sources, args.limit)
         log = ResultsLog(args.out, run_settings(folder, configs)) if args.out else None
         t0 = time.perf_counter()
         with make_engine("local", args.workers) as engine:
@@ -113,9 +128,10 @@ def main() -> int:
         for m in methods:
             rows.append(results.untimed(row("all", "all", lv, labels[m], Summary.of(lrecs, m))))
     for label, acc, spr, secs in PUBLISHED:
-        rows.append(results.untimed(["published", "-", "-", label, "-", "-", acc, spr, "-", "-", "-", secs, "-"]))
+        rows.append(results.untimed(["published", "-", "-", label, "-", "-", acc, spr, "-", "-", "-", secs, "-", "-"]))
     results.note(f"methods: {', '.join(labels[m] for m in methods)}; planner calls limited to "
-                 f"{args.time_limit:g} s; {args.limit} problem(s) per domain and level")
+                 f"{args.time_limit:g} s; {args.limit} problem(s) per domain and level"
+                 + ("" if args.max_atoms is None else f", of those with at most {args.max_atoms} ground atoms"))
     print(results.write(HEADER, rows))
     return 0
 

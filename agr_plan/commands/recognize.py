@@ -12,7 +12,7 @@ from typing import Callable
 from agr_plan.commands.exits import BUDGET, INPUT, OK
 from agr_plan.commands.flags import FlagNames
 from agr_plan.jsonout import dumps
-from agr_plan.recognize.dataset import DatasetResult
+from agr_plan.recognize.dataset import SMALL_ATOMS, DatasetResult
 from agr_plan.recognize.heuristics import HEURISTICS
 from agr_plan.recognize.landmark_recognizer import LandmarkScores
 from agr_plan.recognize.methods import PARAMETERS, RECOGNITION_METHODS, MethodConfig, Outcome, method_names
@@ -71,6 +71,10 @@ def add_parser(sub) -> None:
                    help="--dataset: at most N problems per domain and level, evenly spaced in natural order")
     p.add_argument("--levels", help="--dataset: only these levels (folders holding the problems), e.g. 30,100")
     p.add_argument("--domains", help="--dataset: only these domains (folders above the levels), comma-separated")
+    p.add_argument("--max-atoms", type=int, metavar="N",
+                   help="--dataset: only problems whose grounded task has at most N atoms (before --limit); "
+                        f"{SMALL_ATOMS} keeps the benchmarks' small problems, the instance sizes of Ramirez & "
+                        "Geffner's original sets")
     p.add_argument("--out", metavar="DIR",
                    help="--dataset: write results.jsonl (one line per problem as it finishes), run.json and "
                         "summary.md/json to DIR; a run into the same DIR resumes, skipping problems done")

@@ -8,7 +8,9 @@ recursively; problems are run in natural order of their paths.  A problem's
 the folder above that (``blocks-world/30/p.tar.bz2``: domain
 ``blocks-world``, observability level ``30``); results are grouped by
 ``domain/level``.  :func:`select` filters by domain and level and samples
-``limit`` problems per group, evenly spaced in natural order.
+``limit`` problems per group, evenly spaced in natural order;
+:func:`within_size` keeps the problems whose grounded task has at most a
+number of atoms (the *small* problems: :data:`SMALL_ATOMS`).
 
 Each problem is one task for an :mod:`agr_plan.engine`: the task carries the
 problem's file contents (so workers need no shared file system), the worker
@@ -33,6 +35,7 @@ with its error and the run goes on.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
@@ -192,6 +195,38 @@ def load_source(src: ProblemSource, tmp: Path) -> RecognitionProblem:
     return load_task(read_source(src), tmp)
 
 
+#: the benchmarks' *small* problems have at most this many ground atoms: the
+#: largest instance of Ramírez & Geffner's (2009) original sets (easy-ipc-grid
+#: p5-10-10) has 130; the larger instances Pereira, Oren & Meneguzzi (2017)
+#: added to the public dataset start at 131 (blocks-world p04)
+SMALL_ATOMS = 130
+
+
+def within_size(sources: Sequence[ProblemSource], max_atoms: int) -> list[ProblemSource]:
+    """The problems whose grounded task has at most ``max_atoms`` atoms (in
+    order).  Problems of one instance (the same domain, template and goals
+    files) are grounded once; a problem that cannot be read or grounded is
+    kept, so that its run records the error."""
+    sizes: dict[bytes, int | None] = {}
+    keep = []
+    for src in sources:
+        task = task_of(src)
+        if task.error is not None:
+            keep.append(src)
+            continue
+        key = hashlib.sha256(b"\0".join(task.files[f] for f in ("domain.pddl", "template.pddl", "hyps.dat"))).digest()
+        if key not in sizes:
+            with tempfile.TemporaryDirectory(prefix="agr-gr-") as tmp:
+                try:
+                    sizes[key] = len(ground(load_task(task, Path(tmp)).problem).atoms)
+                except AgrError:
+                    sizes[key] = None
+        n = sizes[key]
+        if n is None or n <= max_atoms:
+            keep.append(src)
+    return keep
+
+
 # ----------------------------------------------------------------------------- results
 
 def cpu_now() -> float:
@@ -347,7 +382,8 @@ class Summary:
     metrics averaged over the problems it solved: ``accuracy`` (ACC),
     ``mean_spread`` (SPR), ``top1_rate``, ``expected_precision``,
     ``agreement`` (AGR, over the ``agreement_problems`` with a reference
-    set; None without any), and wall and CPU seconds per problem."""
+    set; None without any), wall and CPU seconds per problem, and the
+    wall seconds of the longest solved problem (``max_seconds``)."""
 
     problems: int = 0
     solved: int = 0
@@ -362,6 +398,7 @@ class Summary:
     mean_cpu_seconds: float | None = None
     mean_own_seconds: float = 0.0  # the method alone, without reading and grounding
     total_seconds: float = 0.0
+    max_seconds: float = 0.0
 
     @staticmethod
     def of(records: Sequence[ProblemRecord], method: str) -> "Summary":
@@ -384,7 +421,8 @@ class Summary:
                        mean([r.seconds for _, r in ok]),
                        mean(cpus) if cpus and len(cpus) == n else None,
                        mean([r.own_seconds for _, r in ok]),
-                       sum(r.seconds for r in rs if r is not None))
+                       sum(r.seconds for r in rs if r is not None),
+                       max((r.seconds for _, r in ok), default=0.0))
 
     def as_json(self) -> dict:
         return {f: getattr(self, f) for f in self.__dataclass_fields__}

@@ -25,7 +25,7 @@ from agr_plan.errors import OptionError
 from agr_plan.jsonout import dumps
 from agr_plan.outfiles import check_output_path, write_text
 from agr_plan.recognize.batch import ResultsLog, run_settings
-from agr_plan.recognize.dataset import DatasetResult, ProgressBar, discover, run_dataset, select
+from agr_plan.recognize.dataset import DatasetResult, ProgressBar, discover, run_dataset, select, within_size
 from agr_plan.recognize.loader import load_recognition_problem
 from agr_plan.recognize.methods import (
     PARAMETERS,
@@ -49,7 +49,10 @@ class RecognizeOptions:
     line) and ``true_goal`` (real_hyp.dat, marked in the output).  Or a
     batch: ``dataset`` (a folder of problems, each a directory or .tar.bz2
     with the five files), filtered by ``limit`` (problems per domain and
-    level), ``levels`` and ``domains`` (comma-separated names), with results
+    level), ``levels`` and ``domains`` (comma-separated names) and
+    ``max_atoms`` (only problems whose grounded task has at most that many
+    atoms; :data:`~agr_plan.recognize.dataset.SMALL_ATOMS` keeps the
+    benchmarks' small problems), with results
     in the folder ``out`` (resumable), the Markdown report ``report``, on
     ``workers`` processes of ``scheduler`` (see :mod:`agr_plan.engine`) and a
     progress bar on stderr unless ``no_progress``.
@@ -90,6 +93,7 @@ class RecognizeOptions:
     limit: int | None = None
     levels: str | None = None
     domains: str | None = None
+    max_atoms: int | None = None
     out: str | None = None
     report: str | None = None
     workers: int | None = None
@@ -127,9 +131,11 @@ class RecognizeOptions:
                                   parameter="dataset")
             if self.limit is not None and self.limit <= 0:
                 raise OptionError(f"must be positive, got {self.limit}", parameter="limit")
+            if self.max_atoms is not None and self.max_atoms <= 0:
+                raise OptionError(f"must be positive, got {self.max_atoms}", parameter="max_atoms")
             check_scheduler(self.scheduler)
         else:
-            dataset_only = [f"`{f}`" for f in ("limit", "levels", "domains", "out", "report", "workers")
+            dataset_only = [f"`{f}`" for f in ("limit", "levels", "domains", "max_atoms", "out", "report", "workers")
                             if getattr(self, f) is not None] + (["`no_progress`"] if self.no_progress else [])
             if dataset_only:
                 raise OptionError(f"{', '.join(dataset_only)} only apply with `dataset`")
@@ -148,7 +154,7 @@ class RecognizeOptions:
         methods = self.methods
         out = [("dataset", Path(self.dataset or ".").resolve().name),
                ("method", ",".join(methods) if len(methods) < len(method_names()) else "all")]
-        for name in ("planner", "time_limit", "limit", "levels", "domains", "noise", "workers", "report"):
+        for name in ("planner", "time_limit", "limit", "levels", "domains", "max_atoms", "noise", "workers", "report"):
             v = getattr(self, name)
             if v is not None and not (name == "noise" and v == "fail"):
                 out.append((name, f"{v:g}" if isinstance(v, float) else str(v)))
@@ -217,9 +223,12 @@ def recognize_dataset(options: RecognizeOptions, *, command_line: str | None = N
         check_output_path(options.report, option="`report`", formats=(".md",))
     levels, domains = _names(options.levels, "levels"), _names(options.domains, "domains")
     dataset = str(options.dataset)
-    sources = select(discover(dataset), options.limit, levels, domains)
+    sources = select(discover(dataset), None, levels, domains)
+    if options.max_atoms is not None:
+        sources = within_size(sources, options.max_atoms)
+    sources = select(sources, options.limit)
     if not sources:
-        what = " matching `levels`/`domains`" if levels or domains else ""
+        what = " matching `levels`/`domains`/`max_atoms`" if levels or domains or options.max_atoms else ""
         raise OptionError(f"`dataset` {dataset}: no problem found{what} (directories or .tar.bz2 archives "
                           "holding domain.pddl, template.pddl, hyps.dat, obs.dat, real_hyp.dat)")
     log = ResultsLog(options.out, run_settings(dataset, configs)) if options.out else None

@@ -16,9 +16,18 @@ import pytest
 
 from agr_plan.errors import InputError, OptionError
 from agr_plan.recognize.batch import ResultsLog, read_records, run_settings
-from agr_plan.recognize.dataset import MethodResult, ProblemRecord, ProblemSource, select
+from agr_plan.recognize.dataset import MethodResult, ProblemRecord, ProblemSource, discover, select, within_size
 from agr_plan.recognize.methods import MethodConfig
-from tests.recognize.builders import dijkstra_plan, grid_instance, observed_subsequence
+from agr_plan.task.ground import ground
+from tests.recognize.builders import (
+    GRID_H,
+    GRID_W,
+    GRID_WALLS,
+    blocks_instance,
+    dijkstra_plan,
+    grid_instance,
+    observed_subsequence,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -85,6 +94,32 @@ def dataset(tmp_path):
             inst.write_obs(observed_subsequence(dijkstra_plan(inst, inst.goals[true])[1], percent))
             (inst.dir / "real_hyp.dat").write_text(inst.hyps.read_text().splitlines()[true] + "\n")
     return root
+
+
+def test_within_size_keeps_the_problems_of_at_most_so_many_ground_atoms(dataset):
+    """Two instances of different sizes: the grid's ground atoms are its
+    free cells (``(at c)``, the only fluent: the adjacency is static), so
+    a bound of that many keeps the grids and drops the blocks; an
+    unreadable problem is kept, for its run to record the error."""
+    blocks = blocks_instance(dataset / "blocks" / "30" / "p0")
+    blocks.write_obs([])
+    (blocks.dir / "real_hyp.dat").write_text(blocks.hyps.read_text().splitlines()[0] + "\n")
+    broken = dataset / "broken" / "30" / "p0"
+    broken.mkdir(parents=True)
+    for f in ("domain.pddl", "template.pddl", "hyps.dat", "obs.dat", "real_hyp.dat"):
+        (broken / f).write_text("(not pddl")
+    free = GRID_W * GRID_H - len(GRID_WALLS)
+    b = blocks.load(blocks.dir / "obs.dat")
+    n_blocks = len(ground(b.problem).atoms)
+    assert n_blocks > free  # the blocks instance is the larger one
+    src = discover(dataset)
+    grids = [s.name for s in src if s.domain == "grid"]
+    assert len(grids) == 8
+    assert [s.name for s in within_size(src, free)] == ["broken/30/p0"] + grids
+    assert [s.name for s in within_size(src, free - 1)] == ["broken/30/p0"]
+    assert [s.name for s in within_size(src, n_blocks)] == [s.name for s in src]
+    # the limit applies to what the size keeps
+    assert [s.name for s in select(within_size(src, free), limit=1, domains={"grid"})] == ["grid/30/p0", "grid/100/p0"]
 
 
 def run_cli(args: list[str], **kw) -> subprocess.CompletedProcess:
