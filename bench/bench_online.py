@@ -26,7 +26,15 @@ Methods, at each step time S:
   map, whose observer starts away from its work station, ``idle``);
 * ``own-task plan``: the observer's own task alone, blind to the target
   (the lower bound's own-task programme: on a map, walk to the work
-  station and work).
+  station and work);
+* ``watch-then-help`` (maps only): a scripted map observer, what a
+  roboticist would write by hand knowing the map -- walk towards the most
+  likely cell of the target (the exact posterior) until one goal has
+  probability 0.95, then walk to that goal's station and help once the
+  target is seen there.  It is no method of agr-plan (it reads the
+  generator's names: cells ``cX_Y``, stations, goals ``(helped sN)``) and
+  has no bounds: it shows how much a model's value lies above what the
+  searches find.
 
 Episodes are seeded: episode i draws its goal and the target's moves from
 its own generator, the same for every method.  Machines are shared and
@@ -220,6 +228,90 @@ class OwnTask:
         self.t, self.own = self.t + 1, observation.own
 
 
+class WatchThenHelp:
+    """The scripted map observer of the module docstring (maps only)."""
+
+    #: the goal probability at which it stops watching and goes to help
+    COMMIT = 0.95
+    MOVES = {"(move-left)": (-1, 0), "(move-right)": (1, 0), "(move-up)": (0, -1), "(move-down)": (0, 1)}
+
+    def __init__(self, model, files: tuple[str, str, str]) -> None:
+        import re
+        self.model = model
+        atoms = model.task.atoms
+
+        def cell(a: str) -> tuple[int, int]:
+            m = re.search(r"c(\d+)_(\d+)\)$", a)
+            return int(m.group(1)), int(m.group(2))
+
+        own = {i: cell(a) for i, a in enumerate(atoms) if a.startswith("(obs-at ")}
+        target = {i: cell(a) for i, a in enumerate(atoms) if a.startswith("(at ")}
+        self.own_cells = own, sum(1 << b for b in own)
+        self.target_cells = target, sum(1 << b for b in target)
+        self.free = set(own.values())
+        stations = {m.group(1): (int(m.group(2)), int(m.group(3)))
+                    for m in re.finditer(r"\(station-at (s\d+) c(\d+)_(\d+)\)", files[0] + files[1])}
+        lines = [x for x in files[2].splitlines() if x.strip() and not x.lstrip().startswith(";")]
+        self.goal_cells = [stations[re.search(r"\(helped (s\d+)\)", x).group(1)] for x in lines]
+        self.actions = {a.name: a.index for a in model.actions}
+        self._paths: dict[tuple, str | None] = {}
+
+    @staticmethod
+    def _cell(state: int, cells: tuple[dict[int, tuple[int, int]], int]) -> tuple[int, int] | None:
+        """The cell of the atom of ``cells`` (bit -> cell, and their mask)
+        that holds: an agent is on one cell at most (None: on none, as the
+        target after its goal)."""
+        table, mask = cells
+        x = state & mask
+        return table[x.bit_length() - 1] if x else None
+
+    def _towards(self, src, dst) -> str | None:
+        """The first move of a shortest walk (None: there already)."""
+        key = (src, dst)
+        if key not in self._paths:
+            prev, queue = {src: None}, [src]
+            for c in queue:
+                if c == dst:
+                    break
+                for name, (dx, dy) in self.MOVES.items():
+                    d = (c[0] + dx, c[1] + dy)
+                    if d in self.free and d not in prev:
+                        prev[d] = (c, name)
+                        queue.append(d)
+            first, c = None, dst
+            while c != src and c in prev:
+                c, first = prev[c]
+            self._paths[key] = first
+        return self._paths[key]
+
+    def reset(self, goal, state) -> None:
+        self.tracked = Marginal(self.model)
+
+    def act(self) -> int:
+        entries = list(self.tracked.entries())
+        me = self._cell(entries[0][1], self.own_cells)
+        g, p = self.tracked.top()
+        if p >= self.COMMIT:
+            station = self.goal_cells[g]
+            if me == station:
+                seen = all(self._cell(s, self.target_cells) == me for _, s, _ in entries)
+                return self.actions["(help)" if seen else "(idle)"]
+            return self.actions[self._towards(me, station)]
+        where: dict = {}
+        for _, s, q in entries:
+            c = self._cell(s, self.target_cells)
+            if c is not None:
+                where[c] = where.get(c, 0.0) + q
+        dest = max(sorted(where), key=where.get) if where else me
+        return self.actions[self._towards(me, dest) or "(idle)"]
+
+    def bounds(self) -> None:
+        return None
+
+    def observe(self, a, observation, state, tracked) -> None:
+        self.tracked.update(a, observation)
+
+
 class Pouct:
     def __init__(self, model, step_time: float, rollout: str) -> None:
         import pomdp_py
@@ -301,6 +393,8 @@ def main() -> int:
             model, _ = build_model(problem, inst.options)
             methods: list[tuple[str, object]] = [("always-work", lambda: AlwaysWork(model)),
                                                  ("own-task plan", lambda: OwnTask(model))]
+            if "(station-at " in inst.files[0] + inst.files[1]:
+                methods.append(("watch-then-help", lambda: WatchThenHelp(model, inst.files)))
             for s in step_times:
                 methods.append((f"online {s:g} s", lambda s=s: Executing(
                     ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=args.max_memory)), step_time=s))))
