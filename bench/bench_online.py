@@ -285,7 +285,7 @@ class WatchThenHelp:
         return self._paths[key]
 
     def reset(self, goal, state) -> None:
-        self.tracked = Marginal(self.model)
+        self.tracked = Marginal(self.model)  # the initial belief; then the run's own (observe)
 
     def act(self) -> int:
         entries = list(self.tracked.entries())
@@ -309,7 +309,7 @@ class WatchThenHelp:
         return None
 
     def observe(self, a, observation, state, tracked) -> None:
-        self.tracked.update(a, observation)
+        self.tracked = tracked  # the run's exact posterior, already updated: no second tracker
 
 
 class Pouct:
