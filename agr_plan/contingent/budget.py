@@ -169,7 +169,14 @@ class Budget:
         return mem is not None and self._memory_mb(False) + ahead_mb >= self.SOFT_SHARE * mem
 
     def overrun(self) -> bool:
-        """Past the time limit by its tolerance (10 % + 0.5 s): even plan
-        extraction must stop adding detail."""
+        """Past the time limit by its tolerance (10 % + 0.5 s), or at the
+        memory limit (within the largest rise of the peak seen, as
+        :meth:`spent` counts it): even plan extraction must stop adding
+        detail.  The peak is read at least every :attr:`MEMORY_PERIOD`
+        seconds here too: the work after a stop (plan extraction) makes no
+        other budget checks that would read it."""
         lim = self.limits.time_limit
-        return lim is not None and self.elapsed() > 1.1 * lim + 0.5
+        if lim is not None and self.elapsed() > 1.1 * lim + 0.5:
+            return True
+        mem = self.limits.max_memory_mb
+        return mem is not None and self._memory_mb(False) + self._rise >= mem

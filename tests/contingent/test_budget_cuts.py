@@ -126,3 +126,36 @@ def test_the_memory_limit_keeps_room_for_the_largest_rise_seen(monkeypatch):
     assert not b.spent()  # 100: the first reading (what was there before) is no rise
     assert not b.spent()  # 500, a rise of 400: 900 < 1000
     assert b.spent() and b.stopped_by == "max-memory"  # 700 + 400 >= 1000, though 700 < 1000
+
+
+def test_plan_extraction_stops_adding_detail_at_the_memory_limit(monkeypatch):
+    """``overrun`` counts the memory as ``spent`` does (the peak within the
+    largest rise of the limit): the plan extracted after a memory stop adds
+    no node that would carry the peak past it."""
+    from agr_plan.contingent import budget as budget_module
+    readings = iter([100.0, 500.0, 550.0, 700.0])
+    monkeypatch.setattr(budget_module, "peak_memory_mb", lambda: next(readings))
+    monkeypatch.setattr(Budget, "MEMORY_PERIOD", 0.0)
+    b = Budget(SearchLimits(max_memory_mb=1000.0))
+    assert not b.overrun()  # 100
+    assert not b.overrun()  # 500, a rise of 400: 900 < 1000
+    assert not b.overrun()  # 550 + 400 < 1000
+    assert b.overrun()  # 700 + 400 >= 1000
+    assert not Budget(SearchLimits()).overrun()  # no limits: never
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_past_the_time_limits_tolerance_even_small_evaluations_are_crude(tmp_path, which):
+    """Many small evaluations in a row can take seconds (their estimate
+    counts rows, not the target's policies they meet first), so past the
+    time limit's tolerance every one is cut -- and the bounds and the plan
+    stay certified."""
+    m = list(boltzmann_models(tmp_path))[which]
+    exact = brute_force(m)
+    budget = Budget(SearchLimits(time_limit=1.0), start=time.perf_counter() - 100.0)
+    assert budget.overrun()
+    search = AnytimeSearch(m, budget)
+    r = search.solve()
+    assert sum(search.lower.crude_count) > 0
+    assert r.lower <= exact + TOL <= r.upper + 2 * TOL
+    assert executor_value(m, build_plan_tree(search)) >= r.lower - TOL

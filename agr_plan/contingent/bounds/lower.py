@@ -54,8 +54,11 @@ from agr_plan.contingent.sparse import Grow, SparseModel
 from agr_plan.task.task import Anchored
 
 NEG_INF = -math.inf
-#: an evaluation estimated to take less runs even past the deadline: the
-#: plan extracted after a spent budget still needs its vectors' values
+#: an evaluation estimated to take less runs even past the deadline (not
+#: past the time limit's tolerance): the plan extracted after a spent budget
+#: still needs its vectors' values.  The estimate counts the rows to gather,
+#: not the target's policies they meet for the first time, so many small
+#: evaluations in a row can still take seconds: hence the tolerance.
 SMALL_SECONDS = 0.05
 
 
@@ -127,8 +130,10 @@ class PointBasedLowerBound:
     its memory's soft limit (:meth:`Budget.soft_spent
     <agr_plan.contingent.budget.Budget.soft_spent>`) uses the crude bound
     (module docstring); a small one (:data:`SMALL_SECONDS`) is cut only by
-    the memory, so that the plan extracted after a spent time or node budget
-    still has its vectors' values.  None: never cut."""
+    the memory or past the time limit's tolerance (:meth:`Budget.overrun
+    <agr_plan.contingent.budget.Budget.overrun>`), so that the plan extracted
+    after a spent time or node budget still has its vectors' values.  None:
+    never cut."""
 
     def __init__(self, sparse: SparseModel, budget: Budget | None = None) -> None:
         self.sparse = sparse
@@ -238,7 +243,7 @@ class PointBasedLowerBound:
                         needed[a.index] = a
         cost = sum(sp.fill_cost(a, gids) for a in needed.values())
         budget = self._budget
-        if budget is not None and (budget.memory_soft_spent(sp.fill_mb(cost))
+        if budget is not None and (budget.memory_soft_spent(sp.fill_mb(cost)) or budget.overrun()
                                    or (cost > SMALL_SECONDS and budget.soft_spent(cost, sp.fill_mb(cost)))):
             self._crude_values(t, rows, cols, jobs)
             return
