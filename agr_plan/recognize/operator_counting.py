@@ -44,6 +44,10 @@ cannot be reached gives ``h = inf``; such goals rank last.
 The goal-independent part (the net change matrices, the costs) is built
 once per task as sparse arrays and shared by every goal; a goal changes
 only the right-hand sides of its goal atoms' rows and its landmark rows.
+The goals' LPs are independent, so they are solved side by side, as the
+blocks of one block-diagonal LP (:func:`solve_programs`): HiGHS is called
+twice per problem (without and with the observations) instead of twice
+per goal, and the calls' fixed cost, most of a small LP's, is paid once.
 """
 
 from __future__ import annotations
@@ -220,17 +224,12 @@ def goal_program(ct: CountingTask, task: GroundTask, goal: Condition, families: 
     return GoalProgram(a_ub, np.concatenate(rhs) if rhs else np.zeros(0), n_landmarks)
 
 
-def solve_program(ct: CountingTask, gp: GoalProgram, observed: dict[int, int] | None = None,
-                  penalty: float = math.inf) -> float:
-    """The LP's optimum, with the observation constraints ``observed``
-    (operator index -> times observed): hard (lower bounds on the counts)
-    with an infinite ``penalty``, else soft.  ``inf`` when the goal is
-    unreachable or the hard constraints make the LP infeasible."""
-    from scipy.optimize import linprog
+def _program_arrays(ct: CountingTask, gp: GoalProgram, observed: dict[int, int] | None,
+                    penalty: float) -> tuple[np.ndarray, "csr_matrix", np.ndarray, np.ndarray]:
+    """The LP of :func:`solve_program` as arrays: (objective, ``A_ub``,
+    ``b_ub``, lower bounds); the upper bounds are infinite."""
     from scipy.sparse import csr_matrix, vstack
 
-    if gp.unreachable:
-        return math.inf
     m = len(ct.costs)
     observed = observed or {}
     lower = np.zeros(m)
@@ -249,14 +248,77 @@ def solve_program(ct: CountingTask, gp: GoalProgram, observed: dict[int, int] | 
         b_ub = np.concatenate([b_ub, -np.array([observed[j] for j in ops], dtype=float)])
         c = np.concatenate([c, np.full(u, float(penalty))])
         lower = np.concatenate([lower, np.zeros(u)])
-    bounds = np.column_stack([lower, np.full(len(lower), np.inf)])
-    res = linprog(c, A_ub=a_ub if a_ub.shape[0] else None, b_ub=b_ub if a_ub.shape[0] else None, bounds=bounds,
-                  method="highs")
-    if res.status == 2:  # infeasible
-        return math.inf
-    if res.status != 0:
+    return c, a_ub, b_ub, lower
+
+
+def _linprog(c: np.ndarray, a_ub: "csr_matrix", b_ub: np.ndarray, lower: np.ndarray):
+    """HiGHS on ``min c x, A_ub x <= b_ub, x >= lower``: scipy's result
+    (status 2: infeasible)."""
+    from scipy.optimize import linprog
+
+    res = linprog(c, A_ub=a_ub if a_ub.shape[0] else None, b_ub=b_ub if a_ub.shape[0] else None,
+                  bounds=np.column_stack([lower, np.full(len(lower), np.inf)]), method="highs")
+    if res.status not in (0, 2):
         raise SearchError(f"the operator-counting LP was not solved: {res.message}")
-    return float(res.fun)
+    return res
+
+
+def solve_program(ct: CountingTask, gp: GoalProgram, observed: dict[int, int] | None = None,
+                  penalty: float = math.inf) -> float:
+    """The LP's optimum, with the observation constraints ``observed``
+    (operator index -> times observed): hard (lower bounds on the counts)
+    with an infinite ``penalty``, else soft.  ``inf`` when the goal is
+    unreachable or the hard constraints make the LP infeasible."""
+    if gp.unreachable:
+        return math.inf
+    res = _linprog(*_program_arrays(ct, gp, observed, penalty))
+    return math.inf if res.status == 2 else float(res.fun)
+
+
+#: the most nonzeros of ``A_ub`` one batch of :func:`solve_programs` lays
+#: out: beyond it the goals' programs are solved in several batches
+BATCH_NONZEROS = 200_000
+
+
+def solve_programs(ct: CountingTask, gps: Sequence[GoalProgram], observed: dict[int, int] | None = None,
+                   penalty: float = math.inf) -> list[float]:
+    """:func:`solve_program` of every program, as few linear programs: the
+    goals' programs side by side as the blocks of one block-diagonal LP
+    (independent blocks: an optimum of the whole is an optimum of each,
+    whose value is its block's share ``c_k x_k`` of the objective), so that
+    HiGHS is called once per batch rather than once per goal.  A batch
+    that is infeasible as a whole (some goal's hard observation constraints
+    are) is solved goal by goal, which says which."""
+    from scipy.sparse import block_diag
+
+    out = [math.inf] * len(gps)
+    todo = [k for k, gp in enumerate(gps) if not gp.unreachable]
+    arrays = {k: _program_arrays(ct, gps[k], observed, penalty) for k in todo}
+    batches: list[list[int]] = []
+    size = 0
+    for k in todo:
+        nnz = arrays[k][1].nnz
+        if not batches or size + nnz > BATCH_NONZEROS:
+            batches.append([])
+            size = 0
+        batches[-1].append(k)
+        size += nnz
+    for batch in batches:
+        if len(batch) == 1:
+            out[batch[0]] = solve_program(ct, gps[batch[0]], observed, penalty)
+            continue
+        parts = [arrays[k] for k in batch]
+        res = _linprog(np.concatenate([p[0] for p in parts]), block_diag([p[1] for p in parts], format="csr"),
+                       np.concatenate([p[2] for p in parts]), np.concatenate([p[3] for p in parts]))
+        if res.status == 2:
+            for k in batch:
+                out[k] = solve_program(ct, gps[k], observed, penalty)
+            continue
+        at = 0
+        for k, (c, _, _, _) in zip(batch, parts):
+            out[k] = float(c @ res.x[at:at + len(c)])
+            at += len(c)
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -289,13 +351,13 @@ def lp_scores(task: GroundTask, observed_ops: Sequence[int], *, constraints: Seq
     observed: dict[int, int] = {}
     for j in observed_ops:
         observed[j] = observed.get(j, 0) + 1
-    hs, hos, lms = [], [], []
-    for goal in task.goals:
-        gp = goal_program(ct, task, goal, families)
-        h = solve_program(ct, gp)
-        hs.append(h)
-        hos.append(solve_program(ct, gp, observed, penalty) if h < math.inf else math.inf)
-        lms.append(gp.landmarks)
+    gps = [goal_program(ct, task, goal, families) for goal in task.goals]
+    hs = solve_programs(ct, gps)
+    reached = [k for k, h in enumerate(hs) if h < math.inf]
+    hos = [math.inf] * len(gps)
+    for k, ho in zip(reached, solve_programs(ct, [gps[k] for k in reached], observed, penalty)):
+        hos[k] = ho
+    lms = [gp.landmarks for gp in gps]
     scores = [ho - h if score == "delta" and h < math.inf and ho < math.inf else ho for h, ho in zip(hs, hos)]
     finite = [s for s in scores if s < math.inf]
     if finite:

@@ -20,10 +20,18 @@ import sys
 import pytest
 
 from agr_plan.errors import OptionError
+from agr_plan.recognize import operator_counting
 from agr_plan.recognize.heuristics import RelaxedTask
 from agr_plan.recognize.methods import MethodConfig, run_methods
 from agr_plan.recognize.noise import match_observations
-from agr_plan.recognize.operator_counting import lp_scores, parse_constraints
+from agr_plan.recognize.operator_counting import (
+    CountingTask,
+    goal_program,
+    lp_scores,
+    parse_constraints,
+    solve_program,
+    solve_programs,
+)
 from agr_plan.task.ground import ground
 from tests.recognize.builders import (
     blocks_instance,
@@ -84,6 +92,34 @@ def test_an_unreachable_goal_ranks_last(tmp_path):
     inst = line_instance(tmp_path, 4, 0, ["(at c2)", "(adj c0 c3)"])
     _, sc = scored(inst, [("move", "c0", "c1")])
     assert sc.h[1] == math.inf and sc.ranking[-1] == 1 and sc.top == (0,)
+
+
+@pytest.mark.parametrize("batch", [operator_counting.BATCH_NONZEROS, 1, 40])
+@pytest.mark.parametrize("penalty", [math.inf, 3.0])
+def test_the_goals_solved_side_by_side_are_the_goals_solved_one_by_one(tmp_path, monkeypatch, batch, penalty):
+    """One block-diagonal LP per batch gives each goal its own LP's optimum:
+    with hard observation constraints that make one goal's block (and so
+    the batch) infeasible, soft ones, an unreachable goal, and batches of
+    every size (``batch``: the nonzeros a batch may hold; 1: one goal each)."""
+    monkeypatch.setattr(operator_counting, "BATCH_NONZEROS", batch)
+    keys = keys_instance(tmp_path / "keys", {"k1": "r1", "k2": "r2"},
+                         ["(key-at k1 r1)", "(have k1)", "(have k2)", "(key-at k2 r1)"])
+    cases = [(keys, [("take", "k1", "r1")]), (blocks_instance(tmp_path / "blocks"), []),
+             (line_instance(tmp_path / "line", 5, 0, ["(at c2)", "(adj c0 c3)", "(at c4)"]), [("move", "c0", "c1")])]
+    for inst, obs in cases:
+        rp = inst.load(inst.write_obs(obs, "obs.dat"))
+        task = ground(rp.problem)
+        observed = {}
+        for j in match_observations(task, rp.observations, "fail").operators:
+            observed[j] = observed.get(j, 0) + 1
+        ct = CountingTask.of(task)
+        gps = [goal_program(ct, task, g, ("seq", "lmcut")) for g in task.goals]
+        for obs_of in ({}, observed):
+            one_by_one = [solve_program(ct, gp, obs_of, penalty) for gp in gps]
+            assert solve_programs(ct, gps, obs_of, penalty) == pytest.approx(one_by_one)
+            if inst is keys and obs_of and penalty == math.inf:
+                # taking k1 undoes the first goal for good: its block makes the batch infeasible, the others are not
+                assert one_by_one[0] == math.inf and one_by_one[1] < math.inf and one_by_one[2] < math.inf
 
 
 def _lmcut(task, k):
