@@ -260,6 +260,8 @@ class AnytimeSearch:
         #: can take seconds
         self.halt_at: float | None = None
         self._next_progress = 1.0
+        #: set by :meth:`release`: the search's tables are gone
+        self.released = False
         ids, probs = self.sparse.vector(model.initial_belief())
         if corners is None:
             corners = self._corners(ids)
@@ -267,6 +269,19 @@ class AnytimeSearch:
             raise ValueError("the corners must number hypotheses as the lower bound does")
         self.upper: UpperBound = SawtoothUpperBound(self.sparse, budget, corners)
         self.root = self.node(0, ids, probs, self.sparse.key(ids, probs))
+
+    def release(self) -> None:
+        """Free what only further trials read -- the nodes below the root,
+        the upper bound's corners and points, the alpha vectors' values and
+        the sparse model's hypotheses -- keeping the alpha vectors (their
+        plans, which the online observer follows past its memory limit) and
+        the root's bounds.  No trial may run afterwards (:attr:`released`)."""
+        self.memo.clear()
+        self.root.choices = None
+        self.upper = None
+        self.lower.forget_values()
+        self.sparse.forget_hypotheses()
+        self.released = True
 
     def _corners(self, root: np.ndarray) -> CornerBound | None:
         """The fast informed bound for a target model that spreads beliefs

@@ -131,12 +131,24 @@ class ReplanningExecutor:
         #: on, with no search (see :meth:`_follow`), and the belief's vectors
         self.following: AlphaVector | None = None
         self._vectors: Vectors | None = None  # the belief past the memory limit
+        if self.search.released:  # the memory limit was reached in an earlier episode: no search any more
+            self._start_following(self.search.lower.vector(self._start.t, self._start.lb_row))
 
     def _start_following(self, vector: AlphaVector) -> None:
+        """Follow ``vector``'s plan from now on, with no search: the search's
+        tables are freed (:meth:`AnytimeSearch.release
+        <agr_plan.contingent.anytime.AnytimeSearch.release>`) so that the
+        belief tracker's rows, which grow with the states the belief moves
+        into, take memory the search held instead of raising the peak past
+        the limit."""
         self.following = vector
         if self._tracker is None:
             self._tracker = BeliefTracker(self.model, self.search.sparse.factored)
         self._vectors = self._tracker.vectors(self._belief)
+        if not self.search.released:
+            # the episode's first node and the current one hold their subtrees beside the search's memo
+            self._start.choices = self._node.choices = None
+            self.search.release()
 
     @property
     def belief(self) -> Belief:

@@ -154,6 +154,31 @@ class SparseModel:
         self._fill_mb = 0.0
         self._filled = 0
 
+    def forget_hypotheses(self) -> None:
+        """Drop the hypotheses' numbering and every table over it (the
+        transition rows, the step-local ids, the hidden parts and their
+        moves): what only a search reads.  The own states with their
+        applicable actions and steps, the observations and the factored step
+        stay -- what an own-state policy and a belief tracker read.  For a
+        search that runs no more (the online observer past its memory limit);
+        hypotheses numbered afterwards start again from 0."""
+        m = self.model
+        self._ids = {}
+        self.hypotheses = []
+        self._goal = Grow(np.int64, -1)
+        self._own_of = Grow(np.int64, -1)
+        self._rows = [_Rows() for _ in m.actions]
+        self._g2l_dense = [Grow(np.int32, -1) for _ in range(m.horizon + 1)]
+        self._g2l = []
+        self._l2g = [Grow(np.int64, -1) for _ in range(m.horizon + 1)]
+        self._nloc = [0] * (m.horizon + 1)
+        self.hiddens = []
+        self._hidden_ids = {}
+        self._hidden_of = Grow(np.int64, -1)
+        self._by_parts = {}
+        self._moves = {}
+        self._obs_by_parts = {}
+
     # -- numbering ---------------------------------------------------------
     @property
     def size(self) -> int:

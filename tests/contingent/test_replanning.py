@@ -125,6 +125,30 @@ def test_past_the_memory_limit_it_follows_its_plan_and_builds_nothing(n, horizon
     assert ex.search.sparse._filled == built
 
 
+@pytest.mark.parametrize("n, horizon, target_model", [(2, 8, "optimal"), (1, 6, "boltzmann")])
+def test_past_the_memory_limit_the_search_frees_its_tables(n, horizon, target_model):
+    """Once it follows its plan, the observer frees the search's tables --
+    nodes, upper bound, alpha-vector values, numbered hypotheses -- for the
+    tracker's rows to grow into; a later episode follows from its first node
+    at once, with the same bounds, and still earns them."""
+    from agr_plan.contingent.budget import peak_memory_mb
+    peak = peak_memory_mb()
+    if peak <= 0:
+        pytest.skip("this platform does not report peak memory")
+    model, _ = build_model(corridor(n), SolveOptions(horizon=horizon, target_model=target_model))
+    ex = ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=peak / 2)), step_time=1.0)
+    ex.action()
+    s = ex.search
+    assert ex.following is not None and s.released
+    assert not s.memo and s.upper is None and s.sparse.size == 0 and s.root.choices is None
+    first = ex.bounds
+    for _ in range(2):
+        ex.reset()
+        assert ex.following is not None and ex.bounds == pytest.approx(first)
+        assert online_value(model, copy.copy(ex)) >= first[0] - 1e-6
+        assert brute_force(model, 0, model.initial_belief()) <= first[1] + 1e-6
+
+
 @pytest.mark.parametrize("target_model", ["optimal", "boltzmann"])
 def test_past_the_memory_limit_nothing_but_the_trackers_rows_grows(target_model):
     """Following its plan past the memory limit, the observer's belief is

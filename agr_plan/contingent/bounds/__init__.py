@@ -202,3 +202,9 @@ class LowerBound(Protocol):
         """The first action of vector ``row`` of step ``t`` where the
         observer's own state is ``own``."""
         ...
+
+    def forget_values(self) -> None:
+        """Drop the vectors' values at hypotheses (the plans themselves
+        stay): for a search that runs no more, whose plans are only
+        followed."""
+        ...

@@ -204,6 +204,12 @@ class PointBasedLowerBound:
         self._values[t] = new
         return new
 
+    def forget_values(self) -> None:
+        """Drop the values at hypotheses computed so far (the vectors stay,
+        and would be valued afresh): the tables of a search that runs no more."""
+        self._values = [np.full((64, 4), np.nan) for _ in range(self.horizon)]
+        self._ok = [Grow(bool, False) for _ in range(self.horizon)]
+
     # -- values ----------------------------------------------------------------
     def _valid(self, t: int) -> np.ndarray:
         """Columns of step ``t`` where every vector of ``Γ_t`` is computed."""
