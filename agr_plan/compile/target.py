@@ -228,6 +228,13 @@ class TargetModel:
         return any(len(s) > 1 for s in self._succ.values())
 
     # -- the policy --------------------------------------------------------
+    def forget_policies(self) -> None:
+        """Drop the memoised action distributions and moves (each is
+        computed again, the same, when asked for): for callers that read
+        them with ``store=False`` from now on."""
+        self._policy = {}
+        self._moves = {}
+
     def action_distribution(self, state: int, g: int, *, store: bool = True) -> tuple[tuple[float, int], ...]:
         """((π(a | s, g), operator index), ...) over the target's candidate
         actions in ``state``; empty if the goal holds or cannot be reached.

@@ -275,12 +275,16 @@ class AnytimeSearch:
         the upper bound's corners and points, the alpha vectors' values and
         the sparse model's hypotheses -- keeping the alpha vectors (their
         plans, which the online observer follows past its memory limit) and
-        the root's bounds.  No trial may run afterwards (:attr:`released`)."""
+        the root's bounds.  The target's moves the search memoised in the
+        model are dropped too (a belief tracker reads them without storing
+        them).  No trial may run afterwards (:attr:`released`)."""
         self.memo.clear()
         self.root.choices = None
         self.upper = None
         self.lower.forget_values()
         self.sparse.forget_hypotheses()
+        self.sparse.factored.forget_moves()
+        self.model.target.forget_policies()
         self.released = True
 
     def _corners(self, root: np.ndarray) -> CornerBound | None:

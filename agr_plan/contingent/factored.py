@@ -61,6 +61,12 @@ class FactoredSteps:
             hit = self._own_step[key] = ((own & ~delete) | add, op.reward(own) + action.penalty)
         return hit
 
+    def forget_moves(self) -> None:
+        """Drop the memoised target moves (computed again, the same, when
+        asked for): for callers that read them with ``store=False`` from now
+        on."""
+        self._moves = {}
+
     def moves(self, goal: int, hidden: int, *, store: bool = True) -> tuple[tuple[float, int, float], ...]:
         """((probability, hidden', goal reward paid), ...) of the target's
         move from ``hidden`` for ``goal`` (no move once the goal holds), in
