@@ -98,17 +98,23 @@ def test_with_no_setup_time_the_crude_first_bounds_stay_honest(monkeypatch, targ
         ex.update(a, outcome.observation)
 
 
+def past_memory_limit(n: int, options: SolveOptions):
+    """The corridor of ``n`` with an online observer whose memory limit,
+    half this process's peak, is passed before it starts."""
+    from agr_plan.contingent.budget import peak_memory_mb
+    peak = peak_memory_mb()
+    if peak <= 0:
+        pytest.skip("this platform does not report peak memory")
+    model, _ = build_model(corridor(n), options)
+    return model, ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=peak / 2)), step_time=1.0)
+
+
 @pytest.mark.parametrize("n, horizon, target_model", [(2, 8, "optimal"), (1, 6, "boltzmann")])
 def test_past_the_memory_limit_it_follows_its_plan_and_builds_nothing(n, horizon, target_model):
     """A memory limit already passed: the observer follows the plan of its
     first node, builds no transition row, reports bounds that bracket the
     optimum of every belief it meets, and earns its first lower bound."""
-    from agr_plan.contingent.budget import peak_memory_mb
-    peak = peak_memory_mb()
-    if peak <= 0:
-        pytest.skip("this platform does not report peak memory")
-    model, _ = build_model(corridor(n), SolveOptions(horizon=horizon, target_model=target_model))
-    ex = ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=peak / 2)), step_time=1.0)
+    model, ex = past_memory_limit(n, SolveOptions(horizon=horizon, target_model=target_model))
     ex.action()
     assert ex.following is not None
     first_lower, _ = ex.bounds
@@ -131,12 +137,7 @@ def test_past_the_memory_limit_the_search_frees_its_tables(n, horizon, target_mo
     nodes, upper bound, alpha-vector values, numbered hypotheses -- for the
     tracker's rows to grow into; a later episode follows from its first node
     at once, with the same bounds, and still earns them."""
-    from agr_plan.contingent.budget import peak_memory_mb
-    peak = peak_memory_mb()
-    if peak <= 0:
-        pytest.skip("this platform does not report peak memory")
-    model, _ = build_model(corridor(n), SolveOptions(horizon=horizon, target_model=target_model))
-    ex = ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=peak / 2)), step_time=1.0)
+    model, ex = past_memory_limit(n, SolveOptions(horizon=horizon, target_model=target_model))
     ex.action()
     s = ex.search
     assert ex.following is not None and s.released
@@ -156,14 +157,9 @@ def test_past_the_memory_limit_nothing_but_the_trackers_rows_grows(target_model)
     search's per-state tables stay as they were, over a whole episode played
     by a separately compiled world, and the belief stays the exact posterior
     (its goal marginal a distribution, the true goal never ruled out)."""
-    from agr_plan.contingent.budget import peak_memory_mb
-    peak = peak_memory_mb()
-    if peak <= 0:
-        pytest.skip("this platform does not report peak memory")
     options = SolveOptions(horizon=12, target_model=target_model)
-    model, _ = build_model(corridor(3), options)
+    model, ex = past_memory_limit(3, options)
     world, _ = build_model(corridor(3), options)
-    ex = ReplanningExecutor(model, Budget(SearchLimits(max_memory_mb=peak / 2)), step_time=1.0)
     ex.action()
     assert ex.following is not None
 
