@@ -271,7 +271,12 @@ def solve_program(ct: CountingTask, gp: GoalProgram, observed: dict[int, int] | 
     unreachable or the hard constraints make the LP infeasible."""
     if gp.unreachable:
         return math.inf
-    res = _linprog(*_program_arrays(ct, gp, observed, penalty))
+    return _optimum(_program_arrays(ct, gp, observed, penalty))
+
+
+def _optimum(arrays: tuple[np.ndarray, "csr_matrix", np.ndarray, np.ndarray]) -> float:
+    """The optimum of one LP given by :func:`_program_arrays` (inf: infeasible)."""
+    res = _linprog(*arrays)
     return math.inf if res.status == 2 else float(res.fun)
 
 
@@ -305,14 +310,14 @@ def solve_programs(ct: CountingTask, gps: Sequence[GoalProgram], observed: dict[
         size += nnz
     for batch in batches:
         if len(batch) == 1:
-            out[batch[0]] = solve_program(ct, gps[batch[0]], observed, penalty)
+            out[batch[0]] = _optimum(arrays[batch[0]])
             continue
         parts = [arrays[k] for k in batch]
         res = _linprog(np.concatenate([p[0] for p in parts]), block_diag([p[1] for p in parts], format="csr"),
                        np.concatenate([p[2] for p in parts]), np.concatenate([p[3] for p in parts]))
         if res.status == 2:
             for k in batch:
-                out[k] = solve_program(ct, gps[k], observed, penalty)
+                out[k] = _optimum(arrays[k])
             continue
         at = 0
         for k, (c, _, _, _) in zip(batch, parts):
