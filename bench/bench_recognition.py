@@ -3,9 +3,10 @@
 For the problems of every domain found under each dataset folder given
 (the layout ``<domain>/<level>/<problem>.tar.bz2`` of the public datasets,
 noisy variants included; ``--limit N`` problems per domain and level,
-evenly spaced): per domain and observability level, per level over all
-domains, and averaged over all,
-each method's ACC (the true goal in the top set), SPR (the top set's mean
+evenly spaced): per domain and observability level, and per level and
+overall twice -- pooled over the problems (``all``), and as the mean of the
+domains' figures, each domain counting once (``mean of domains``: most
+problems are blocks-world's, so the two differ) --, each method's ACC (the true goal in the top set), SPR (the top set's mean
 size), top-1 hit rate, expected precision (a tie of k counting 1/k), AGR
 (the Jaccard index of the top set and the goals with an optimal plan
 compatible with the observations, from rg2009/rg2010 on an optimal
@@ -95,6 +96,7 @@ def main() -> int:
     results = Results(args.name, quick=args.quick)
     rows: list[list[str]] = []
     everything: list[ProblemRecord] = []
+    per_domain: dict[tuple[str, str], list[ProblemRecord]] = {}  # (dataset, domain) -> its records
     levels = args.levels.split(",") if args.levels else None
     domains = args.domains.split(",") if args.domains else None
     for folder in args.datasets:
@@ -118,7 +120,7 @@ def main() -> int:
                      f"{args.workers} worker(s)")
         print(results.notes[-1], flush=True)
         for d in sorted({r.domain for r in recs}, key=natural_key):
-            drecs = [r for r in recs if r.domain == d]
+            drecs = per_domain[(name, d)] = [r for r in recs if r.domain == d]
             for lv in sorted({r.level for r in drecs}, key=natural_key) + ["all"]:
                 lrecs = drecs if lv == "all" else [r for r in drecs if r.level == lv]
                 for m in methods:
@@ -127,6 +129,12 @@ def main() -> int:
         lrecs = everything if lv == "all" else [r for r in everything if r.level == lv]
         for m in methods:
             rows.append(results.untimed(row("all", "all", lv, labels[m], Summary.of(lrecs, m))))
+    for lv in sorted({r.level for r in everything}, key=natural_key) + ["all"]:
+        for m in methods:
+            parts = [Summary.of(recs if lv == "all" else [r for r in recs if r.level == lv], m)
+                     for recs in per_domain.values()]
+            rows.append(results.untimed(row("all", "mean of domains", lv, labels[m],
+                                            Summary.mean([s for s in parts if s.problems]))))
     for label, acc, spr, secs in PUBLISHED:
         rows.append(results.untimed(["published", "-", "-", label, "-", "-", acc, spr, "-", "-", "-", secs, "-", "-"]))
     results.note(f"methods: {', '.join(labels[m] for m in methods)}; planner calls limited to "

@@ -424,6 +424,30 @@ class Summary:
                        sum(r.seconds for r in rs if r is not None),
                        max((r.seconds for _, r in ok), default=0.0))
 
+    @staticmethod
+    def mean(parts: Sequence["Summary"]) -> "Summary":
+        """The unweighted mean of the groups' summaries ``parts`` (e.g. one
+        per domain): each metric averaged over the groups that solved a
+        problem, each group counting once however many problems it has --
+        the average over datasets of a results table, beside the average
+        over problems of :meth:`of` (the two differ where one domain has
+        most of the problems).  Counts and totals are summed, the longest
+        problem is the longest of all."""
+        ok = [s for s in parts if s.solved]
+
+        def mean(values: list[float]) -> float:
+            return sum(values) / len(values) if values else 0.0
+
+        agree = [s.agreement for s in ok if s.agreement is not None]
+        cpus = [s.mean_cpu_seconds for s in ok if s.mean_cpu_seconds is not None]
+        return Summary(sum(s.problems for s in parts), sum(s.solved for s in parts), sum(s.failed for s in parts),
+                       mean([s.accuracy for s in ok]), mean([s.mean_spread for s in ok]),
+                       mean([s.top1_rate for s in ok]), mean([s.expected_precision for s in ok]),
+                       mean(agree) if agree else None, sum(s.agreement_problems for s in ok),
+                       mean([s.mean_seconds for s in ok]), mean(cpus) if cpus and len(cpus) == len(ok) else None,
+                       mean([s.mean_own_seconds for s in ok]), sum(s.total_seconds for s in parts),
+                       max((s.max_seconds for s in ok), default=0.0))
+
     def as_json(self) -> dict:
         return {f: getattr(self, f) for f in self.__dataclass_fields__}
 

@@ -4,7 +4,9 @@ FILE`` (``docs/recognition.md``): the literature's metrics (ACC, SPR,
 top-1, expected precision, AGR: :mod:`agr_plan.recognize.dataset`) and
 wall and CPU seconds per problem of every method per domain and
 observability level, with the speed-up of each method over rg2010 measured
-on the same problems.
+on the same problems.  Over all problems the figures are given twice:
+pooled over the problems, and as the mean of the domains' (each domain
+counting once, as a table of domains is averaged).
 
 Only names relative to the dataset folder appear (never the folder's own
 path), so the report can live in the repository.
@@ -35,16 +37,27 @@ def _cpu(s: Summary) -> str:
 
 def summary_rows(result: DatasetResult) -> list[tuple[str, str, Summary]]:
     """(group, method, summary) per group and method, then ``all`` per
-    method when there are several groups."""
+    method when there are several groups, and ``mean of domains`` when
+    there are several domains."""
     groups = result.groups()
     rows = [(g, m, Summary.of(recs, m)) for g, recs in groups.items() for m in result.methods]
     if len(groups) > 1:
         rows += [("all", m, result.summary(m)) for m in result.methods]
+    records = [r for r in result.records if r.error is None]
+    if len({r.domain for r in records}) > 1:
+        rows += [("mean of domains", m, domain_mean(records, m)) for m in result.methods]
     return rows
 
 
+def domain_mean(records: Sequence[ProblemRecord], method: str) -> Summary:
+    """The mean of the domains' summaries, each domain counting once
+    (:meth:`Summary.mean`)."""
+    domains = sorted({r.domain for r in records}, key=natural_key)
+    return Summary.mean([Summary.of([r for r in records if r.domain == d], method) for d in domains])
+
+
 def summary_text(result: DatasetResult) -> list[str]:
-    width = max([len(g) for g in result.groups()] + [5])
+    width = max([len(g) for g in result.groups()] + [len("mean of domains")])
     mw = max([len(m) for m in result.methods] + [6])
     lines = [f"  {'group':<{width}} {'method':<{mw}} {'problems':>8} {'failed':>6} {'ACC':>6} {'SPR':>6} "
              f"{'top-1':>6} {'exp-prec':>8} {'AGR':>6} {'s/problem':>9} {'cpu s':>7}"]
@@ -58,10 +71,14 @@ def summary_text(result: DatasetResult) -> list[str]:
 def summary_json(result: DatasetResult) -> dict:
     out: dict = {"methods": list(result.methods), "groups": {}, "all": {}}
     for g, m, s in summary_rows(result):
+        if g == "mean of domains":
+            continue  # below, under its own key
         target = out["all"] if g == "all" else out["groups"].setdefault(g, {})
         target[m] = s.as_json()
     if "all" not in {g for g, _, _ in summary_rows(result)}:
         out["all"] = {m: result.summary(m).as_json() for m in result.methods}
+    records = [r for r in result.records if r.error is None]
+    out["mean_of_domains"] = {m: domain_mean(records, m).as_json() for m in result.methods}
     return out
 
 
@@ -121,8 +138,14 @@ def report_markdown(result: DatasetResult, configs: Sequence[MethodConfig], comm
         md.append(f"| {labels[m]} | {s.problems} | {s.failed} | {s.accuracy:.3f} | {s.mean_spread:.2f} | "
                   f"{s.top1_rate:.3f} | {s.expected_precision:.3f} | {_agr(s)} | {s.mean_seconds:.3f} | "
                   f"{_cpu(s)} | {s.mean_own_seconds:.4f} | {_speedup(records, m)} ({_speedup(records, m, own=True)}) |")
-    md.append("")
     domains = sorted({r.domain for r in records}, key=natural_key)
+    if len(domains) > 1:
+        for m in methods:
+            s = domain_mean(records, m)
+            md.append(f"| {labels[m]}, mean of domains | {s.problems} | {s.failed} | {s.accuracy:.3f} | "
+                      f"{s.mean_spread:.2f} | {s.top1_rate:.3f} | {s.expected_precision:.3f} | {_agr(s)} | "
+                      f"{s.mean_seconds:.3f} | {_cpu(s)} | {s.mean_own_seconds:.4f} | -- |")
+    md.append("")
     for d in domains:
         drecs = [r for r in records if r.domain == d]
         levels = sorted({r.level for r in drecs}, key=natural_key)
