@@ -204,7 +204,7 @@ class _Grounder:
         """Extensions of ``start`` that match every atom of ``literals``
         against ``facts``; parameters no literal binds range over their type."""
         typed = self._typed(params)
-        literals = sorted(literals, key=lambda a: facts.size(a.predicate))
+        literals = _join_order(literals, set(start), typed, facts)
 
         def rec(i: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
             if i == len(literals):
@@ -315,6 +315,32 @@ class _Grounder:
                 break
         return reached, sorted(seen.values(), key=lambda x: (
             x[0] != "target", natural_key(atom_name(x[1].name, tuple(x[2][v] for v, _ in x[1].params)))))
+
+
+def _join_order(literals: list[ast.Atom], bound: set[str], params: dict[str, frozenset[str]],
+                facts: FactStore) -> list[ast.Atom]:
+    """The order in which :meth:`_Grounder.bindings` joins ``literals``:
+    greedily a literal with an argument already bound (by ``bound``, the
+    literals before it, or a constant) -- it is looked up by that argument
+    (:meth:`FactStore.candidates`) instead of scanned --, among those the
+    one with the fewest arguments left to bind, then the fewest facts.
+    Binding early what later literals share keeps the partial bindings few:
+    sokoban's ``push``, five parameters over four literals, met each new
+    robot position with every clear cell times every box before its
+    ``adjacent`` literals cut them.  The order changes only how fast the
+    bindings come, not which."""
+    rest = list(literals)
+    bound = set(bound)
+    out = []
+    while rest:
+        def key(a: ast.Atom) -> tuple[bool, int, int]:
+            unbound = sum(1 for x in a.args if x in params and x not in bound)
+            return (unbound == len(a.args), unbound, facts.size(a.predicate))
+        best = min(range(len(rest)), key=lambda k: key(rest[k]))
+        lit = rest.pop(best)
+        out.append(lit)
+        bound.update(x for x in lit.args if x in params)
+    return out
 
 
 def _relaxed_holds(f: GFormula, reached: set[str], g: _Grounder) -> bool:

@@ -290,3 +290,103 @@ def test_bundled_map_grounds_if_present():
         assert len(layout.free) == 13
         assert at_atoms == {f"(at c{x}_{y})" for x, y in layout.free}
     assert len(task.goals) == 4
+
+
+# --------------------------------------------------------------------------- joins of many parameters
+
+def _pushing_files(width: int, height: int, robot, boxes: dict[str, tuple[int, int]]) -> dict[str, str]:
+    """A box-pushing world (the robot walks to free cells, and pushes a box
+    one cell on along its direction): ``push`` has five parameters over
+    four literals, the join that a fixed literal order made slow."""
+    cells = [(x, y) for x in range(width) for y in range(height)]
+    name = lambda c: f"c{c[0]}_{c[1]}"  # noqa: E731
+    dirs = {"east": (1, 0), "west": (-1, 0), "south": (0, 1), "north": (0, -1)}
+    adj = [f"(next {name(c)} {name((c[0] + dx, c[1] + dy))} {d})" for c in cells for d, (dx, dy) in dirs.items()
+           if (c[0] + dx, c[1] + dy) in set(cells)]
+    occupied = set(boxes.values()) | {robot}
+    domain = """(define (domain pushing)
+  (:requirements :strips :typing)
+  (:types cell dir box)
+  (:predicates (robot ?c - cell) (box-at ?b - box ?c - cell) (free ?c - cell) (next ?c ?d - cell ?x - dir))
+  (:action walk
+    :parameters (?from ?to - cell ?x - dir)
+    :precondition (and (robot ?from) (free ?to) (next ?from ?to ?x))
+    :effect (and (robot ?to) (not (robot ?from)) (free ?from) (not (free ?to))))
+  (:action push
+    :parameters (?r ?b ?f - cell ?x - dir ?o - box)
+    :precondition (and (robot ?r) (box-at ?o ?b) (free ?f) (next ?r ?b ?x) (next ?b ?f ?x))
+    :effect (and (robot ?b) (box-at ?o ?f) (free ?r) (not (robot ?r)) (not (box-at ?o ?b)) (not (free ?f)))))
+"""
+    problem = f"""(define (problem pushing-start)
+  (:domain pushing)
+  (:objects {' '.join(name(c) for c in cells)} - cell {' '.join(dirs)} - dir {' '.join(boxes)} - box)
+  (:init (robot {name(robot)}) {' '.join(f'(box-at {b} {name(c)})' for b, c in boxes.items())}
+    {' '.join(f'(free {name(c)})' for c in cells if c not in occupied)}
+    {' '.join(adj)}))
+"""
+    observer = ("(define (domain idle-observer) (:requirements :strips) (:predicates)\n"
+                "  (:action idle :parameters ()))\n"
+                "(define (problem idle-task) (:domain idle-observer) (:init))\n")
+    first = next(iter(boxes))
+    return {"domain.pddl": domain + problem, "observer.pddl": observer,
+            "goals.txt": f"(box-at {first} {name(cells[-1])})\n"}
+
+
+def _relaxed_pushing(width: int, height: int, robot, boxes: dict[str, tuple[int, int]]) -> set[str]:
+    """The ground actions of :func:`_pushing_files` reachable under the
+    delete relaxation, by brute force: every parameter tuple, re-checked
+    until no new fact appears (no use of the code under test)."""
+    cells = [(x, y) for x in range(width) for y in range(height)]
+    name = lambda c: f"c{c[0]}_{c[1]}"  # noqa: E731
+    dirs = {"east": (1, 0), "west": (-1, 0), "south": (0, 1), "north": (0, -1)}
+    step = {(c, d): (c[0] + dx, c[1] + dy) for c in cells for d, (dx, dy) in dirs.items()
+            if (c[0] + dx, c[1] + dy) in set(cells)}
+    occupied = set(boxes.values()) | {robot}
+    facts = {("robot", robot)} | {("box", b, c) for b, c in boxes.items()} | {("free", c) for c in cells
+                                                                             if c not in occupied}
+    actions: set[str] = set()
+    while True:
+        before = len(facts)
+        for (r, x), b in step.items():
+            if ("robot", r) in facts and ("free", b) in facts:
+                actions.add(f"(walk {name(r)} {name(b)} {x})")
+                facts |= {("robot", b), ("free", r)}
+            f = step.get((b, x))
+            if f is None or ("robot", r) not in facts or ("free", f) not in facts:
+                continue
+            for o in boxes:
+                if ("box", o, b) in facts:
+                    actions.add(f"(push {name(r)} {name(b)} {name(f)} {x} {o})")
+                    facts |= {("robot", b), ("box", o, f), ("free", r)}
+        if len(facts) == before:
+            return actions
+
+
+@pytest.mark.parametrize("width,height,robot,boxes", [
+    (3, 3, (0, 0), {"b1": (1, 1)}),
+    (5, 4, (0, 0), {"b1": (2, 1), "b2": (3, 2)}),
+])
+def test_a_five_parameter_join_grounds_the_relaxed_reachable_actions(tmp_path, width, height, robot, boxes):
+    task = ground(load_files(tmp_path, _pushing_files(width, height, robot, boxes)))
+    assert {op.name for op in task.target_operators} == _relaxed_pushing(width, height, robot, boxes)
+
+
+def test_the_join_binds_shared_parameters_first():
+    """From a new ``robot`` fact the join takes the literal that shares its
+    cell (``next ?r ?b ?x``), then the box on ``?b``, then the next cell and
+    whether it is free -- not the literals with the fewest facts first."""
+    from agr_plan.pddl import ast
+    from agr_plan.task.ground import FactStore, _join_order
+
+    lit = lambda p, *args: ast.Atom(p, args, None)  # noqa: E731
+    facts = FactStore()
+    for k in range(3):
+        facts.add("free", (f"c{k}",))
+    for k in range(40):
+        facts.add("next", (f"c{k}", f"c{k + 1}", "east"))
+    facts.add("box-at", ("o", "c1"))
+    params = {v: frozenset() for v in ("?r", "?b", "?f", "?x", "?o")}
+    rest = [lit("box-at", "?o", "?b"), lit("free", "?f"), lit("next", "?r", "?b", "?x"), lit("next", "?b", "?f", "?x")]
+    order = _join_order(rest, {"?r"}, params, facts)
+    assert [(a.predicate, a.args) for a in order] == [
+        ("next", ("?r", "?b", "?x")), ("box-at", ("?o", "?b")), ("next", ("?b", "?f", "?x")), ("free", ("?f",))]
