@@ -82,18 +82,37 @@ def discover(root: str | Path) -> list[ProblemSource]:
     found: list[ProblemSource] = []
 
     def add(p: Path) -> None:
-        parent = p.resolve().parent
+        # the names as the folders are called here (a domain folder may be a
+        # link to one named otherwise); the root itself by its full path
+        parent = (p.resolve() if p == root else p).parent
         found.append(ProblemSource(p, str(p.relative_to(root)) if p != root else p.name, parent.parent.name,
                                    parent.name))
 
     if all((root / f).is_file() for f in FILES):
         add(root)
-    for p in sorted(root.rglob("*"), key=lambda x: natural_key(str(x.relative_to(root)))):
+    for p in sorted(_tree(root), key=lambda x: natural_key(str(x.relative_to(root)))):
         if p.is_file() and p.name.endswith(ARCHIVE):
             add(p)
         elif p.is_dir() and all((p / f).is_file() for f in FILES):
             add(p)
     return found
+
+
+def _tree(root: Path) -> list[Path]:
+    """Every file and folder below ``root``, following links to folders
+    (a dataset assembled from links to the public dataset's domains) but
+    entering each real folder once, so that a link to a parent ends."""
+    out: list[Path] = []
+    seen: set[str] = set()
+    for top, dirs, files in os.walk(root, followlinks=True):
+        real = os.path.realpath(top)
+        if real in seen:
+            dirs[:] = []
+            continue
+        seen.add(real)
+        dirs.sort()
+        out += [Path(top, d) for d in dirs] + [Path(top, f) for f in files]
+    return out
 
 
 def select(sources: Sequence[ProblemSource], limit: int | None = None, levels: Iterable[str] | None = None,

@@ -214,3 +214,20 @@ def test_the_mean_of_domains_counts_each_domain_once_and_the_pool_each_problem()
     one = DatasetResult(("lp",), records[:3])  # one domain: its mean is its pool, and not shown twice
     assert "mean of domains" not in "\n".join(summary_text(one))
     assert domain_mean(records[:3], "lp").accuracy == pytest.approx(Summary.of(records[:3], "lp").accuracy)
+
+
+def test_a_dataset_of_linked_domain_folders_is_found_under_the_links_names(dataset, tmp_path):
+    """A folder assembled from links to domain folders (as from the public
+    dataset's): every problem is found, grouped under the link's name, and
+    a link back to a parent folder does not loop."""
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    (mixed / "maze").symlink_to(dataset / "grid", target_is_directory=True)
+    (mixed / "maze" / "30" / "loop").symlink_to(mixed, target_is_directory=True)
+    try:
+        found = discover(mixed)
+    finally:
+        (dataset / "grid" / "30" / "loop").unlink()
+    assert [s.name for s in found] == [f"maze/{lv}/p{i}" for lv in ("30", "100") for i in range(4)]
+    assert {(s.domain, s.level) for s in found} == {("maze", "30"), ("maze", "100")}
+    assert [s.name for s in discover(dataset)] == [f"grid/{lv}/p{i}" for lv in ("30", "100") for i in range(4)]
