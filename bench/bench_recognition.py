@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
 import sys
 import time
 from pathlib import Path
@@ -80,6 +81,11 @@ def main() -> int:
                          "the small problems, Ramirez & Geffner's instance sizes)")
     ap.add_argument("--workers", type=int, default=1, help="problems in parallel (default 1: timings undisturbed)")
     ap.add_argument("--time-limit", type=float, default=20.0, help="seconds per planner call (default 20)")
+    ap.add_argument("--noise", choices=("fail", "skip"), default="fail",
+                    help="an observation no ground operator matches (the noisy variants): the problem fails "
+                         "(default), or it is dropped")
+    ap.add_argument("--penalty", type=float, default=math.inf,
+                    help="lp: the cost of an unmet observation (soft observation constraints; default inf: hard)")
     ap.add_argument("--out", help="keep per-problem results here (resumable; one dataset only)")
     ap.add_argument("--name", default="recognition", help="the results' file name (default recognition)")
     ap.add_argument("--quick", action="store_true", help="one problem per domain at level 10")
@@ -88,8 +94,14 @@ def main() -> int:
         args.limit, args.levels = 1, "10"
     planner = args.planner or ("fast-downward" if importlib.util.find_spec("up_fast_downward") else "builtin")
     methods = parse_methods(args.methods)
-    configs = [MethodConfig(method=m, planner=planner, time_limit=args.time_limit) if MethodConfig(method=m).spec
-               .takes("planner") else MethodConfig(method=m, time_limit=args.time_limit) for m in methods]
+    def config(m: str) -> MethodConfig:
+        spec = MethodConfig(method=m).spec
+        extra = {"planner": planner} if spec.takes("planner") else {}
+        if spec.takes("penalty"):
+            extra["penalty"] = args.penalty
+        return MethodConfig(method=m, time_limit=args.time_limit, noise=args.noise, **extra)
+
+    configs = [config(m) for m in methods]
     for c in configs:
         c.check()
     labels = {c.method: c.label for c in configs}
@@ -139,7 +151,8 @@ def main() -> int:
         rows.append(results.untimed(["published", "-", "-", label, "-", "-", acc, spr, "-", "-", "-", secs, "-", "-"]))
     results.note(f"methods: {', '.join(labels[m] for m in methods)}; planner calls limited to "
                  f"{args.time_limit:g} s; {args.limit} problem(s) per domain and level"
-                 + ("" if args.max_atoms is None else f", of those with at most {args.max_atoms} ground atoms"))
+                 + ("" if args.max_atoms is None else f", of those with at most {args.max_atoms} ground atoms")
+                 + ("; unmatched observations dropped" if args.noise == "skip" else ""))
     print(results.write(HEADER, rows))
     return 0
 
