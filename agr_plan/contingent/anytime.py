@@ -158,11 +158,14 @@ class Pending:
 @dataclass(frozen=True, slots=True, eq=False)
 class Branch:
     """An AND node: an action at a node, its observation ``outcomes`` and
-    their child nodes (``children[k]`` is the node of ``outcomes[k]``)."""
+    their child nodes (``children[k]`` is the node of ``outcomes[k]``);
+    ``weights[k]`` is outcome ``k``'s (probability, expected reward), which
+    the action's bounds read at every look (held as plain floats)."""
 
     action: ObserverAction
     outcomes: list[Outcome]
     children: list[Node]
+    weights: tuple[tuple[float, float], ...]
 
 
 @dataclass
@@ -325,7 +328,7 @@ class AnytimeSearch:
         values, signatures, the sawtooth and the best alpha vector."""
         sp = self.sparse
         lengths = np.fromiter((len(ids) for ids, _, _ in beliefs), dtype=np.int64, count=len(beliefs))
-        starts = np.cumsum(lengths) - lengths
+        starts = lengths.cumsum() - lengths
         ids_all = np.concatenate([ids for ids, _, _ in beliefs])
         loc_all = sp.local(t, ids_all)
         out = []
@@ -340,7 +343,7 @@ class AnytimeSearch:
         upper = self.upper
         corners, q, sigs = upper.belief_bounds(t, loc_all, probs_all, starts)
         ubs = corners if q is None else np.minimum(corners, upper.committed_many(q))
-        owner = np.repeat(np.arange(len(beliefs)), lengths)
+        owner = np.arange(len(beliefs)).repeat(lengths)
         ubs, ub_seen = upper.refine_many(t, loc_all, probs_all, owner, corners, ubs, sigs, q)
         lbs, rows = self.lower.best_many(t, loc_all, probs_all, starts)
         ubs = np.maximum(ubs, lbs)  # floating-point noise only: both are valid bounds
@@ -400,7 +403,7 @@ class AnytimeSearch:
     def _make_branch(self, n: Node, a: ObserverAction) -> Branch:
         outs = self.sparse.outcomes(n.ids, n.probs, a)
         children = self.nodes(n.t + 1, [(o.ids, o.probs, o.key) for o in outs])
-        return Branch(a, outs, children)
+        return Branch(a, outs, children, tuple((o.probability, o.reward) for o in outs))
 
     # -- bounds of an action -----------------------------------------------
     def q_upper(self, b: Branch | Pending) -> float:
@@ -410,14 +413,14 @@ class AnytimeSearch:
             return b.bound
         g = self.gamma
         total = 0.0
-        for o, c in zip(b.outcomes, b.children):
-            total += o.probability * (o.reward + g * c.ub)
+        for (p, r), c in zip(b.weights, b.children):
+            total += p * (r + g * c.ub)
         return total
 
     def q_lower(self, b: Branch) -> float:
         """Lower bound on Q(b, a) from the children's (every child made)."""
         g = self.gamma
-        return sum(o.probability * (o.reward + g * c.lb) for o, c in zip(b.outcomes, b.children))
+        return sum(p * (r + g * c.lb) for (p, r), c in zip(b.weights, b.children))
 
     def _prune(self, n: Node) -> None:
         """Drop actions whose upper bound cannot reach the node's lower
@@ -430,11 +433,12 @@ class AnytimeSearch:
         """Index of the action with the highest upper bound, with its
         branch made (making a branch can only lower its bound, so look
         again until the best one is made)."""
+        q_upper = self.q_upper
         while True:
             best, best_hi = -1, -math.inf
             for k, b in enumerate(n.choices):
-                hi = self.q_upper(b)
-                if best < 0 or hi > best_hi + _tol(best_hi):
+                hi = q_upper(b)
+                if best < 0 or hi > best_hi + TOL * max(1.0, abs(best_hi)):  # _tol, inline: the search's hottest loop
                     best, best_hi = k, hi
             if isinstance(n.choices[best], Branch):
                 return best

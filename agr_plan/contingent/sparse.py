@@ -52,7 +52,7 @@ def run_starts(keys: np.ndarray) -> np.ndarray:
     change = np.empty(len(keys), dtype=bool)
     change[0] = True
     np.not_equal(keys[1:], keys[:-1], out=change[1:])
-    return np.flatnonzero(change)
+    return change.nonzero()[0]
 
 
 class Grow:
@@ -244,7 +244,7 @@ class SparseModel:
         return Belief.from_weights({hyps[i]: p for i, p in zip(ids.tolist(), probs.tolist())})
 
     def key(self, ids: np.ndarray, probs: np.ndarray) -> bytes:
-        return ids.tobytes() + np.round(probs, ROUND).tobytes()
+        return ids.tobytes() + probs.round(ROUND).tobytes()
 
     def goals(self, ids: np.ndarray) -> np.ndarray:
         return self._goal.a[ids]
@@ -540,8 +540,8 @@ class SparseModel:
         lengths = ends - starts
         p = np.add.reduceat(wk, starts)
         r = np.add.reduceat(rk, starts)
-        post = wk / np.repeat(p, lengths)  # the posteriors, laid end to end
-        rounded = np.round(post, ROUND)
+        post = wk / p.repeat(lengths)  # the posteriors, laid end to end
+        rounded = post.round(ROUND)
         out = [Outcome(pk, rewk / pk, obs, sk[a:b], post[a:b], rounded[a:b])
                for a, b, pk, rewk, obs in zip(starts.tolist(), ends.tolist(), p.tolist(), r.tolist(),
                                               ok[starts].tolist())]
@@ -556,5 +556,5 @@ class SparseModel:
         rows = self._fill(action, ids)
         st, ln = rows.start.a[ids], rows.length.a[ids]
         at = ragged(st, ln)
-        return (np.repeat(np.arange(len(ids)), ln), rows.succ.a[at], rows.prob.a[at], rows.reward.a[at],
+        return (np.arange(len(ids)).repeat(ln), rows.succ.a[at], rows.prob.a[at], rows.reward.a[at],
                 rows.obs.a[at])

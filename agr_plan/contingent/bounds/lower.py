@@ -352,7 +352,7 @@ class PointBasedLowerBound:
         self.ensure(t, loc)
         dots = probs @ self._values[t][loc, start:n]  # NaN and -inf entries propagate without a warning (probs > 0)
         dots = np.where(np.isnan(dots), NEG_INF, dots)
-        k = int(np.argmax(dots))
+        k = int(dots.argmax())
         return float(dots[k]), start + k
 
     def best_many(self, t: int, loc: np.ndarray, probs: np.ndarray, starts: np.ndarray
@@ -364,7 +364,7 @@ class PointBasedLowerBound:
         self.ensure(t, loc)
         dots = np.add.reduceat(self._values[t][loc, :n] * probs[:, None], starts, axis=0)
         dots = np.where(np.isnan(dots), NEG_INF, dots)
-        rows = np.argmax(dots, axis=1)
+        rows = dots.argmax(axis=1)
         return dots[np.arange(len(starts)), rows], rows
 
     # -- backup ----------------------------------------------------------------

@@ -443,7 +443,7 @@ class SawtoothUpperBound:
         out = np.array(current, dtype=np.float64)
         if n == 0:
             return out, n
-        node, pt = np.nonzero((self._sigs[t].view()[None, :] & ~sigs[:, None]) == 0)
+        node, pt = ((self._sigs[t].view()[None, :] & ~sigs[:, None]) == 0).nonzero()
         if not len(node):
             return out, n
         size = self.sparse.local_size(t)
@@ -454,8 +454,8 @@ class SawtoothUpperBound:
         dense[owner, loc] = probs
         ln = self._lengths[t].data[pt]
         at = ragged(self._starts[t].data[pt], ln)
-        ends = np.cumsum(ln)
-        ratios = np.take(dense.ravel(), np.repeat(node * size, ln) + self._pid[t].data[at]) / self._pp[t].data[at]
+        ends = ln.cumsum()
+        ratios = dense.ravel().take((node * size).repeat(ln) + self._pid[t].data[at]) / self._pp[t].data[at]
         c = np.minimum.reduceat(ratios, ends - ln)
         np.minimum.at(out, node, self._pair_bounds(t, pt, c, corners[node], None if q is None else q[node]))
         return out, n
@@ -474,7 +474,7 @@ class SawtoothUpperBound:
         points = self._qpoint[t].data[:n * self._width].reshape(n, self._width)
         applicable = np.isfinite(q)
         if q.ndim == 1:  # one belief: its applicable actions once
-            cols = np.flatnonzero(applicable)
+            cols = applicable.nonzero()[0]
             if not len(cols):
                 return bounds  # no action applicable: no remainder bound
             rest = points[np.ix_(pt, cols)]  # a copy: q_{b_i}(a) of the pairs' points
@@ -512,7 +512,7 @@ class SawtoothUpperBound:
             return current, n
         if sig is None:
             sig = self.signature(loc)
-        cand = np.flatnonzero((self._sigs[t].view(seen) & ~sig) == 0)
+        cand = ((self._sigs[t].view(seen) & ~sig) == 0).nonzero()[0]
         if not len(cand):
             return current, n
         cand += seen
@@ -528,6 +528,6 @@ class SawtoothUpperBound:
         scratch[loc] = probs
         ratios = scratch[self._pid[t].data[gather]] / self._pp[t].data[gather]
         scratch[loc] = 0.0
-        c = np.minimum.reduceat(ratios, np.cumsum(ln) - ln)
+        c = np.minimum.reduceat(ratios, ln.cumsum() - ln)
         bounds = self._pair_bounds(t, cand, c, corner, q)
         return min(current, float(np.min(bounds))), n
