@@ -395,6 +395,10 @@ def solve_problem(configs: Sequence[MethodConfig], task: ProblemTask) -> Problem
                          tuple(results), skipped, reference=reference)
 
 
+def _mean(values: list[float]) -> float:
+    return sum(values) / len(values) if values else 0.0
+
+
 @dataclass(frozen=True, slots=True)
 class Summary:
     """A group of problems under one method, the module docstring's
@@ -425,10 +429,7 @@ class Summary:
         rs = [r for _, r in pairs]
         ok = [(rec, r) for rec, r in pairs if r is not None and r.error is None]
         n = len(ok)
-
-        def mean(values: list[float]) -> float:
-            return sum(values) / len(values) if values else 0.0
-
+        mean = _mean
         agree = [a for a in (rec.agreement(method) for rec, _ in ok) if a is not None]
         cpus = [r.cpu_seconds for _, r in ok if r.cpu_seconds is not None]
         return Summary(len(records), n, len(records) - n,
@@ -453,10 +454,7 @@ class Summary:
         most of the problems).  Counts and totals are summed, the longest
         problem is the longest of all."""
         ok = [s for s in parts if s.solved]
-
-        def mean(values: list[float]) -> float:
-            return sum(values) / len(values) if values else 0.0
-
+        mean = _mean
         agree = [s.agreement for s in ok if s.agreement is not None]
         cpus = [s.mean_cpu_seconds for s in ok if s.mean_cpu_seconds is not None]
         return Summary(sum(s.problems for s in parts), sum(s.solved for s in parts), sum(s.failed for s in parts),

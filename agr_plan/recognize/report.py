@@ -69,16 +69,16 @@ def summary_text(result: DatasetResult) -> list[str]:
 
 
 def summary_json(result: DatasetResult) -> dict:
-    out: dict = {"methods": list(result.methods), "groups": {}, "all": {}}
+    out: dict = {"methods": list(result.methods), "groups": {}, "all": {}, "mean_of_domains": {}}
+    keys = {"all": "all", "mean of domains": "mean_of_domains"}
     for g, m, s in summary_rows(result):
-        if g == "mean of domains":
-            continue  # below, under its own key
-        target = out["all"] if g == "all" else out["groups"].setdefault(g, {})
+        target = out[keys[g]] if g in keys else out["groups"].setdefault(g, {})
         target[m] = s.as_json()
-    if "all" not in {g for g, _, _ in summary_rows(result)}:
+    if not out["all"]:  # one group: the whole run is it
         out["all"] = {m: result.summary(m).as_json() for m in result.methods}
-    records = [r for r in result.records if r.error is None]
-    out["mean_of_domains"] = {m: domain_mean(records, m).as_json() for m in result.methods}
+    if not out["mean_of_domains"]:  # one domain: its mean is its pool
+        read = [r for r in result.records if r.error is None]
+        out["mean_of_domains"] = {m: domain_mean(read, m).as_json() for m in result.methods}
     return out
 
 

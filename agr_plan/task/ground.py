@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import re
 from collections import defaultdict
-from typing import Callable, Iterator, Union
+from typing import Callable, Iterable, Iterator, Union
 
 from agr_plan.errors import GroundingError
 from agr_plan.pddl import ast
@@ -204,7 +204,7 @@ class _Grounder:
         """Extensions of ``start`` that match every atom of ``literals``
         against ``facts``; parameters no literal binds range over their type."""
         typed = self._typed(params)
-        literals = _join_order(literals, set(start), typed, facts)
+        literals = _join_order(literals, start, typed, facts)
 
         def rec(i: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
             if i == len(literals):
@@ -317,7 +317,7 @@ class _Grounder:
             x[0] != "target", natural_key(atom_name(x[1].name, tuple(x[2][v] for v, _ in x[1].params)))))
 
 
-def _join_order(literals: list[ast.Atom], bound: set[str], params: dict[str, frozenset[str]],
+def _join_order(literals: list[ast.Atom], bound: Iterable[str], params: dict[str, frozenset[str]],
                 facts: FactStore) -> list[ast.Atom]:
     """The order in which :meth:`_Grounder.bindings` joins ``literals``:
     greedily a literal with an argument already bound (by ``bound``, the
@@ -331,13 +331,15 @@ def _join_order(literals: list[ast.Atom], bound: set[str], params: dict[str, fro
     bindings come, not which."""
     rest = list(literals)
     bound = set(bound)
+
+    def key(k: int) -> tuple[bool, int, int]:
+        a = rest[k]
+        unbound = sum(1 for x in a.args if x in params and x not in bound)
+        return (unbound == len(a.args), unbound, facts.size(a.predicate))
+
     out = []
     while rest:
-        def key(a: ast.Atom) -> tuple[bool, int, int]:
-            unbound = sum(1 for x in a.args if x in params and x not in bound)
-            return (unbound == len(a.args), unbound, facts.size(a.predicate))
-        best = min(range(len(rest)), key=lambda k: key(rest[k]))
-        lit = rest.pop(best)
+        lit = rest.pop(min(range(len(rest)), key=key))
         out.append(lit)
         bound.update(x for x in lit.args if x in params)
     return out
