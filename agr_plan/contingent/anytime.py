@@ -92,8 +92,8 @@ class Node:
     than a dataclass: the search holds one per belief met, and updates the
     bounds in place (they only tighten)."""
 
-    __slots__ = ("t", "ids", "probs", "loc", "own", "sig", "q", "corner", "ub", "ub_seen", "lb", "lb_row",
-                 "lb_seen", "choices")
+    __slots__ = ("t", "ids", "probs", "loc", "own", "sig", "q", "corner", "ub", "ub_seen", "ub_point", "lb",
+                 "lb_row", "lb_seen", "choices")
 
     #: the step
     t: int
@@ -115,6 +115,8 @@ class Node:
     ub: float
     #: sawtooth points of step ``t`` ``ub`` has been checked against
     ub_seen: int
+    #: the number of the sawtooth point this node's last backup recorded (-1: none)
+    ub_point: int
     #: the lower bound: what alpha vector ``lb_row`` of step ``t`` earns here
     lb: float
     lb_row: int
@@ -136,6 +138,7 @@ class Node:
         self.corner = 0.0
         self.ub = 0.0
         self.ub_seen = 0
+        self.ub_point = -1
         self.lb = 0.0
         self.lb_row = 0
         self.lb_seen = 0
@@ -493,7 +496,10 @@ class AnytimeSearch:
         best_hi = self._max_upper(actions)
         if best_hi < n.ub - _tol(n.ub):
             n.ub = best_hi
-            self.upper.add_point(n.t, n.loc, n.probs, best_hi, n.corner, n.sig, n.q)
+            added = self.upper.add_point(n.t, n.loc, n.probs, best_hi, n.corner, n.sig, n.q,
+                                         replaces=n.ub_point if n.ub_point >= 0 else None)
+            if added is not None:
+                n.ub_point = added
         lift = _tol(n.lb) if self._lower_width is None else max(_tol(n.lb), self.narrow_share * (n.ub - n.lb))
         if lo_branch is not None and best_lo > n.lb + lift:
             last = n.t + 1 >= self.horizon

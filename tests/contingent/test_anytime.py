@@ -99,6 +99,31 @@ def test_new_nodes_bounds_in_one_pass_equal_one_belief_at_a_time(monkeypatch, de
     assert checked > 0
 
 
+def test_retiring_a_nodes_superseded_points_changes_no_bound(monkeypatch):
+    """A node backed up again records a new sawtooth point at the same
+    belief and retires its previous one (``replaces``): the search must go
+    exactly as it does when every point is kept and scanned."""
+    from agr_plan.contingent.bounds import upper as upper_module
+    model = compile_agr(load_bundled("kitchen"), horizon=12, target_model="boltzmann", target_parameters={"beta": 1.0})
+
+    def run():
+        search, r = anytime(model, max_nodes=600)
+        nodes = sorted((n.t, n.ids.tobytes(), n.probs.tobytes(), n.lb, n.ub) for n in search.memo.values())
+        return search, r, nodes
+
+    retiring, r1, nodes1 = run()
+    retired = sum(int((up.view() == upper_module._RETIRED).sum()) for up in retiring.upper._sigs)
+    keep_all = upper_module.SawtoothUpperBound.add_point
+    monkeypatch.setattr(upper_module.SawtoothUpperBound, "add_point",
+                        lambda self, *args, replaces=None, **kw: keep_all(self, *args, **kw))
+    kept, r2, nodes2 = run()
+    assert retired > 0  # backups recorded points at beliefs that had one, or this shows nothing
+    assert retiring.upper.size == kept.upper.size  # retired points stay in the tables, skipped
+    steps = lambda r: [(lo, hi) for _, lo, hi in r.stats.history]  # noqa: E731 (the times differ)
+    assert (r1.lower, r1.upper, steps(r1)) == (r2.lower, r2.upper, steps(r2))
+    assert nodes1 == nodes2
+
+
 @pytest.mark.parametrize("layout,horizon,beta", [((3, 3, 2, 0), 6, 1.0), ((3, 3, 2, 3), 6, 0.5),
                                                  ((4, 3, 2, 1), 5, 2.0)])
 def test_tiny_maps_brute_force(tmp_path, layout, horizon, beta):

@@ -129,8 +129,13 @@ class UpperBound(Protocol):
         ...
 
     def add_point(self, t: int, loc: np.ndarray, probs: np.ndarray, value: float, corner: float,
-                  sig: np.uint64 | None = None, q: np.ndarray | None = None) -> None:
-        """Record ``value >= V_t(b)`` at the belief (a backed-up bound)."""
+                  sig: np.uint64 | None = None, q: np.ndarray | None = None,
+                  replaces: int | None = None) -> int | None:
+        """Record ``value >= V_t(b)`` at the belief (a backed-up bound);
+        returns the point's number in step ``t`` (None: not recorded, no
+        better than the corners).  ``replaces``: an earlier point of the
+        same belief with a higher value, which the new one supersedes at
+        every belief and which later looks may skip."""
         ...
 
     def add_points(self, t: int, lengths: np.ndarray, loc: np.ndarray, probs: np.ndarray,

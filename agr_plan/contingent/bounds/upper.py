@@ -39,6 +39,10 @@ from agr_plan.contingent.sparse import Grow, SparseModel, ragged
 DENSE_CELLS = 1 << 16
 
 
+#: the signature of a retired point (:meth:`SawtoothUpperBound.add_point`): every bit
+_RETIRED = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+
+
 def _support_bits(loc: np.ndarray) -> np.ndarray:
     """Each local id's bit of a support signature (its id mod 64)."""
     return np.left_shift(np.uint64(1), (loc % 64).astype(np.uint64))
@@ -381,15 +385,30 @@ class SawtoothUpperBound:
 
     # -- points ----------------------------------------------------------------
     def add_point(self, t: int, loc: np.ndarray, probs: np.ndarray, value: float, corner: float,
-                  sig: np.uint64 | None = None, q: np.ndarray | None = None) -> None:
+                  sig: np.uint64 | None = None, q: np.ndarray | None = None,
+                  replaces: int | None = None) -> int | None:
         """Record ``value >= V_t(b)`` at the belief (ids, probs); ``sig``
         its :meth:`signature` and ``q`` its :meth:`action_values` when
-        known."""
+        known.  Returns the point's number (None: no better than the
+        corners, not recorded).
+
+        ``replaces``: an earlier point of the same belief (and ``q``) with a
+        higher value.  Its sawtooth bound at any belief has the same ratio
+        ``c`` and a larger value, so the new point's is at most it
+        everywhere: the old one is retired -- its signature set to every
+        bit, so the signature test skips it for all but a belief whose
+        support covers every residue, where it is still a valid (weaker)
+        bound.  A node backed up again records a point at the same belief
+        each time; retiring the earlier ones keeps every bound as it was
+        and the points a look scans fewer."""
         if value >= corner:
-            return  # no better than the corners: nothing to add
+            return None  # no better than the corners: nothing to add
+        if replaces is not None:
+            self._sigs[t].data[replaces] = _RETIRED
         self._append(t, np.array([len(loc)]), loc, probs, np.array([value]), np.array([corner]),
                      np.array([self.signature(loc) if sig is None else sig], dtype=np.uint64),
                      np.full(self._width, np.nan) if q is None else q)
+        return self._starts[t].n - 1
 
     def add_points(self, t: int, lengths: np.ndarray, loc: np.ndarray, probs: np.ndarray,
                    values: np.ndarray) -> int:
