@@ -36,7 +36,7 @@ import subprocess
 import threading
 import time
 from dataclasses import dataclass
-from typing import Iterator, Mapping, Sequence
+from typing import Callable, Iterator, Mapping, Sequence
 
 _LIVE: set[int] = set()  # process-group ids of programs started by run() and not yet reaped
 _LOCK = threading.Lock()
@@ -71,14 +71,16 @@ def sigterm_raises() -> Iterator[None]:
 @dataclass(frozen=True, slots=True)
 class Finished:
     """How a program ended: its exit code (negative: killed by that
-    signal), its output, its wall time, and whether :func:`run` killed it
-    for exceeding the timeout."""
+    signal), its output, its wall time, whether :func:`run` killed it for
+    exceeding the timeout, and the line of its standard output on which
+    :func:`run`'s ``stop_when`` stopped it (None: not stopped so)."""
 
     returncode: int
     stdout: str
     stderr: str
     seconds: float
     timed_out: bool
+    stopped_at: str | None = None
 
 
 def kill_group(pgid: int) -> None:
@@ -140,13 +142,15 @@ def _limit_cpu(pid: int, seconds: int) -> None:
 
 def run(cmd: Sequence[str], *, cwd: str | os.PathLike | None = None, env: Mapping[str, str] | None = None,
         timeout: float | None = None, stdin: str | os.PathLike | None = None,
-        cpu_limit: int | None = None) -> Finished:
+        cpu_limit: int | None = None, stop_when: Callable[[str], bool] | None = None) -> Finished:
     """Run ``cmd`` in a new process group, capture its output, and make
     sure no process of the group survives the call (module docstring).
     ``stdin``: a file the program reads as its standard input (default:
     none); ``cpu_limit``: CPU seconds the program may use (``RLIMIT_CPU``,
-    for a program that has no time limit of its own).  Raises OSError when
-    the program cannot be started."""
+    for a program that has no time limit of its own); ``stop_when``: called
+    on each line of standard output as it is written, and the group is
+    killed at the first line it is true of (``stopped_at``).  Raises
+    OSError when the program cannot be started."""
     t0 = time.perf_counter()
     source = open(stdin, "rb") if stdin is not None else subprocess.DEVNULL
     try:
@@ -163,14 +167,17 @@ def run(cmd: Sequence[str], *, cwd: str | os.PathLike | None = None, env: Mappin
     finally:
         if stdin is not None:
             source.close()
-    timed_out = False
+    timed_out, stopped_at = False, None
     try:
-        try:
-            out, err = proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            timed_out = True
-            kill_group(pgid)
-            out, err = proc.communicate()
+        if stop_when is not None:
+            out, err, timed_out, stopped_at = _watch(proc, pgid, timeout, stop_when)
+        else:
+            try:
+                out, err = proc.communicate(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                timed_out = True
+                kill_group(pgid)
+                out, err = proc.communicate()
     except BaseException:
         kill_group(pgid)
         proc.wait()
@@ -179,4 +186,40 @@ def run(cmd: Sequence[str], *, cwd: str | os.PathLike | None = None, env: Mappin
         kill_group(pgid)
         with _LOCK:
             _LIVE.discard(pgid)
-    return Finished(proc.returncode, out or "", err or "", time.perf_counter() - t0, timed_out)
+    return Finished(proc.returncode, out or "", err or "", time.perf_counter() - t0, timed_out, stopped_at)
+
+
+def _watch(proc: subprocess.Popen, pgid: int, timeout: float | None,
+           stop_when: Callable[[str], bool]) -> tuple[str, str, bool, str | None]:
+    """Read ``proc``'s standard output line by line, killing its group at
+    the first line ``stop_when`` is true of or when ``timeout`` expires;
+    standard error is read by a thread of its own (so neither pipe fills).
+    Returns (stdout, stderr, timed out, the stopping line)."""
+    errs: list[str] = []
+    reader = threading.Thread(target=lambda: errs.append(proc.stderr.read()), daemon=True)
+    reader.start()
+    expired = threading.Event()
+
+    def expire() -> None:
+        expired.set()
+        kill_group(pgid)
+
+    timer = threading.Timer(timeout, expire) if timeout is not None else None
+    if timer is not None:
+        timer.daemon = True
+        timer.start()
+    lines, stopped_at = [], None
+    try:
+        for line in proc.stdout:
+            lines.append(line)
+            if stop_when(line):
+                stopped_at = line.rstrip("\n")
+                kill_group(pgid)
+                break
+        lines.append(proc.stdout.read())  # what is left once the group is gone (EOF)
+        proc.wait()
+    finally:
+        if timer is not None:
+            timer.cancel()
+    reader.join()
+    return "".join(lines), "".join(errs), expired.is_set() and stopped_at is None, stopped_at

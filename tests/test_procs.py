@@ -82,6 +82,42 @@ def test_a_timeout_kills_the_program_and_its_children(tmp_path):
     assert procs.live_groups() == ()
 
 
+# a program that starts a grandchild (sleep), writes its pid, then counts on stdout
+COUNTER = textwrap.dedent("""
+    import subprocess, sys, time
+    child = subprocess.Popen(["sleep", "60"])
+    with open(sys.argv[1], "w") as f:
+        f.write(f"{child.pid}\\n")
+    print("noise", file=sys.stderr, flush=True)
+    for i in range(10_000):
+        print(f"count {i}", flush=True)
+        time.sleep(0.01)
+""")
+
+
+def test_a_line_of_output_can_stop_the_program_and_its_children(tmp_path):
+    pids = tmp_path / "pids"
+    seen = []
+
+    def at_five(line: str) -> bool:
+        seen.append(line)
+        return line.strip() == "count 5"
+
+    r = procs.run([sys.executable, "-c", COUNTER, str(pids)], timeout=30, stop_when=at_five)
+    assert r.stopped_at == "count 5" and not r.timed_out and r.returncode == -signal.SIGKILL
+    assert [x.strip() for x in seen] == [f"count {i}" for i in range(6)]  # each line once, in order
+    assert r.stdout.splitlines()[:6] == [f"count {i}" for i in range(6)] and r.stderr == "noise\n"
+    assert wait_dead(int(pids.read_text())), "the grandchild survived the stop"
+    assert procs.live_groups() == ()
+    # never true: the program runs until the timeout, which still holds
+    r = procs.run([sys.executable, "-c", COUNTER, str(tmp_path / "pids2")], timeout=1.0, stop_when=lambda _: False)
+    assert r.timed_out and r.stopped_at is None and r.stdout.startswith("count 0\n")
+    assert wait_dead(int((tmp_path / "pids2").read_text()))
+    # a program that ends by itself: its whole output, its exit code
+    r = procs.run([sys.executable, "-c", "print('a'); print('b')"], stop_when=lambda _: False)
+    assert (r.returncode, r.stdout, r.stopped_at, r.timed_out) == (0, "a\nb\n", None, False)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_to_agr_plan_kills_the_program_group(tmp_path, sig):
     """A script that runs the tree through procs.run (as the Fast Downward

@@ -38,8 +38,11 @@ costs optimal (rg2010's likelihood reads their difference).
 skipped when the admissible heuristic of G+O at the initial state already
 exceeds c(G) (c(G, O) is reported as that lower bound), the builtin A*
 stops as soon as every plan of G+O is known to cost more than c(G) (its
-proven lower bound is reported; Fast Downward's own ``bound`` prunes on g,
-not f, so it would search more, and its A* runs to the optimum), and step
+proven lower bound is reported), and so does Fast Downward's: its own
+``bound`` prunes on g, not f, so instead its A* is killed at the first
+progress line ``f = F`` with F > c(G) -- A* reports F when it first expands
+a node of that f, the smallest on its open list, so F is a proven lower
+bound on the optimal cost --, and step
 3 is skipped (c(G, ¬O) >= c(G) is reported as the lower bound c(G)).
 :class:`GoalCosts` says which values are lower bounds; the rg2009
 posterior is the same as on optimal costs.
@@ -301,6 +304,8 @@ class BuiltinPlanner:
 
 FD_PACKAGE = "up-fast-downward"
 _COST = re.compile(r";\s*cost\s*=\s*([0-9.eE+-]+)")
+#: A*'s progress line as the search prints it, e.g. ``[t=0.03s, 10812 KB] f = 15, 1 evaluated, 0 expanded``
+_F_LAYER = re.compile(r"^(?:\[[^\]]*\]\s*)?f = (\d+)\b")
 _UNSOLVABLE = (10, 11, 12)  # translator or search proved the task unsolvable / no plan with a complete search
 _OUT_OF_BUDGET = (21, 22, 23, 24, 20,
                   256 - 24,  # the driver's code for a translator killed by SIGXCPU (its share of the time limit)
@@ -425,6 +430,7 @@ class FastDownwardPlanner:
             return Answer(INF)
         workdir.mkdir(parents=True)
         env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        stop = None if call.bound == INF or search[0] == "--alias" else _f_above(call.bound)
         sas = write_sas(atoms, init, ops, goal) if search[0] != "--alias" else None
         if sas is not None and sas.decided is not None:
             return Answer(0.0 if sas.decided else INF)
@@ -436,7 +442,7 @@ class FastDownwardPlanner:
             limit = None if self.time_limit is None else max(1, math.ceil(self.time_limit))
             try:
                 proc = procs.run(cmd, cwd=workdir, env=env, timeout=self._wall_limit,
-                                 stdin=workdir / "output.sas", cpu_limit=limit)
+                                 stdin=workdir / "output.sas", cpu_limit=limit, stop_when=stop)
             except OSError as e:
                 raise SearchError(f"cannot run fast-downward's search ({self.search_binary}): {e.strerror}") from None
         else:
@@ -457,9 +463,11 @@ class FastDownwardPlanner:
             if search[0] != "--alias":
                 cmd += search
             try:
-                proc = procs.run(cmd, cwd=workdir, env=env, timeout=self._wall_limit)
+                proc = procs.run(cmd, cwd=workdir, env=env, timeout=self._wall_limit, stop_when=stop)
             except OSError as e:
                 raise SearchError(f"cannot run fast-downward ({self.script}): {e.strerror}") from None
+        if proc.stopped_at is not None:  # every plan costs more than the call's bound
+            return Answer(float(_F_LAYER.match(proc.stopped_at).group(1)), exact=False)
         if proc.timed_out:
             raise SearchBudgetError(f"fast-downward killed after {self._wall_limit:g} s of wall time on {what}")
         if proc.returncode in _UNSOLVABLE:
@@ -503,6 +511,17 @@ class FastDownwardPlanner:
         if reported is not None and abs(reported - total) > EPS:
             raise SearchError(f"fast-downward reports cost {reported:g} for {what} but its plan costs {total:g}")
         return total
+
+
+def _f_above(bound: float) -> Callable[[str], bool]:
+    """True of A*'s progress line once its f exceeds ``bound`` (:data:`_F_LAYER`)."""
+    cutoff = bound + EPS * max(1.0, abs(bound))
+
+    def above(line: str) -> bool:
+        m = _F_LAYER.match(line)
+        return m is not None and int(m.group(1)) > cutoff
+
+    return above
 
 
 def make_planner(name: str, *, heuristic: str = "lmcut", max_nodes: int = 200_000,

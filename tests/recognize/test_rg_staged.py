@@ -145,3 +145,32 @@ def test_fast_downward_compatibility_need_agrees_with_brute_force(grid):
         rec = recognize(rp, fd, "rg2009")
         _check_compatibility_costs(grid, rec, obs, (true, percent))
 
+
+
+@pytest.mark.skipif(not HAVE_FD, reason="up-fast-downward is not installed")
+@pytest.mark.parametrize("which", ["grid", "blocks"])
+def test_fast_downward_stops_at_the_first_f_layer_above_the_bound(request, which, tmp_path):
+    """With a bound between LM-cut's estimate at the start and the optimum
+    of c(G, O), Fast Downward's A* is stopped at its progress line for the
+    first f above the bound: the answer is a lower bound above the bound
+    and at most the brute-force optimum."""
+    inst = request.getfixturevalue(which)
+    planner = make_planner("fast-downward", need="compatibility")
+    search = ["--search-options", "--search", "astar(lmcut())"]
+    stopped = 0
+    for true, percent, obs, rp in _cases(inst, (100,)):
+        task, etask = _embedded(rp)
+        for k, g in enumerate(task.goals):
+            want, _ = brute_force_costs(inst, inst.goals[k], obs)
+            h, _ = make_heuristic("lmcut", len(etask.atoms), etask.operators, etask.goal_with(g))
+            h0 = h(etask.init)
+            if want == INF or h0 + 1 > want - 1:
+                continue  # no integer bound lies between the estimate and the optimum
+            bound = want - 1
+            workdir = tmp_path / f"{true}-{k}"
+            got = planner._solve(etask, g, Call(k, "with", bound), workdir, search, "test")
+            assert not got.exact and bound < got.cost <= want, (true, k)
+            stopped += 1
+            exact = planner._solve(etask, g, Call(k, "with"), tmp_path / f"{true}-{k}-exact", search, "test")
+            assert exact.exact and exact.cost == pytest.approx(want), (true, k)
+    assert stopped > 0  # a bound between the estimate and the optimum occurred, or this shows nothing
