@@ -218,7 +218,16 @@ def _print_text(out: Outcome, names: list[str], options: RecognizeOptions, true_
               + f" ({config.spec.costs})")
         if not all(g.with_exact and g.without_exact for g in rec.goals):
             print("  >=: a proven lower bound: rg2009 needs only whether c(G,O) = c(G), and stops planning "
-                  "once that is settled")
+                  "once that is settled; a search stopped by its time or node limit gives the f-layer its A* "
+                  "had reached")
+            loose = [(rank, g) for rank, g in enumerate(rec.ranked, start=1)
+                     if g.probability_bounds is not None and g.probability_bounds[0] != g.probability_bounds[1]]
+            if loose:
+                shown = [(rank, g.probability_bounds) for rank, g in loose if g.probability_bounds[1] >= 1e-4]
+                rest = [g.probability_bounds[1] for _, g in loose if g.probability_bounds[1] < 1e-4]
+                print("  P(G|O) at those bounds; at every cost they allow, the top-ranked goals are the same and "
+                      "P(G|O) lies in " + ", ".join(f"[{lo:.4f}, {hi:.4f}] (rank {rank})" for rank, (lo, hi) in shown)
+                      + (f", at most {max(rest):.1e} for the other {len(rest)}" if rest else ""))
     elif isinstance(rec, LPScores):
         print(f"  time: {out.seconds:.3f} s; h_O, h: the operator-counting LP's optimum with and without the "
               "observation constraints (admissible cost estimates; inf: unreachable, or the observations "

@@ -30,9 +30,15 @@ EPS = 1e-9
 
 class SearchBudgetError(SearchError):
     """A search stopped by its node or time limit without an answer (a budget,
-    not a bug: exit code 3)."""
+    not a bug: exit code 3).  ``lower``: a proven lower bound on the optimal
+    cost when it stopped (the smallest f on its open list, as for a cost
+    bound: module docstring), None when it has none."""
 
     exit_code = 3
+
+    def __init__(self, message: str, lower: float | None = None) -> None:
+        super().__init__(message)
+        self.lower = lower
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,11 +136,11 @@ def astar(init: int, operators: Sequence[Operator], goal: Condition, heuristic: 
         if expanded > max_nodes:
             raise SearchBudgetError(
                 f"A* expanded its node limit of {max_nodes} nodes without solving {what} "
-                f"({len(best)} states reached; raise `max_nodes` or use `planner` fast-downward)")
+                f"({len(best)} states reached; raise `max_nodes` or use `planner` fast-downward)", lower=f)
         if not expanded & 1023 and time.perf_counter() > deadline:
             raise SearchBudgetError(
                 f"A* ran out of its time limit of {time_limit:g} s without solving {what} "
-                f"({expanded} nodes expanded; raise `time_limit`)")
+                f"({expanded} nodes expanded; raise `time_limit`)", lower=f)
         for i in succ(s):
             op = operators[i]
             t = op.apply(s)

@@ -150,11 +150,15 @@ def ramirez_geffner(likelihood: str) -> Score:
     :data:`~agr_plan.recognize.posterior.LIKELIHOODS`) on the costs of the
     config's planner; methods with the same planner key share the costs,
     and a method needing only compatibility (rg2009) also reuses exact
-    costs planned for another."""
+    costs planned for another (when none is a stopped search's bound)."""
     def score(rp: RecognitionProblem, config: "MethodConfig", task: GroundTask,
               shared: dict) -> tuple["Outcome", float]:
         t1 = time.perf_counter()
-        prev = next((shared[k] for k in config.cost_keys if k in shared), None)
+        # another need's costs only when all are optimal: some of rg2010's
+        # may be lower bounds of stopped searches, which rg2009's own
+        # planning, stopping at c(G), might settle
+        prev = next((shared[k] for k in config.cost_keys if k in shared
+                     and (k == config.planner_key or all(c.exact for c in shared[k][0].costs))), None)
         rec = recognize(rp, config.make_planner(), likelihood, config.beta, task, config.noise,
                         costs=prev[0].costs if prev else None)
         own = time.perf_counter() - t1

@@ -47,6 +47,14 @@ bound on the optimal cost --, and step
 :class:`GoalCosts` says which values are lower bounds; the rg2009
 posterior is the same as on optimal costs.
 
+A call of G+O or G+¬O stopped by its budget (time or node limit, Fast
+Downward's memory) answers with the proven lower bound its A* had reached
+-- the smallest f on the builtin A*'s open list, the last f-layer Fast
+Downward reported -- instead of failing (:func:`bounded_answer`); the
+posterior then ranks with likelihood bounds and fails only when they leave
+the top-ranked goals open (:mod:`~agr_plan.recognize.posterior`).  A c(G)
+call stopped so still fails: the staging reads c(G) as exact.
+
 Shortcuts (the same for both): a goal that is false in every reachable state
 costs ``inf`` both ways; an empty O is embedded in every plan, so c(G, O) =
 c(G) and c(G, ¬O) = inf; an observation that is no ground operator of the
@@ -180,10 +188,16 @@ def plan_costs(etask: EmbeddedTask, goals: Sequence[Condition], need: str,
         elif not embeddable:
             out.append(GoalCosts(INF, plain[k], n, secs))
         elif k not in ties:
+            # c(G, O) >= c(G): a lower bound from a stopped search is raised
+            # to it; c(G, ¬O) = c(G) unless c(G, O) may equal c(G) (bounded_answer)
             a = with_[k]
-            out.append(GoalCosts(a.cost, plain[k], n, secs, with_exact=a.exact))
+            cost = a.cost if a.exact else max(a.cost, plain[k])
+            out.append(GoalCosts(cost, plain[k], n, secs, with_exact=a.exact,
+                                 without_exact=a.exact or cost > plain[k] + EPS))
         elif k in without:
-            out.append(GoalCosts(with_[k].cost, without[k].cost, n, secs))
+            b = without[k]
+            out.append(GoalCosts(with_[k].cost, b.cost if b.exact else max(b.cost, plain[k]), n, secs,
+                                 without_exact=b.exact))
         else:  # need compatibility: c(G, ¬O) >= c(G) is all that is known
             out.append(GoalCosts(with_[k].cost, plain[k], n, secs, without_exact=False))
     return out
@@ -253,8 +267,12 @@ class BuiltinPlanner:
                 h, used = heuristic(c.kind, c.goal)
                 self.used_heuristics.add(used)
                 _, init, goal = search_task(etask, goals[c.goal], c.kind)
-                r = astar(init, op_sets[c.kind], goal, h, self.max_nodes, _what(etask, names[c.goal], c.kind),
-                          succ[c.kind], self.time_limit, c.bound)
+                try:
+                    r = astar(init, op_sets[c.kind], goal, h, self.max_nodes, _what(etask, names[c.goal], c.kind),
+                              succ[c.kind], self.time_limit, c.bound)
+                except SearchBudgetError as e:
+                    out.append(bounded_answer(c, e))
+                    continue
                 out.append(Answer(r.cost, r.exact, r.expanded, r.seconds))
             return out
 
@@ -395,8 +413,11 @@ class FastDownwardPlanner:
             def one(i_call: tuple[int, Call]) -> Answer:
                 i, c = i_call
                 t0 = time.perf_counter()
-                a = self._solve(etask, goals[c.goal], c, Path(tmp) / f"call{self.calls_made + i}", search,
-                                _what(etask, names[c.goal], c.kind))
+                try:
+                    a = self._solve(etask, goals[c.goal], c, Path(tmp) / f"call{self.calls_made + i}", search,
+                                    _what(etask, names[c.goal], c.kind))
+                except SearchBudgetError as e:
+                    a = bounded_answer(c, e)
                 return Answer(a.cost, a.exact, 0, time.perf_counter() - t0)
 
             def run(calls: list[Call]) -> list[Answer]:
@@ -468,13 +489,15 @@ class FastDownwardPlanner:
                 raise SearchError(f"cannot run fast-downward ({self.script}): {e.strerror}") from None
         if proc.stopped_at is not None:  # every plan costs more than the call's bound
             return Answer(float(_F_LAYER.match(proc.stopped_at).group(1)), exact=False)
+        lower = None if search[0] == "--alias" else _last_f_layer(proc.stdout)  # A* only: LAMA's are no bounds
         if proc.timed_out:
-            raise SearchBudgetError(f"fast-downward killed after {self._wall_limit:g} s of wall time on {what}")
+            raise SearchBudgetError(f"fast-downward killed after {self._wall_limit:g} s of wall time on {what}",
+                                    lower=lower)
         if proc.returncode in _UNSOLVABLE:
             return Answer(INF)
         if proc.returncode in _OUT_OF_BUDGET:
             raise SearchBudgetError(f"fast-downward stopped by its time or memory limit (exit code "
-                                    f"{proc.returncode}) on {what}")
+                                    f"{proc.returncode}) on {what}", lower=lower)
         if proc.returncode != 0:
             tail = " | ".join(line.strip() for line in (proc.stderr or proc.stdout).strip().splitlines()[-3:])
             raise SearchError(f"fast-downward failed with exit code {proc.returncode} on {what}: {tail}")
@@ -511,6 +534,28 @@ class FastDownwardPlanner:
         if reported is not None and abs(reported - total) > EPS:
             raise SearchError(f"fast-downward reports cost {reported:g} for {what} but its plan costs {total:g}")
         return total
+
+
+def _last_f_layer(stdout: str) -> float | None:
+    """The last f-layer A* reported (:data:`_F_LAYER`): a proven lower bound
+    on the optimal cost when it stopped (module docstring); None if none."""
+    last = None
+    for line in stdout.splitlines():
+        m = _F_LAYER.match(line)
+        if m is not None:
+            last = float(m.group(1))
+    return last
+
+
+def bounded_answer(call: Call, error: SearchBudgetError) -> Answer:
+    """A c(G, O) or c(G, ¬O) call stopped by its budget, as the proven lower
+    bound its A* had reached (not ``exact``): the posterior then ranks with
+    likelihood bounds and fails only if they leave the top goals unsettled
+    (:mod:`~agr_plan.recognize.posterior`).  c(G), which the staging reads
+    as exact, and a stop with no bound still raise ``error``."""
+    if call.kind == "plain" or error.lower is None:
+        raise error
+    return Answer(error.lower, exact=False)
 
 
 def _f_above(bound: float) -> Callable[[str], bool]:

@@ -13,6 +13,19 @@ embedded); c(G) = min of the two, since every plan either embeds O or not.
 
 When no goal explains O (every likelihood is 0) the posterior is the prior
 and :attr:`Posterior.explained` is False.
+
+A cost may be a proven lower bound only (a planner call stopped by its
+budget at an f-layer, :func:`~agr_plan.recognize.planners.bounded_answer`).
+Both likelihoods fall as c(G, O) grows and rise with c(G, ¬O), so with
+c(G, O) in [w, w or inf] and c(G, ¬O) in [w', w' or inf] the likelihood
+lies between its values at the two far corners (:func:`likelihood_bounds`),
+and so does each goal's posterior (the others' likelihoods at the opposite
+ends).  The ranking is computed at the costs as given (the lower bounds),
+and :attr:`Posterior.settled` says whether the top-ranked goals are the same
+at every completion of the bounds: every goal outside the top set has a
+likelihood times prior below each top goal's least one, and a top set of
+several goals has exact likelihoods (their tie holds).  A recogniser must
+not report an unsettled ranking as an answer.
 """
 
 from __future__ import annotations
@@ -67,6 +80,16 @@ METHODS = tuple(LIKELIHOODS)
 COST_NEEDS = {"rg2010": "exact", "rg2009": "compatibility"}
 
 
+def likelihood_bounds(rule, cost_with: float, with_exact: bool, cost_without: float, without_exact: bool,
+                      beta: float) -> tuple[float, float]:
+    """(least, greatest) P(O | G) of ``rule`` over the costs the bounds
+    allow: a cost that is not exact is at least the value given (module
+    docstring)."""
+    with_hi = cost_with if with_exact else INF
+    without_hi = cost_without if without_exact else INF
+    return rule(with_hi, cost_without, beta), rule(cost_with, without_hi, beta)
+
+
 @dataclass(frozen=True, slots=True)
 class Posterior:
     likelihood: tuple[float, ...]
@@ -74,15 +97,26 @@ class Posterior:
     ranking: tuple[int, ...]  # goal indices, most probable first (file order among equals)
     top: tuple[int, ...]  # the top-ranked goals (ties within a relative 1e-9)
     explained: bool
+    #: per goal, the (least, greatest) P(G | O) the cost bounds allow (equal
+    #: to ``probability`` when every cost is exact)
+    bounds: tuple[tuple[float, float], ...] = ()
+    #: the top-ranked goals are the same at every completion of the bounds
+    settled: bool = True
 
 
 def posterior(cost_with: Sequence[float], cost_without: Sequence[float], prior: Sequence[float],
-              method: str = "rg2010", beta: float = 1.0) -> Posterior:
-    """P(G | O) for every goal (see the module docstring)."""
+              method: str = "rg2010", beta: float = 1.0, with_exact: Sequence[bool] | None = None,
+              without_exact: Sequence[bool] | None = None) -> Posterior:
+    """P(G | O) for every goal (see the module docstring); ``with_exact`` /
+    ``without_exact``: which costs are optimal (default all), the others
+    proven lower bounds."""
     rule = LIKELIHOODS.get(method)
     if rule is None:
         raise OptionError(f"must be one of {', '.join(LIKELIHOODS)}, got {method!r}", parameter="method")
     check_beta(beta)
+    n = len(cost_with)
+    with_exact = (True,) * n if with_exact is None else tuple(with_exact)
+    without_exact = (True,) * n if without_exact is None else tuple(without_exact)
     lik = tuple(rule(w, wo, beta) for w, wo in zip(cost_with, cost_without))
     joint = [li * p for li, p in zip(lik, prior)]
     z = sum(joint)
@@ -91,4 +125,19 @@ def posterior(cost_with: Sequence[float], cost_without: Sequence[float], prior: 
     ranking = tuple(sorted(range(len(probs)), key=lambda k: (-probs[k], k)))
     best = probs[ranking[0]] if ranking else 0.0
     top = tuple(k for k in ranking if probs[k] >= best * (1 - TIE))
-    return Posterior(lik, probs, ranking, top, explained)
+    spans = [likelihood_bounds(rule, w, we, wo, woe, beta)
+             for w, we, wo, woe in zip(cost_with, with_exact, cost_without, without_exact)]
+    if all(lo == hi for lo, hi in spans):
+        return Posterior(lik, probs, ranking, top, explained, tuple((p, p) for p in probs), True)
+    lo = [a * p for (a, _), p in zip(spans, prior)]
+    hi = [b * p for (_, b), p in zip(spans, prior)]
+    bounds = []
+    for k in range(n):
+        rest_lo, rest_hi = sum(lo) - lo[k], sum(hi) - hi[k]
+        bounds.append((lo[k] / (lo[k] + rest_hi) if lo[k] > 0 else 0.0,
+                       hi[k] / (hi[k] + rest_lo) if hi[k] > 0 else 0.0))
+    inside = set(top)
+    floor = min(lo[k] for k in top) * (1 - TIE) if top else 0.0
+    settled = (explained and floor > 0 and all(hi[k] < floor for k in range(n) if k not in inside)
+               and (len(top) == 1 or all(spans[k][0] == spans[k][1] for k in top)))
+    return Posterior(lik, probs, ranking, top, explained, tuple(bounds), settled)

@@ -11,13 +11,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from agr_plan.errors import OptionError
+from agr_plan.recognize.astar import SearchBudgetError
 from agr_plan.recognize.embed import EmbeddedTask, embed_observations
 from agr_plan.recognize.loader import RecognitionProblem
 from agr_plan.recognize.noise import match_observations
 from agr_plan.recognize.observations import ObservedAction
 from agr_plan.recognize.planners import GoalCosts
-from agr_plan.recognize.posterior import COST_NEEDS, Posterior, posterior
+from agr_plan.recognize.posterior import Posterior, posterior
 from agr_plan.task.ground import ground
 from agr_plan.task.task import GroundTask
 
@@ -33,8 +33,10 @@ class GoalResult:
     probability: float
     expanded: int
     seconds: float
-    with_exact: bool = True  # False: cost_with is a proven lower bound (rg2009's planning)
+    with_exact: bool = True  # False: cost_with is a proven lower bound (rg2009's planning, or a stopped search)
     without_exact: bool = True  # False: cost_without is a proven lower bound
+    #: the (least, greatest) P(G | O) the cost bounds allow (``probability`` twice when all are exact)
+    probability_bounds: tuple[float, float] | None = None
 
     @property
     def cost(self) -> float:
@@ -49,7 +51,8 @@ class GoalResult:
         return {"goal": self.goal, "probability": self.probability, "cost_with": num(self.cost_with),
                 "cost_without": num(self.cost_without), "cost": num(self.cost), "likelihood": self.likelihood,
                 "prior": self.prior, "index": self.index, "expanded": self.expanded, "seconds": self.seconds,
-                "cost_with_exact": self.with_exact, "cost_without_exact": self.without_exact}
+                "cost_with_exact": self.with_exact, "cost_without_exact": self.without_exact,
+                "probability_bounds": list(self.probability_bounds or (self.probability, self.probability))}
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,13 +93,18 @@ def recognize(rp: RecognitionProblem, planner, method: str = "rg2010", beta: flo
     names = [str(g) for g in rp.problem.goals]
     if costs is None:
         costs = tuple(planner.costs(etask, task.goals, names))
-    if COST_NEEDS.get(method) != "compatibility" and not all(c.exact for c in costs):
-        raise OptionError(f"{method} needs the optimal c(G, O) and c(G, not O), but the planner settled only "
-                          "compatibility (need 'exact')", parameter="method")
     t3 = time.perf_counter()
-    post = posterior([c.cost_with for c in costs], [c.cost_without for c in costs], rp.problem.prior, method, beta)
+    post = posterior([c.cost_with for c in costs], [c.cost_without for c in costs], rp.problem.prior, method, beta,
+                     [c.with_exact for c in costs], [c.without_exact for c in costs])
+    if not post.settled:
+        stopped = [names[k] for k, c in enumerate(costs) if not c.exact]
+        raise SearchBudgetError(
+            f"{method}: the costs of {len(stopped)} goal(s) ({', '.join(stopped)}) are known only as lower "
+            "bounds (searches stopped by a time or node limit, or planned for compatibility alone), and those "
+            "bounds leave the top-ranked goals unsettled; raise the time limit (or the node limit)")
     timings.update(ground=t1 - t0, embed=t2 - t1, plan=t3 - t2, posterior=time.perf_counter() - t3)
     goals = tuple(GoalResult(k, names[k], rp.problem.prior[k], c.cost_with, c.cost_without, post.likelihood[k],
-                             post.probability[k], c.expanded, c.seconds, c.with_exact, c.without_exact)
+                             post.probability[k], c.expanded, c.seconds, c.with_exact, c.without_exact,
+                             post.bounds[k])
                   for k, c in enumerate(costs))
     return Recognition(method, beta, planner.name, goals, post, task, etask, timings, matched.skipped, costs)

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import random
 
 import pytest
 
-from agr_plan.errors import OptionError
-from agr_plan.recognize.astar import astar
+from agr_plan.recognize.astar import SearchBudgetError, astar
 from agr_plan.recognize.embed import embed_observations
 from agr_plan.recognize.heuristics import make_heuristic
 from agr_plan.recognize.methods import MethodConfig, run_methods
@@ -117,12 +117,76 @@ def test_astar_with_a_bound_below_the_optimum_proves_a_lower_bound(grid):
 
 
 def test_rg2010_refuses_costs_settled_for_compatibility_only(grid):
+    """rg2009's lower bounds are bounds for rg2010 too: here they leave its
+    ranking open, and it says so rather than rank at the bounds."""
     _, plan = dijkstra_plan(grid, grid.goals[0])
     rp = grid.load(grid.write_obs(plan, "all.dat"))
     compat = recognize(rp, make_planner("builtin", need="compatibility"), "rg2009")
     assert not all(c.exact for c in compat.costs)
-    with pytest.raises(OptionError, match="rg2010 needs the optimal"):
+    with pytest.raises(SearchBudgetError, match="known only as lower bounds.*unsettled"):
         recognize(rp, make_planner("builtin"), "rg2010", costs=compat.costs)
+
+
+@pytest.mark.parametrize("name,nodes", [("grid", 10), ("blocks", 30)])
+def test_searches_stopped_by_the_node_limit_rank_as_the_optimal_costs_do(request, name, nodes):
+    """With a node limit that stops some c(G, O) / c(G, ¬O) searches (not
+    c(G)), rg2010 ranks at their proven lower bounds: each at most the
+    optimal cost, the posterior of the optimal costs within the reported
+    bounds, and the top-ranked goals those of the optimal costs."""
+    inst = request.getfixturevalue(name)
+    stopped = 0
+    for true, percent, obs, rp in _cases(inst, (50, 100)):
+        exact = recognize(rp, make_planner("builtin"), "rg2010")
+        assert all(c.exact for c in exact.costs)
+        try:
+            r = recognize(rp, make_planner("builtin", max_nodes=nodes), "rg2010")
+        except SearchBudgetError as e:
+            assert "G for goal" in str(e)  # only a c(G) search may stop the recognition (or an unsettled ranking)
+            continue
+        assert r.top == exact.top
+        for g, x in zip(r.goals, exact.goals):
+            assert g.cost_with <= x.cost_with + 1e-9 and g.cost_without <= x.cost_without + 1e-9
+            if g.with_exact:
+                assert g.cost_with == x.cost_with
+            if g.without_exact:
+                assert g.cost_without == x.cost_without
+            lo, hi = g.probability_bounds
+            assert lo - 1e-12 <= x.probability <= hi + 1e-12
+        stopped += sum(not c.exact for c in r.costs)
+    assert stopped > 0  # the limit did stop searches, or this shows nothing
+
+
+def test_posterior_bounds_hold_at_every_completion_of_the_cost_bounds():
+    """Random costs, some only lower bounds: at completions of the bounds
+    (the bound itself, larger values, inf) the exact posterior lies within
+    each goal's bounds, and where the ranking is settled its top goals are
+    the completion's."""
+    rng = random.Random(7)
+    checked = settled = 0
+    for _ in range(300):
+        n = rng.randint(2, 5)
+        plain = [float(rng.randint(3, 8)) for _ in range(n)]
+        w = [c + rng.choice([0, 0, 1, 2, 6, 15]) for c in plain]
+        wo = [c if w[k] > c else c + rng.choice([0, 1, 3, INF]) for k, c in enumerate(plain)]
+        we = [rng.random() < 0.6 for _ in range(n)]
+        woe = [rng.random() < 0.7 for _ in range(n)]
+        prior = [1.0 / n] * n
+        beta = rng.choice([0.5, 1.0, 2.0])
+        for method in ("rg2010", "rg2009"):
+            post = posterior(w, wo, prior, method, beta, we, woe)
+            settled += post.settled
+            for _ in range(20):
+                cw = [x if e else x + rng.choice([0, 1, 4, 30, INF]) for x, e in zip(w, we)]
+                cwo = [x if e else x + rng.choice([0, 1, 4, 30, INF]) for x, e in zip(wo, woe)]
+                truth = posterior(cw, cwo, prior, method, beta)
+                if not truth.explained:
+                    continue
+                for p, (lo, hi) in zip(truth.probability, post.bounds):
+                    assert lo - 1e-12 <= p <= hi + 1e-12
+                if post.settled:
+                    assert truth.top == post.top
+                checked += 1
+    assert checked > 1000 and settled > 50
 
 
 def test_rg2009_alone_plans_for_compatibility_and_reuses_exact_costs(grid):
@@ -174,3 +238,25 @@ def test_fast_downward_stops_at_the_first_f_layer_above_the_bound(request, which
             exact = planner._solve(etask, g, Call(k, "with"), tmp_path / f"{true}-{k}-exact", search, "test")
             assert exact.exact and exact.cost == pytest.approx(want), (true, k)
     assert stopped > 0  # a bound between the estimate and the optimum occurred, or this shows nothing
+
+
+def test_a_stopped_search_answers_with_its_last_f_layer_except_for_c_of_g():
+    """Fast Downward's A* reports each new f-layer as it first expands it;
+    the last one before a stop is the proven lower bound a stopped call of
+    G+O or G+¬O answers with; c(G), which the staging reads as exact, and a
+    stop before any layer still fail."""
+    from agr_plan.recognize.planners import _last_f_layer, bounded_answer
+    log = ("[t=0.01s, 9 KB] Initial heuristic value for lmcut: 20\n"
+           "[t=0.01s, 9 KB] f = 20, 1 evaluated, 0 expanded\n"
+           "[t=0.5s, 12 KB] f = 21, 3120 evaluated, 988 expanded\n"
+           "f = 23 [45000 evaluated, 12000 expanded, t=19.9s, 20 KB]\n"
+           "Time limit reached. Abort search.\n")
+    assert _last_f_layer(log) == 23.0
+    assert _last_f_layer("Initial heuristic value for lmcut: 20\n") is None
+    stop = SearchBudgetError("out of time", lower=23.0)
+    for kind in ("with", "without"):
+        assert bounded_answer(Call(0, kind), stop) == Answer(23.0, exact=False)
+    with pytest.raises(SearchBudgetError):
+        bounded_answer(Call(0, "plain"), stop)
+    with pytest.raises(SearchBudgetError):
+        bounded_answer(Call(0, "with"), SearchBudgetError("out of time"))
