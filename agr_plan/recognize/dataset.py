@@ -339,12 +339,24 @@ def score(method: str, out: Outcome, true_goal: int, cpu_seconds: float | None =
                         first=out.ranking[0] if out.ranking else None, cpu_seconds=cpu_seconds)
 
 
-def reference_set(out: Outcome) -> tuple[int, ...]:
+def reference_set(out: Outcome) -> tuple[int, ...] | None:
     """The goals whose cost with the observations is their optimal cost,
-    c(G, O) <= c(G, ¬O) (finite), from an answer with optimal costs."""
+    c(G, O) <= c(G, ¬O) (finite), from an answer with optimal costs; None
+    when a cost known only as a lower bound leaves a goal's membership open
+    (c(G, O) >= w decides only when w > c(G, ¬O), c(G, ¬O) >= w' only when
+    c(G, O) <= w')."""
     assert isinstance(out.detail, Recognition)
-    return tuple(k for k, g in enumerate(out.detail.goals)
-                 if g.cost_with < math.inf and g.cost_with <= g.cost_without + 1e-9 * max(1.0, g.cost_with))
+    members = []
+    for k, g in enumerate(out.detail.goals):
+        tol = 1e-9 * max(1.0, g.cost_with) if g.cost_with < math.inf else 0.0
+        below = g.cost_with < math.inf and g.cost_with <= g.cost_without + tol  # at the costs as given
+        if below and not g.with_exact:
+            return None  # c(G, O) only bounded below, by a value that does not exceed c(G, ¬O)
+        if not below and not g.without_exact:
+            return None  # c(G, ¬O) only bounded below, by a value under c(G, O)
+        if below:
+            members.append(k)
+    return tuple(members)
 
 
 def solve_problem(configs: Sequence[MethodConfig], task: ProblemTask) -> ProblemRecord:

@@ -260,3 +260,24 @@ def test_a_stopped_search_answers_with_its_last_f_layer_except_for_c_of_g():
         bounded_answer(Call(0, "plain"), stop)
     with pytest.raises(SearchBudgetError):
         bounded_answer(Call(0, "with"), SearchBudgetError("out of time"))
+
+
+def test_the_agreement_reference_set_is_left_open_where_a_bound_does_not_decide():
+    """AGR's reference set R (c(G, O) <= c(G, ¬O)) from costs some of which
+    are lower bounds: a bound decides membership where it cannot be crossed
+    (c(G, O) >= 9 > c(G, ¬O) = 5: out; c(G, ¬O) >= 7 >= c(G, O) = 4: in), and
+    leaves R open where it can."""
+    from agr_plan.recognize.dataset import reference_set
+    from agr_plan.recognize.methods import Outcome
+    from agr_plan.recognize.recognizer import GoalResult, Recognition
+
+    def ref(*goals):
+        results = tuple(GoalResult(k, f"g{k}", 0.5, w, wo, 0.5, 0.5, 0, 0.0, we, woe)
+                        for k, (w, we, wo, woe) in enumerate(goals))
+        rec = Recognition("rg2010", 1.0, "builtin", results, None, None, None)
+        return reference_set(Outcome("rg2010", (), (), (), 0, (), 0.0, 0.0, detail=rec))
+
+    assert ref((4.0, True, 4.0, True), (9.0, True, 5.0, True)) == (0,)
+    assert ref((4.0, True, 7.0, False), (9.0, False, 5.0, True)) == (0,)
+    assert ref((5.0, False, 5.0, True), (9.0, True, 5.0, True)) is None  # c(G, O) >= 5 may exceed 5
+    assert ref((9.0, True, 5.0, False), (4.0, True, 4.0, True)) is None  # c(G, not O) >= 5 may reach 9
