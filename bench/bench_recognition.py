@@ -88,6 +88,9 @@ def main() -> int:
                     help="lp: the cost of an unmet observation (soft observation constraints; default inf: hard)")
     ap.add_argument("--tolerance", type=float, default=0.0,
                     help="lp: recognise the goals scoring at most the best plus this (cost units; default 0)")
+    ap.add_argument("--margin", type=float, default=math.inf,
+                    help="rg2010: stop a search once its costs are known to be this far above the one it is "
+                         "compared with (cost units; default inf: optimal costs)")
     ap.add_argument("--out", help="keep per-problem results here (resumable; one dataset only)")
     ap.add_argument("--name", default="recognition", help="the results' file name (default recognition)")
     ap.add_argument("--quick", action="store_true", help="one problem per domain at level 10")
@@ -103,6 +106,8 @@ def main() -> int:
             extra["penalty"] = args.penalty
         if spec.takes("tolerance"):
             extra["tolerance"] = args.tolerance
+        if spec.takes("margin"):
+            extra["margin"] = args.margin
         return MethodConfig(method=m, time_limit=args.time_limit, noise=args.noise, **extra)
 
     configs = [config(m) for m in methods]

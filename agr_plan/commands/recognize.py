@@ -46,7 +46,7 @@ def add_parser(sub) -> None:
     p.add_argument("--beta", type=float, default=1.0, help="rationality of rg2010's likelihood (default 1.0)")
     p.add_argument("--threshold", type=float, default=0.0,
                    help="landmark methods: recognise the goals scoring at least the best minus this (default 0)")
-    for name in ("constraints", "score", "tolerance", "penalty"):
+    for name in ("margin", "constraints", "score", "tolerance", "penalty"):
         d = PARAMETERS[name]
         p.add_argument(d.flag_name, type=d.kind, default=d.default, choices=d.choices() if d.choices else None,
                        help=f"{d.help} (default {d.default})")
@@ -218,8 +218,8 @@ def _print_text(out: Outcome, names: list[str], options: RecognizeOptions, true_
               + f" ({config.spec.costs})")
         if not all(g.with_exact and g.without_exact for g in rec.goals):
             print("  >=: a proven lower bound: rg2009 needs only whether c(G,O) = c(G), and stops planning "
-                  "once that is settled; a search stopped by its time or node limit gives the f-layer its A* "
-                  "had reached")
+                  "once that is settled; a search stopped by its time or node limit, or past rg2010's margin, "
+                  "gives the f-layer its A* had reached")
             loose = [(rank, g) for rank, g in enumerate(rec.ranked, start=1)
                      if g.probability_bounds is not None and g.probability_bounds[0] != g.probability_bounds[1]]
             if loose:

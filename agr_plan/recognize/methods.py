@@ -50,7 +50,7 @@ from agr_plan.recognize.operator_counting import (
     lp_scores,
     parse_constraints,
 )
-from agr_plan.recognize.planners import PLANNERS, make_planner
+from agr_plan.recognize.planners import PLANNERS, check_margin, make_planner
 from agr_plan.recognize.posterior import COST_NEEDS, check_beta
 from agr_plan.recognize.recognizer import Recognition, recognize
 from agr_plan.registry import Registry
@@ -67,6 +67,11 @@ PARAMETERS: Mapping[str, Declaration] = MappingProxyType({
                                   "are recognised (in [0, 1])"),
     "beta": Declaration(name="beta", kind=float, default=1.0, check=lambda _, v: check_beta(v),
                         help="the rationality of P(O | G) = 1 / (1 + exp(beta (c(G, O) - c(G, not O)))) (>= 0)"),
+    "margin": Declaration(name="margin", kind=float, default=math.inf, check=lambda _, v: check_margin(v),
+                          help="rg2010: a search of c(G, O) stops once every plan is known to cost more than "
+                               "c(G) + margin, one of c(G, not O) more than c(G, O) + margin (cost units, >= 0): "
+                               "the likelihood is then within exp(-beta margin) of 0 or 1, and the posterior is "
+                               "given with its bounds; inf: optimal costs"),
     "constraints": Declaration(name="constraints", kind=str, default="seq,lmcut",
                                check=lambda _, v: parse_constraints(v) and None,
                                help="lp's constraint families, comma-separated: seq (the state equation), "
@@ -172,7 +177,8 @@ def ramirez_geffner(likelihood: str) -> Score:
 
 _LAMA = MappingProxyType({"planner": "fast-downward", "search": "lama-first"})
 _BUILTIN = (
-    MethodSpec(name="rg2010", score=ramirez_geffner("rg2010"), parameters=("planner", "beta"), needs_planner=True,
+    MethodSpec(name="rg2010", score=ramirez_geffner("rg2010"), parameters=("planner", "beta", "margin"),
+               needs_planner=True,
                description="Ramírez & Geffner (2010): P(O | G) from the cost difference c(G, O) - c(G, ¬O), "
                            "optimal costs"),
     MethodSpec(name="rg2009", score=ramirez_geffner("rg2009"), parameters=("planner",), needs_planner=True,
@@ -248,13 +254,14 @@ def unregister_recognition_method(name: str) -> None:
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MethodConfig:
     """One method with its settings.  The settings of :data:`PARAMETERS`
-    (``beta``, ``threshold``, ``planner``, lp's ``constraints``, ``score``,
-    ``tolerance`` and ``penalty``) apply to the methods that declare them
+    (``beta``, rg2010's ``margin``, ``threshold``, ``planner``, lp's
+    ``constraints``, ``score``, ``tolerance`` and ``penalty``) apply to the methods that declare them
     (rg2010-lama always runs Fast Downward's LAMA, the landmark methods and
     lp no planner)."""
 
     method: str = "rg2010"
     beta: float = 1.0
+    margin: float = math.inf
     threshold: float = 0.0
     planner: str = "builtin"
     constraints: str = "seq,lmcut"
@@ -290,7 +297,8 @@ class MethodConfig:
         fixed = self.spec.fixed_planner
         if fixed is not None:
             return (fixed["planner"], fixed.get("search"), self.time_limit, self.noise, self.spec.need)
-        return (self.planner, self.heuristic, self.max_nodes, self.time_limit, self.noise, self.spec.need)
+        margin = self.margin if self.spec.takes("margin") else math.inf
+        return (self.planner, self.heuristic, self.max_nodes, self.time_limit, self.noise, margin, self.spec.need)
 
     @property
     def cost_keys(self) -> tuple[tuple, ...]:
@@ -305,14 +313,17 @@ class MethodConfig:
             return make_planner(str(fixed["planner"]), time_limit=self.time_limit, jobs=self.jobs,
                                 need=self.spec.need, **{k: v for k, v in fixed.items() if k != "planner"})
         return make_planner(self.planner, heuristic=self.heuristic, max_nodes=self.max_nodes,
-                            time_limit=self.time_limit, jobs=self.jobs, need=self.spec.need)
+                            time_limit=self.time_limit, jobs=self.jobs, need=self.spec.need,
+                            margin=self.margin if self.spec.takes("margin") else math.inf)
 
     @property
     def label(self) -> str:
         """The method with what matters about its settings, for tables: the
-        planner of a planning method, lp's settings that are not the defaults."""
+        planner of a planning method (and rg2010's margin, when finite),
+        lp's settings that are not the defaults."""
         if self.spec.takes("planner"):
-            return f"{self.method} ({self.planner})"
+            margin = f", margin {self.margin:g}" if self.spec.takes("margin") and self.margin != math.inf else ""
+            return f"{self.method} ({self.planner}{margin})"
         if self.method == "lp":
             changed = [f"{p} {getattr(self, p):g}" if isinstance(getattr(self, p), float) else
                        f"{p} {getattr(self, p)}" for p in self.spec.parameters

@@ -142,14 +142,24 @@ class Answer:
     seconds: float = 0.0
 
 
+def check_margin(margin: float) -> None:
+    if not (isinstance(margin, (int, float)) and margin >= 0 and not math.isnan(margin)):
+        raise OptionError(f"must be a non-negative number of cost units (inf: optimal costs), got {margin}",
+                          parameter="margin")
+
+
 def plan_costs(etask: EmbeddedTask, goals: Sequence[Condition], need: str,
                run: Callable[[list[Call]], list[Answer]],
-               lower_bound: Callable[[int], float]) -> list[GoalCosts]:
+               lower_bound: Callable[[int], float], margin: float = INF) -> list[GoalCosts]:
     """Every goal's :class:`GoalCosts` by the staged calls of the module
     docstring; ``run`` answers a batch of calls (in order), ``lower_bound``
     gives an admissible estimate of c(G, O) from the initial state for
-    goal ``k`` (read with need ``compatibility`` only)."""
+    goal ``k`` (read with need ``compatibility`` only).  ``margin`` (need
+    ``exact``): c(G, O) is wanted only up to c(G) + margin and c(G, ¬O) up
+    to c(G, O) + margin -- a search that proves every plan dearer stops,
+    its proven lower bound the answer (inf: the optimum always)."""
     check_need(need)
+    check_margin(margin)
     stats = [[0, 0.0] for _ in goals]
 
     def batch(calls: list[Call]) -> dict[int, Answer]:
@@ -174,10 +184,10 @@ def plan_costs(etask: EmbeddedTask, goals: Sequence[Condition], need: str,
                     continue
                 todo.append(Call(k, "with", plain[k]))
             else:
-                todo.append(Call(k, "with"))
+                todo.append(Call(k, "with", plain[k] + margin))
         with_.update(batch(todo))
     ties = [k for k in reached if embeddable and with_[k].exact and with_[k].cost <= plain[k] + EPS]
-    without = batch([Call(k, "without") for k in ties]) if need == "exact" else {}
+    without = batch([Call(k, "without", with_[k].cost + margin) for k in ties]) if need == "exact" else {}
     out = []
     for k in range(len(goals)):
         n, secs = int(stats[k][0]), stats[k][1]
@@ -232,11 +242,13 @@ class BuiltinPlanner:
     max_nodes: int = 200_000
     time_limit: float | None = None
     need: str = "exact"
+    margin: float = INF  # plan_costs' margin
     used_heuristics: set[str] = field(default_factory=set)
     name: str = "builtin"
 
     def __post_init__(self) -> None:
         check_need(self.need)
+        check_margin(self.margin)
         if self.heuristic not in HEURISTICS:
             raise OptionError(f"must be one of {', '.join(HEURISTICS)}, got {self.heuristic!r}",
                               parameter="heuristic")
@@ -281,7 +293,7 @@ class BuiltinPlanner:
             self.used_heuristics.add(used)
             return h(etask.init)
 
-        return plan_costs(etask, goals, self.need, run, lower_bound)
+        return plan_costs(etask, goals, self.need, run, lower_bound, self.margin)
 
     def _without_heuristic(self, etask: EmbeddedTask, g: Condition):
         """The heuristic of G+¬O, on original states: the original task's for
@@ -374,6 +386,7 @@ class FastDownwardPlanner:
     time_limit: float | None = None
     search: str = "optimal"
     need: str = "exact"
+    margin: float = INF  # plan_costs' margin
     kill_after: float | None = None
     name: str = "fast-downward"
     calls_made: int = 0
@@ -384,6 +397,7 @@ class FastDownwardPlanner:
 
     def __post_init__(self) -> None:
         check_need(self.need)
+        check_margin(self.margin)
         if self.search not in FD_SEARCHES:
             raise OptionError(f"fast-downward search must be one of {', '.join(FD_SEARCHES)}, got {self.search!r}")
         if self.search_binary is None:
@@ -441,7 +455,7 @@ class FastDownwardPlanner:
                 h, _ = make_heuristic("lmcut", len(etask.atoms), etask.operators, goal)
                 return h(etask.init)
 
-            return plan_costs(etask, goals, self.need, run, lower_bound)
+            return plan_costs(etask, goals, self.need, run, lower_bound, self.margin)
 
     def _solve(self, etask: EmbeddedTask, g: Condition, call: Call, workdir: Path, search: list[str],
                what: str) -> Answer:
@@ -570,10 +584,11 @@ def _f_above(bound: float) -> Callable[[str], bool]:
 
 
 def make_planner(name: str, *, heuristic: str = "lmcut", max_nodes: int = 200_000,
-                 time_limit: float | None = None, jobs: int = 1, search: str = "optimal", need: str = "exact"):
+                 time_limit: float | None = None, jobs: int = 1, search: str = "optimal", need: str = "exact",
+                 margin: float = INF):
     """The planner registered as ``name`` (``search``: Fast Downward's
     search, one of :data:`FD_SEARCHES`; ``need``: what its costs must
-    settle, one of :data:`NEEDS`)."""
+    settle, one of :data:`NEEDS`; ``margin``: :func:`plan_costs`')."""
     if name not in PLANNERS:
         raise OptionError(f"must be one of {', '.join(PLANNERS)}, got {name!r}", parameter="planner")
     if max_nodes <= 0:
@@ -583,8 +598,8 @@ def make_planner(name: str, *, heuristic: str = "lmcut", max_nodes: int = 200_00
     if jobs <= 0:
         raise OptionError(f"must be positive, got {jobs}", parameter="jobs")
     if name == "builtin":
-        return BuiltinPlanner(heuristic, max_nodes, time_limit, need)
-    return FastDownwardPlanner(jobs, time_limit, search, need)
+        return BuiltinPlanner(heuristic, max_nodes, time_limit, need, margin=margin)
+    return FastDownwardPlanner(jobs, time_limit, search, need, margin=margin)
 
 
 PLANNERS = {"builtin": BuiltinPlanner, "fast-downward": FastDownwardPlanner}

@@ -61,7 +61,8 @@ class RecognizeOptions:
     :func:`~agr_plan.recognize.methods.method_names`; with ``dataset``
     several, comma-separated, or ``all``), with the settings the methods
     declare (:data:`~agr_plan.recognize.methods.PARAMETERS`: ``beta``,
-    rg2010's rationality; ``threshold``, the landmark methods'; ``planner``,
+    rg2010's rationality, and ``margin``, how far above c(G) its searches
+    need to go; ``threshold``, the landmark methods'; ``planner``,
     rg2010 / rg2009's optimal planner, None: ``builtin``; lp's
     ``constraints``, ``score``, ``tolerance`` and ``penalty``; a setting given
     to no method that reads it is refused), ``heuristic``, ``max_nodes`` and
@@ -77,6 +78,7 @@ class RecognizeOptions:
     true_goal: str | None = None
     method: str = "rg2010"
     beta: float = 1.0
+    margin: float = math.inf
     threshold: float = 0.0
     planner: str | None = None
     constraints: str = "seq,lmcut"
@@ -111,7 +113,8 @@ class RecognizeOptions:
         methods = self.methods
         unset = {f.name: f.default for f in dataclasses.fields(self)}
         check_applicable(methods, [p for p in PARAMETERS if getattr(self, p) != unset[p]])
-        configs = [MethodConfig(method=m, beta=self.beta, threshold=self.threshold, planner=self.planner or "builtin",
+        configs = [MethodConfig(method=m, beta=self.beta, margin=self.margin, threshold=self.threshold,
+                                planner=self.planner or "builtin",
                                 constraints=self.constraints, score=self.score, tolerance=self.tolerance,
                                 penalty=self.penalty, heuristic=self.heuristic, max_nodes=self.max_nodes, time_limit=self.time_limit,
                                 jobs=self.jobs, noise=self.noise) for m in methods]

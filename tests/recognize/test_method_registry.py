@@ -37,7 +37,9 @@ def test_the_builtin_methods_declare_what_they_read():
     assert methods_taking("planner") == ("rg2010", "rg2009")
     assert methods_taking("threshold") == ("landmarks-gc", "landmarks-uniq")
     assert [m.name for m in RECOGNITION_METHODS.values() if m.needs_planner] == ["rg2010", "rg2009", "rg2010-lama"]
-    assert tuple(PARAMETERS) == ("planner", "threshold", "beta", "constraints", "score", "tolerance", "penalty")
+    assert tuple(PARAMETERS) == ("planner", "threshold", "beta", "margin", "constraints", "score", "tolerance",
+                                 "penalty")
+    assert methods_taking("margin") == ("rg2010",)
     assert all(methods_taking(p) == ("lp",) for p in ("constraints", "score", "tolerance", "penalty"))
     assert all(m.description for m in RECOGNITION_METHODS.values())
     assert method_spec("rg2010").declarations["beta"].default == 1.0

@@ -281,3 +281,43 @@ def test_the_agreement_reference_set_is_left_open_where_a_bound_does_not_decide(
     assert ref((4.0, True, 7.0, False), (9.0, False, 5.0, True)) == (0,)
     assert ref((5.0, False, 5.0, True), (9.0, True, 5.0, True)) is None  # c(G, O) >= 5 may exceed 5
     assert ref((9.0, True, 5.0, False), (4.0, True, 4.0, True)) is None  # c(G, not O) >= 5 may reach 9
+
+
+@pytest.mark.parametrize("name,margin", [("grid", 1.0), ("blocks", 2.0)])
+def test_rg2010_with_a_margin_stops_where_the_likelihood_is_within_its_bound(request, name, margin):
+    """``margin``: a c(G, O) search stops once every plan costs more than
+    c(G) + margin (so P(O | G) <= exp(-beta margin)), a c(G, ¬O) one past
+    c(G, O) + margin; the optimal costs' posterior lies within the bounds
+    reported, and where the ranking is settled its top goals are theirs."""
+    inst = request.getfixturevalue(name)
+    cut = 0
+    for true, percent, obs, rp in _cases(inst, (30, 100)):
+        exact = recognize(rp, make_planner("builtin"), "rg2010")
+        try:
+            r = recognize(rp, make_planner("builtin", margin=margin), "rg2010")
+        except SearchBudgetError as e:
+            assert "unsettled" in str(e)
+            continue
+        assert r.top == exact.top
+        for g, x in zip(r.goals, exact.goals):
+            plain = min(x.cost_with, x.cost_without)
+            if not g.with_exact:
+                assert plain + margin < g.cost_with <= x.cost_with
+                assert g.likelihood <= math.exp(-margin) + 1e-12
+                cut += 1
+            else:
+                assert g.cost_with == x.cost_with
+            if not g.without_exact:
+                assert g.cost_with + margin < g.cost_without <= x.cost_without
+                cut += 1
+            lo, hi = g.probability_bounds
+            assert lo - 1e-12 <= x.probability <= hi + 1e-12
+    assert cut > 0
+
+
+def test_a_margin_is_a_non_negative_cost():
+    from agr_plan.errors import OptionError
+    with pytest.raises(OptionError, match="non-negative") as e:
+        make_planner("builtin", margin=-1.0)
+    assert e.value.parameter == "margin"
+    make_planner("builtin", margin=0.0)
