@@ -225,8 +225,10 @@ def _print_text(out: Outcome, names: list[str], options: RecognizeOptions, true_
             if loose:
                 shown = [(rank, g.probability_bounds) for rank, g in loose if g.probability_bounds[1] >= 1e-4]
                 rest = [g.probability_bounds[1] for _, g in loose if g.probability_bounds[1] < 1e-4]
-                print("  P(G|O) at those bounds; at every cost they allow, the top-ranked goals are the same and "
-                      "P(G|O) lies in " + ", ".join(f"[{lo:.4f}, {hi:.4f}] (rank {rank})" for rank, (lo, hi) in shown)
+                same = ("the top-ranked goals are the most probable at every cost they allow" if rec.posterior.settled
+                        else "the top-ranked goals are those that may be the most probable at some cost they allow")
+                print(f"  P(G|O) at those bounds; {same}, and P(G|O) lies in "
+                      + ", ".join(f"[{lo:.4f}, {hi:.4f}] (rank {rank})" for rank, (lo, hi) in shown)
                       + (f", at most {max(rest):.1e} for the other {len(rest)}" if rest else ""))
     elif isinstance(rec, LPScores):
         print(f"  time: {out.seconds:.3f} s; h_O, h: the operator-counting LP's optimum with and without the "

@@ -51,8 +51,8 @@ A call of G+O or G+¬O stopped by its budget (time or node limit, Fast
 Downward's memory) answers with the proven lower bound its A* had reached
 -- the smallest f on the builtin A*'s open list, the last f-layer Fast
 Downward reported -- instead of failing (:func:`bounded_answer`); the
-posterior then ranks with likelihood bounds and fails only when they leave
-the top-ranked goals open (:mod:`~agr_plan.recognize.posterior`).  A c(G)
+posterior then ranks with likelihood bounds, its top set every goal that
+may be the most probable (:mod:`~agr_plan.recognize.posterior`).  A c(G)
 call stopped so still fails: the staging reads c(G) as exact.
 
 Shortcuts (the same for both): a goal that is false in every reachable state
@@ -564,8 +564,7 @@ def _last_f_layer(stdout: str) -> float | None:
 def bounded_answer(call: Call, error: SearchBudgetError) -> Answer:
     """A c(G, O) or c(G, ¬O) call stopped by its budget, as the proven lower
     bound its A* had reached (not ``exact``): the posterior then ranks with
-    likelihood bounds and fails only if they leave the top goals unsettled
-    (:mod:`~agr_plan.recognize.posterior`).  c(G), which the staging reads
+    likelihood bounds (:mod:`~agr_plan.recognize.posterior`).  c(G), which the staging reads
     as exact, and a stop with no bound still raise ``error``."""
     if call.kind == "plain" or error.lower is None:
         raise error

@@ -15,17 +15,20 @@ When no goal explains O (every likelihood is 0) the posterior is the prior
 and :attr:`Posterior.explained` is False.
 
 A cost may be a proven lower bound only (a planner call stopped by its
-budget at an f-layer, :func:`~agr_plan.recognize.planners.bounded_answer`).
-Both likelihoods fall as c(G, O) grows and rise with c(G, ¬O), so with
-c(G, O) in [w, w or inf] and c(G, ¬O) in [w', w' or inf] the likelihood
-lies between its values at the two far corners (:func:`likelihood_bounds`),
-and so does each goal's posterior (the others' likelihoods at the opposite
-ends).  The ranking is computed at the costs as given (the lower bounds),
-and :attr:`Posterior.settled` says whether the top-ranked goals are the same
-at every completion of the bounds: every goal outside the top set has a
-likelihood times prior below each top goal's least one, and a top set of
-several goals has exact likelihoods (their tie holds).  A recogniser must
-not report an unsettled ranking as an answer.
+budget at an f-layer, or past rg2010's margin,
+:func:`~agr_plan.recognize.planners.bounded_answer`).  Both likelihoods
+fall as c(G, O) grows and rise with c(G, ¬O), so with c(G, O) in
+[w, w or inf] and c(G, ¬O) in [w', w' or inf] the likelihood lies between
+its values at the two far corners (:func:`likelihood_bounds`), and so does
+each goal's posterior (the others' likelihoods at the opposite ends).  The
+top-ranked goals are then those that are the most probable at *some*
+completion of the bounds -- a goal whose greatest likelihood times prior
+reaches every other goal's least one --, a set that holds every goal that
+is top-ranked at the optimal costs; they are ranked first, by the
+posterior at the bounds as given, the others after them.
+:attr:`Posterior.settled` says whether each of them is the most probable at
+*every* completion (then the set is the optimal costs' top set, as when
+every cost is exact).
 """
 
 from __future__ import annotations
@@ -100,7 +103,8 @@ class Posterior:
     #: per goal, the (least, greatest) P(G | O) the cost bounds allow (equal
     #: to ``probability`` when every cost is exact)
     bounds: tuple[tuple[float, float], ...] = ()
-    #: the top-ranked goals are the same at every completion of the bounds
+    #: every top-ranked goal is the most probable at every completion of the
+    #: bounds (always, when every cost is exact)
     settled: bool = True
 
 
@@ -136,8 +140,14 @@ def posterior(cost_with: Sequence[float], cost_without: Sequence[float], prior: 
         rest_lo, rest_hi = sum(lo) - lo[k], sum(hi) - hi[k]
         bounds.append((lo[k] / (lo[k] + rest_hi) if lo[k] > 0 else 0.0,
                        hi[k] / (hi[k] + rest_lo) if hi[k] > 0 else 0.0))
-    inside = set(top)
-    floor = min(lo[k] for k in top) * (1 - TIE) if top else 0.0
-    settled = (explained and floor > 0 and all(hi[k] < floor for k in range(n) if k not in inside)
-               and (len(top) == 1 or all(spans[k][0] == spans[k][1] for k in top)))
+    # the goals that are the most probable at some completion of the bounds
+    # (every goal that is, at any completion, has hi >= its value there)
+    best_lo = max(lo, default=0.0)
+    may = [k for k in range(n) if hi[k] > 0 and hi[k] >= best_lo * (1 - TIE)]
+    first = set(may)
+    ranking = tuple(sorted(may, key=lambda k: (-probs[k], k))) + tuple(k for k in ranking if k not in first)
+    top = tuple(ranking[:len(may)])
+    # settled: each of them is the most probable at every completion
+    settled = bool(may) and all(lo[k] >= max((hi[j] for j in range(n) if j != k), default=0.0) * (1 - TIE)
+                                for k in may)
     return Posterior(lik, probs, ranking, top, explained, tuple(bounds), settled)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from agr_plan.recognize.astar import SearchBudgetError
 from agr_plan.recognize.embed import EmbeddedTask, embed_observations
 from agr_plan.recognize.loader import RecognitionProblem
 from agr_plan.recognize.noise import match_observations
@@ -96,12 +95,6 @@ def recognize(rp: RecognitionProblem, planner, method: str = "rg2010", beta: flo
     t3 = time.perf_counter()
     post = posterior([c.cost_with for c in costs], [c.cost_without for c in costs], rp.problem.prior, method, beta,
                      [c.with_exact for c in costs], [c.without_exact for c in costs])
-    if not post.settled:
-        stopped = [names[k] for k, c in enumerate(costs) if not c.exact]
-        raise SearchBudgetError(
-            f"{method}: the costs of {len(stopped)} goal(s) ({', '.join(stopped)}) are known only as lower "
-            "bounds (searches stopped by a time or node limit, or planned for compatibility alone), and those "
-            "bounds leave the top-ranked goals unsettled; raise the time limit (or the node limit)")
     timings.update(ground=t1 - t0, embed=t2 - t1, plan=t3 - t2, posterior=time.perf_counter() - t3)
     goals = tuple(GoalResult(k, names[k], rp.problem.prior[k], c.cost_with, c.cost_without, post.likelihood[k],
                              post.probability[k], c.expanded, c.seconds, c.with_exact, c.without_exact,

@@ -116,15 +116,21 @@ def test_astar_with_a_bound_below_the_optimum_proves_a_lower_bound(grid):
         assert at.exact and at.cost == opt
 
 
-def test_rg2010_refuses_costs_settled_for_compatibility_only(grid):
-    """rg2009's lower bounds are bounds for rg2010 too: here they leave its
-    ranking open, and it says so rather than rank at the bounds."""
+def test_rg2010_on_costs_settled_for_compatibility_only_answers_with_their_bounds(grid):
+    """rg2009's lower bounds are bounds for rg2010 too: its top set holds
+    the optimal costs' top goals, and their posterior lies within its
+    bounds; here the bounds are too loose to settle it."""
     _, plan = dijkstra_plan(grid, grid.goals[0])
     rp = grid.load(grid.write_obs(plan, "all.dat"))
     compat = recognize(rp, make_planner("builtin", need="compatibility"), "rg2009")
     assert not all(c.exact for c in compat.costs)
-    with pytest.raises(SearchBudgetError, match="known only as lower bounds.*unsettled"):
-        recognize(rp, make_planner("builtin"), "rg2010", costs=compat.costs)
+    bounded = recognize(rp, make_planner("builtin"), "rg2010", costs=compat.costs)
+    exact = recognize(rp, make_planner("builtin"), "rg2010")
+    assert set(exact.top) < set(bounded.top) and not bounded.posterior.settled
+    assert bounded.ranked[:len(bounded.top)] == tuple(bounded.goals[k] for k in bounded.top)
+    for g, x in zip(bounded.goals, exact.goals):
+        lo, hi = g.probability_bounds
+        assert lo - 1e-12 <= x.probability <= hi + 1e-12
 
 
 @pytest.mark.parametrize("name,nodes", [("grid", 10), ("blocks", 30)])
@@ -132,7 +138,8 @@ def test_searches_stopped_by_the_node_limit_rank_as_the_optimal_costs_do(request
     """With a node limit that stops some c(G, O) / c(G, ¬O) searches (not
     c(G)), rg2010 ranks at their proven lower bounds: each at most the
     optimal cost, the posterior of the optimal costs within the reported
-    bounds, and the top-ranked goals those of the optimal costs."""
+    bounds, the top set holding the optimal costs' top goals (and equal to
+    them where it is settled)."""
     inst = request.getfixturevalue(name)
     stopped = 0
     for true, percent, obs, rp in _cases(inst, (50, 100)):
@@ -141,9 +148,11 @@ def test_searches_stopped_by_the_node_limit_rank_as_the_optimal_costs_do(request
         try:
             r = recognize(rp, make_planner("builtin", max_nodes=nodes), "rg2010")
         except SearchBudgetError as e:
-            assert "G for goal" in str(e)  # only a c(G) search may stop the recognition (or an unsettled ranking)
+            assert "without solving G for goal" in str(e)  # only a stopped c(G) search stops the recognition
             continue
-        assert r.top == exact.top
+        assert set(exact.top) <= set(r.top)
+        if r.posterior.settled:
+            assert r.top == exact.top
         for g, x in zip(r.goals, exact.goals):
             assert g.cost_with <= x.cost_with + 1e-9 and g.cost_without <= x.cost_without + 1e-9
             if g.with_exact:
@@ -159,8 +168,8 @@ def test_searches_stopped_by_the_node_limit_rank_as_the_optimal_costs_do(request
 def test_posterior_bounds_hold_at_every_completion_of_the_cost_bounds():
     """Random costs, some only lower bounds: at completions of the bounds
     (the bound itself, larger values, inf) the exact posterior lies within
-    each goal's bounds, and where the ranking is settled its top goals are
-    the completion's."""
+    each goal's bounds, its top goals are in the top set, and where that is
+    settled they are the top set."""
     rng = random.Random(7)
     checked = settled = 0
     for _ in range(300):
@@ -183,6 +192,7 @@ def test_posterior_bounds_hold_at_every_completion_of_the_cost_bounds():
                     continue
                 for p, (lo, hi) in zip(truth.probability, post.bounds):
                     assert lo - 1e-12 <= p <= hi + 1e-12
+                assert set(truth.top) <= set(post.top)
                 if post.settled:
                     assert truth.top == post.top
                 checked += 1
@@ -288,17 +298,16 @@ def test_rg2010_with_a_margin_stops_where_the_likelihood_is_within_its_bound(req
     """``margin``: a c(G, O) search stops once every plan costs more than
     c(G) + margin (so P(O | G) <= exp(-beta margin)), a c(G, ¬O) one past
     c(G, O) + margin; the optimal costs' posterior lies within the bounds
-    reported, and where the ranking is settled its top goals are theirs."""
+    reported, the top set holds their top goals, and is theirs where it is
+    settled."""
     inst = request.getfixturevalue(name)
     cut = 0
     for true, percent, obs, rp in _cases(inst, (30, 100)):
         exact = recognize(rp, make_planner("builtin"), "rg2010")
-        try:
-            r = recognize(rp, make_planner("builtin", margin=margin), "rg2010")
-        except SearchBudgetError as e:
-            assert "unsettled" in str(e)
-            continue
-        assert r.top == exact.top
+        r = recognize(rp, make_planner("builtin", margin=margin), "rg2010")
+        assert set(exact.top) <= set(r.top)
+        if r.posterior.settled:
+            assert r.top == exact.top
         for g, x in zip(r.goals, exact.goals):
             plain = min(x.cost_with, x.cost_without)
             if not g.with_exact:
