@@ -255,9 +255,9 @@ def unregister_recognition_method(name: str) -> None:
 class MethodConfig:
     """One method with its settings.  The settings of :data:`PARAMETERS`
     (``beta``, rg2010's ``margin``, ``threshold``, ``planner``, lp's
-    ``constraints``, ``score``, ``tolerance`` and ``penalty``) apply to the methods that declare them
-    (rg2010-lama always runs Fast Downward's LAMA, the landmark methods and
-    lp no planner)."""
+    ``constraints``, ``score``, ``tolerance`` and ``penalty``) apply to the
+    methods that declare them (rg2010-lama always runs Fast Downward's
+    LAMA, the landmark methods and lp no planner)."""
 
     method: str = "rg2010"
     beta: float = 1.0
@@ -297,8 +297,14 @@ class MethodConfig:
         fixed = self.spec.fixed_planner
         if fixed is not None:
             return (fixed["planner"], fixed.get("search"), self.time_limit, self.noise, self.spec.need)
-        margin = self.margin if self.spec.takes("margin") else math.inf
-        return (self.planner, self.heuristic, self.max_nodes, self.time_limit, self.noise, margin, self.spec.need)
+        return (self.planner, self.heuristic, self.max_nodes, self.time_limit, self.noise, self.planner_margin,
+                self.spec.need)
+
+    @property
+    def planner_margin(self) -> float:
+        """The margin its planner's costs are planned to (inf for a method
+        that does not read ``margin``)."""
+        return self.margin if self.spec.takes("margin") else math.inf
 
     @property
     def cost_keys(self) -> tuple[tuple, ...]:
@@ -314,7 +320,7 @@ class MethodConfig:
                                 need=self.spec.need, **{k: v for k, v in fixed.items() if k != "planner"})
         return make_planner(self.planner, heuristic=self.heuristic, max_nodes=self.max_nodes,
                             time_limit=self.time_limit, jobs=self.jobs, need=self.spec.need,
-                            margin=self.margin if self.spec.takes("margin") else math.inf)
+                            margin=self.planner_margin)
 
     @property
     def label(self) -> str:
@@ -322,7 +328,7 @@ class MethodConfig:
         planner of a planning method (and rg2010's margin, when finite),
         lp's settings that are not the defaults."""
         if self.spec.takes("planner"):
-            margin = f", margin {self.margin:g}" if self.spec.takes("margin") and self.margin != math.inf else ""
+            margin = f", margin {self.planner_margin:g}" if self.planner_margin != math.inf else ""
             return f"{self.method} ({self.planner}{margin})"
         if self.method == "lp":
             changed = [f"{p} {getattr(self, p):g}" if isinstance(getattr(self, p), float) else

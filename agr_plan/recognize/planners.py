@@ -143,7 +143,7 @@ class Answer:
 
 
 def check_margin(margin: float) -> None:
-    if not (isinstance(margin, (int, float)) and margin >= 0 and not math.isnan(margin)):
+    if not (isinstance(margin, (int, float)) and margin >= 0):  # NaN fails the comparison too
         raise OptionError(f"must be a non-negative number of cost units (inf: optimal costs), got {margin}",
                           parameter="margin")
 
@@ -502,7 +502,7 @@ class FastDownwardPlanner:
             except OSError as e:
                 raise SearchError(f"cannot run fast-downward ({self.script}): {e.strerror}") from None
         if proc.stopped_at is not None:  # every plan costs more than the call's bound
-            return Answer(float(_F_LAYER.match(proc.stopped_at).group(1)), exact=False)
+            return Answer(_f_of(proc.stopped_at), exact=False)
         lower = None if search[0] == "--alias" else _last_f_layer(proc.stdout)  # A* only: LAMA's are no bounds
         if proc.timed_out:
             raise SearchBudgetError(f"fast-downward killed after {self._wall_limit:g} s of wall time on {what}",
@@ -550,22 +550,25 @@ class FastDownwardPlanner:
         return total
 
 
+def _f_of(line: str) -> float | None:
+    """The f of an A* progress line (:data:`_F_LAYER`), None for other lines."""
+    m = _F_LAYER.match(line)
+    return None if m is None else float(m.group(1))
+
+
 def _last_f_layer(stdout: str) -> float | None:
-    """The last f-layer A* reported (:data:`_F_LAYER`): a proven lower bound
-    on the optimal cost when it stopped (module docstring); None if none."""
-    last = None
-    for line in stdout.splitlines():
-        m = _F_LAYER.match(line)
-        if m is not None:
-            last = float(m.group(1))
-    return last
+    """The last f-layer A* reported: a proven lower bound on the optimal
+    cost when it stopped (module docstring); None if none."""
+    layers = [f for f in map(_f_of, stdout.splitlines()) if f is not None]
+    return layers[-1] if layers else None
 
 
 def bounded_answer(call: Call, error: SearchBudgetError) -> Answer:
     """A c(G, O) or c(G, ¬O) call stopped by its budget, as the proven lower
     bound its A* had reached (not ``exact``): the posterior then ranks with
-    likelihood bounds (:mod:`~agr_plan.recognize.posterior`).  c(G), which the staging reads
-    as exact, and a stop with no bound still raise ``error``."""
+    likelihood bounds (:mod:`~agr_plan.recognize.posterior`).  c(G), which
+    the staging reads as exact, and a stop with no bound still raise
+    ``error``."""
     if call.kind == "plain" or error.lower is None:
         raise error
     return Answer(error.lower, exact=False)
@@ -576,8 +579,8 @@ def _f_above(bound: float) -> Callable[[str], bool]:
     cutoff = bound + EPS * max(1.0, abs(bound))
 
     def above(line: str) -> bool:
-        m = _F_LAYER.match(line)
-        return m is not None and int(m.group(1)) > cutoff
+        f = _f_of(line)
+        return f is not None and f > cutoff
 
     return above
 

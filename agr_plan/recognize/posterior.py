@@ -135,11 +135,9 @@ def posterior(cost_with: Sequence[float], cost_without: Sequence[float], prior: 
         return Posterior(lik, probs, ranking, top, explained, tuple((p, p) for p in probs), True)
     lo = [a * p for (a, _), p in zip(spans, prior)]
     hi = [b * p for (_, b), p in zip(spans, prior)]
-    bounds = []
-    for k in range(n):
-        rest_lo, rest_hi = sum(lo) - lo[k], sum(hi) - hi[k]
-        bounds.append((lo[k] / (lo[k] + rest_hi) if lo[k] > 0 else 0.0,
-                       hi[k] / (hi[k] + rest_lo) if hi[k] > 0 else 0.0))
+    sum_lo, sum_hi = sum(lo), sum(hi)
+    bounds = [(lo[k] / (sum_hi - hi[k] + lo[k]) if lo[k] > 0 else 0.0,
+               hi[k] / (sum_lo - lo[k] + hi[k]) if hi[k] > 0 else 0.0) for k in range(n)]
     # the goals that are the most probable at some completion of the bounds
     # (every goal that is, at any completion, has hi >= its value there)
     best_lo = max(lo, default=0.0)
