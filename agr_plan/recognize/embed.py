@@ -31,6 +31,7 @@ and no negative goal is needed, so Fast Downward's LM-cut accepts it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 from agr_plan.recognize.observations import ObservedAction
 from agr_plan.task.task import TRUE, Condition, Effect, GroundTask, Operator
@@ -80,6 +81,20 @@ class EmbeddedTask:
         if not self.observations or len(self.observations) - 1 in self.unmatched:
             return None
         return next(self.origin[j] for j, e in enumerate(self.explains) if e == len(self.observations))
+
+    @property
+    def observed(self) -> tuple[int, ...]:
+        """The target operators observed, in order (o_1 … o_n; empty when
+        some observation is no ground operator)."""
+        if self.unmatched:
+            return ()
+        by_step = {e: self.origin[j] for j, e in enumerate(self.explains) if e}
+        return tuple(by_step[i] for i in range(1, len(self.observations) + 1))
+
+    def target_plan(self, plan: Sequence[int], embed: bool) -> tuple[int, ...]:
+        """A plan over :meth:`operator_set` (``embed``) as target operators."""
+        ids = self.operator_set(embed)
+        return tuple(self.origin[ids[j]] for j in plan)
 
     def goal_with(self, goal: Condition) -> Condition:
         """G ∧ (explained-n)."""

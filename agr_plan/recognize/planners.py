@@ -25,12 +25,15 @@ Both run the same staged calls (:func:`plan_costs`), which use that every
 plan embeds O or does not, so c(G) = min(c(G, O), c(G, ¬O)):
 
 1. c(G) on the task without the chain (the easiest of the three searches);
-2. c(G, O);
+2. c(G, O), unless the optimal plan step 1 found, or a reordering of it,
+   embeds O: then c(G, O) = c(G) (:mod:`~agr_plan.recognize.reorder`);
 3. c(G, ¬O) only when c(G, O) = c(G): when c(G, O) > c(G), the optimal
    plans do not embed O and c(G, ¬O) = c(G) without a search.  The costly
    search of c(G, ¬O) (the compiled task forbids O as a subsequence) is
    then made only for the goals whose optimal plans can embed O, usually
-   the true goal alone.
+   the true goal alone -- and not even for those when one of the optimal
+   plans found in steps 1 and 2, or a reordering of it, does not embed O
+   (then c(G, ¬O) = c(G)).
 
 ``need`` says what the costs are for (:data:`NEEDS`).  ``exact``: both
 costs optimal (rg2010's likelihood reads their difference).
@@ -81,6 +84,7 @@ from agr_plan.recognize.astar import SearchBudgetError, Successors, astar
 from agr_plan.recognize.embed import EmbeddedTask
 from agr_plan.recognize.heuristics import HEURISTICS, make_heuristic
 from agr_plan.recognize.pddl_writer import GOAL_ACTION, write_pddl
+from agr_plan.recognize.reorder import reordered
 from agr_plan.recognize.sas_writer import write_sas
 from agr_plan.task.task import Condition, Operator
 
@@ -140,6 +144,10 @@ class Answer:
     exact: bool = True
     expanded: int = 0
     seconds: float = 0.0
+    #: an optimal plan found (``exact`` answers of a search that returns one),
+    #: as target operators (:meth:`EmbeddedTask.target_plan`): a certificate
+    #: for the other cost (:mod:`~agr_plan.recognize.reorder`)
+    plan: tuple[int, ...] | None = None
 
 
 def check_margin(margin: float) -> None:
@@ -170,13 +178,24 @@ def plan_costs(etask: EmbeddedTask, goals: Sequence[Condition], need: str,
         return {c.goal: a for c, a in zip(calls, answers)}
 
     live = [k for k, g in enumerate(goals) if not g.is_false]
-    plain = {k: a.cost for k, a in batch([Call(k, "plain") for k in live]).items()}
+    plain_answers = batch([Call(k, "plain") for k in live])
+    plain = {k: a.cost for k, a in plain_answers.items()}
     reached = [k for k in live if plain[k] < INF]
     embeddable = etask.n_observations > 0 and not etask.unmatched
+    ops, init, observed = etask.task.target_operators, etask.task.init, etask.observed
+
+    def certified(plans: Sequence[tuple[int, ...] | None], embedding: bool) -> bool:
+        """Whether one of the optimal plans of G, reordered, embeds O
+        (``embedding``) or does not (:mod:`~agr_plan.recognize.reorder`)."""
+        return any(p is not None and reordered(ops, init, p, observed, embedding) is not None for p in plans)
+
     with_: dict[int, Answer] = {}
     if embeddable:
         todo = []
         for k in reached:
+            if certified([plain_answers[k].plan], True):
+                with_[k] = Answer(plain[k])  # c(G, O) = c(G) without a search
+                continue
             if need == "compatibility":
                 lb = lower_bound(k)
                 if lb > plain[k] + EPS:
@@ -187,7 +206,12 @@ def plan_costs(etask: EmbeddedTask, goals: Sequence[Condition], need: str,
                 todo.append(Call(k, "with", plain[k] + margin))
         with_.update(batch(todo))
     ties = [k for k in reached if embeddable and with_[k].exact and with_[k].cost <= plain[k] + EPS]
-    without = batch([Call(k, "without", with_[k].cost + margin) for k in ties]) if need == "exact" else {}
+    without: dict[int, Answer] = {}
+    if need == "exact":
+        for k in ties:
+            if certified([plain_answers[k].plan, with_[k].plan], False):
+                without[k] = Answer(plain[k])  # c(G, ¬O) = c(G) without a search
+        without.update(batch([Call(k, "without", with_[k].cost + margin) for k in ties if k not in without]))
     out = []
     for k in range(len(goals)):
         n, secs = int(stats[k][0]), stats[k][1]
@@ -285,7 +309,10 @@ class BuiltinPlanner:
                 except SearchBudgetError as e:
                     out.append(bounded_answer(c, e))
                     continue
-                out.append(Answer(r.cost, r.exact, r.expanded, r.seconds))
+                plan = None
+                if r.plan is not None:
+                    plan = r.plan if c.kind == "plain" else etask.target_plan(r.plan, c.kind == "with")
+                out.append(Answer(r.cost, r.exact, r.expanded, r.seconds, plan))
             return out
 
         def lower_bound(k: int) -> float:
@@ -432,7 +459,7 @@ class FastDownwardPlanner:
                                     _what(etask, names[c.goal], c.kind))
                 except SearchBudgetError as e:
                     a = bounded_answer(c, e)
-                return Answer(a.cost, a.exact, 0, time.perf_counter() - t0)
+                return Answer(a.cost, a.exact, 0, time.perf_counter() - t0, a.plan)
 
             def run(calls: list[Call]) -> list[Answer]:
                 jobs = max(1, min(self.jobs, len(calls)))
@@ -519,11 +546,15 @@ class FastDownwardPlanner:
             text = (workdir / "plan").read_text()
         except OSError:
             raise SearchError(f"fast-downward reported success but wrote no plan on {what}") from None
-        return Answer(self._check_plan(init, ops, goal, actions, text, what))
+        cost, plan = self._check_plan(init, ops, goal, actions, text, what)
+        return Answer(cost, plan=plan if call.kind == "plain" else etask.target_plan(plan, call.kind == "with"))
 
     @staticmethod
-    def _check_plan(init: int, ops, goal: Condition, actions: dict[str, int], text: str, what: str) -> float:
-        state, total, reported = init, 0.0, None
+    def _check_plan(init: int, ops, goal: Condition, actions: dict[str, int], text: str,
+                    what: str) -> tuple[float, tuple[int, ...]]:
+        """The cost of the plan in ``text`` and its operators (indices into
+        ``ops``), replayed from ``init``."""
+        state, total, reported, plan = init, 0.0, None, []
         for line in text.splitlines():
             line = line.strip()
             m = _COST.match(line)
@@ -543,11 +574,12 @@ class FastDownwardPlanner:
                 raise SearchError(f"fast-downward's plan for {what} applies {op.name} where it is not applicable")
             state = op.apply(state)
             total += op.cost
+            plan.append(j)
         if not goal.holds(state):
             raise SearchError(f"fast-downward's plan for {what} does not reach the goal")
         if reported is not None and abs(reported - total) > EPS:
             raise SearchError(f"fast-downward reports cost {reported:g} for {what} but its plan costs {total:g}")
-        return total
+        return total, tuple(plan)
 
 
 def _f_of(line: str) -> float | None:

@@ -279,6 +279,49 @@ def grid_instance(directory: Path, costs: bool = False) -> Instance:
                           grid_successors(GRID_W, GRID_H, GRID_WALLS, costs))
 
 
+SWITCHES = ["s1", "s2", "s3", "s4"]
+SWITCH_LINKS = [("s1", "s2"), ("s2", "s3"), ("s3", "s4")]
+SWITCHES_DOMAIN = """(define (domain switches)
+  (:requirements :strips :typing)
+  (:types switch)
+  (:predicates (off ?s - switch) (on ?s - switch) (link ?a ?b - switch) (joined ?a ?b - switch))
+  (:action flip
+    :parameters (?s - switch)
+    :precondition (off ?s)
+    :effect (and (not (off ?s)) (on ?s)))
+  (:action join
+    :parameters (?a ?b - switch)
+    :precondition (and (on ?a) (on ?b) (link ?a ?b))
+    :effect (joined ?a ?b)))
+"""
+SWITCH_GOALS = [
+    frozenset({("joined", "s1", "s2")}),
+    frozenset({("joined", "s2", "s3"), ("on", "s4")}),
+    frozenset({("on", "s1"), ("on", "s3")}),
+    frozenset({("joined", "s3", "s4")}),
+    frozenset({("joined", "s1", "s2"), ("joined", "s3", "s4")}),
+]
+
+
+def switches_successors(s: frozenset) -> Iterable[tuple[tuple, frozenset, float]]:
+    """Flips commute with each other and with joins of other switches: plans
+    with many orders of the same actions (reordering certificates)."""
+    for w in SWITCHES:
+        if ("on", w) not in s:
+            yield ("flip", w), s | {("on", w)}, 1.0
+    for a, b in SWITCH_LINKS:
+        if ("on", a) in s and ("on", b) in s:
+            yield ("join", a, b), s | {("joined", a, b)}, 1.0
+
+
+def switches_instance(directory: Path) -> Instance:
+    """Four switches, all off; linked ones that are on can be joined."""
+    init = [f"(off {w})" for w in SWITCHES] + [f"(link {a} {b})" for a, b in SWITCH_LINKS]
+    template = (f"(define (problem switches-test) (:domain switches)\n  (:objects {' '.join(SWITCHES)} - switch)\n"
+                f"  (:init {' '.join(init)})\n  (:goal (and <HYPOTHESIS>)))\n")
+    return write_instance(directory, SWITCHES_DOMAIN, template, SWITCH_GOALS, frozenset(), switches_successors)
+
+
 # ----------------------------------------------------------------------------- small landmark tasks
 
 KEYS_DOMAIN = """(define (domain keys)

@@ -94,7 +94,7 @@ def test_the_search_binary_on_sas_agrees_with_the_translator(tmp_path, builder, 
             c = Call(k, kind)
             a = direct._solve(etask, g, c, tmp_path / f"sas-{k}-{kind}", search, "test")
             b = driver._solve(etask, g, c, tmp_path / f"pddl-{k}-{kind}", search, "test")
-            assert a == b, (k, kind)
+            assert (a.cost, a.exact) == (b.cost, b.exact), (k, kind)  # the plans may differ, not their cost
             seen.add(a.cost < math.inf)
             assert not any(Path(tmp_path / f"sas-{k}-{kind}").glob("*.pddl"))  # no translator ran
     assert True in seen  # some goal is reachable: the comparison covered plans, not only dead ends
