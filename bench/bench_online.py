@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import random
 import sys
@@ -341,8 +342,47 @@ class Pouct:
             {self.bridge.AgrState(g, s, self.t): p for g, s, p in tracked.entries()}))
 
 
-def evaluate(model, controller, episodes: int, seed: int) -> list[str]:
-    runs = [run_episode(model, controller, random.Random(f"bench-online:{seed}:{i}")) for i in range(episodes)]
+class EpisodeLog:
+    """Per-episode results as JSON lines (``--log``), so that a long row can
+    be run over several sittings: episodes already in the log are read, not
+    run again.  A resumed row's controller starts afresh at the resume point
+    (an online observer's learning from the episodes before it is not in
+    the log)."""
+
+    def __init__(self, path: Path | None) -> None:
+        self.path = path
+        self.done: dict[tuple, list] = {}
+        self.read = 0  # episodes of the rows run that came from the log
+        if path is not None and path.exists():
+            for line in path.read_text().splitlines():
+                if line.strip():
+                    d = json.loads(line)
+                    self.done[(d["instance"], d["method"], d["seed"], d["episode"])] = d["run"]
+
+    def get(self, key: tuple) -> list | None:
+        run = self.done.get(key)
+        self.read += run is not None
+        return run
+
+    def add(self, key: tuple, run) -> None:
+        if self.path is None:
+            return
+        instance, method, seed, episode = key
+        with self.path.open("a") as f:
+            f.write(json.dumps({"instance": instance, "method": method, "seed": seed, "episode": episode,
+                                "run": list(run)}, sort_keys=True) + "\n")
+
+
+def evaluate(model, controller, episodes: int, seed: int, log: EpisodeLog | None = None,
+             key: tuple = ()) -> list[str]:
+    runs = []
+    for i in range(episodes):
+        done = log.get((*key, seed, i)) if log is not None else None
+        if done is None:
+            done = run_episode(model, controller(), random.Random(f"bench-online:{seed}:{i}"))
+            if log is not None:
+                log.add((*key, seed, i), done)
+        runs.append(tuple(done))
     xs = [r[0] for r in runs]
     n = len(xs)
     mean = sum(xs) / n
@@ -357,6 +397,18 @@ def evaluate(model, controller, episodes: int, seed: int) -> list[str]:
             f"{peak_memory_mb():.0f}"]
 
 
+def _lazy(make):
+    """``make()`` once, on the first call: a row whose episodes are all in
+    the log builds no controller (an offline row would solve first)."""
+    made = []
+
+    def get():
+        if not made:
+            made.append(make())
+        return made[0]
+    return get
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the corridor, 10 episodes, 0.05 s a step")
@@ -368,6 +420,9 @@ def main() -> int:
     ap.add_argument("--name", default="online", help="the results' name in bench/results/ (default online)")
     ap.add_argument("--max-memory", type=float, default=None, metavar="MB",
                     help="the online observer's memory limit (default: SearchLimits' own, half the machine)")
+    ap.add_argument("--log", type=Path, default=None, metavar="FILE",
+                    help="keep every episode's result in this JSON-lines file and skip the episodes already "
+                         "in it (a long row over several sittings)")
     ap.add_argument("--methods", default=None,
                     help="only these methods, by the start of their names (e.g. online,pouct-task,always)")
     args = ap.parse_args()
@@ -408,12 +463,18 @@ def main() -> int:
             if args.methods:
                 wanted = tuple(args.methods.split(","))
                 methods = [(name, make) for name, make in methods if name.startswith(wanted)]
+            log = EpisodeLog(args.log)
             for name, make in methods:
                 results.mark()
-                row = results.timed([inst.name, name, *evaluate(model, make(), args.episodes, args.seed)])
+                controller = _lazy(make)
+                row = results.timed([inst.name, name, *evaluate(model, controller, args.episodes, args.seed, log,
+                                                                (key, name))])
                 print(" | ".join(row), file=sys.stderr, flush=True)
                 rows.append(row)
                 results.write(header, rows)  # after every row: a long run stopped keeps the rows it has
+    if args.log is not None:
+        results.note(f"episodes kept in {args.log.name}; {log.read} of them from earlier sittings (their time is "
+                     f"not in the CPU s and wall s columns, and a resumed online row's observer starts afresh)")
     print(results.write(header, rows))
     return 0
 
