@@ -33,7 +33,9 @@ plan embeds O or does not, so c(G) = min(c(G, O), c(G, ¬O)):
    then made only for the goals whose optimal plans can embed O, usually
    the true goal alone -- and not even for those when one of the optimal
    plans found in steps 1 and 2, or a reordering of it, does not embed O
-   (then c(G, ¬O) = c(G)).
+   (then c(G, ¬O) = c(G)), nor where the delete relaxation proves that
+   every plan of G embeds O (then c(G, ¬O) = inf;
+   :mod:`~agr_plan.recognize.forced`).
 
 ``need`` says what the costs are for (:data:`NEEDS`).  ``exact``: both
 costs optimal (rg2010's likelihood reads their difference).
@@ -82,6 +84,7 @@ from agr_plan import procs
 from agr_plan.errors import OptionError, SearchError
 from agr_plan.recognize.astar import SearchBudgetError, Successors, astar
 from agr_plan.recognize.embed import EmbeddedTask
+from agr_plan.recognize.forced import every_plan_embeds
 from agr_plan.recognize.heuristics import HEURISTICS, make_heuristic
 from agr_plan.recognize.pddl_writer import GOAL_ACTION, write_pddl
 from agr_plan.recognize.reorder import reordered
@@ -207,10 +210,13 @@ def plan_costs(etask: EmbeddedTask, goals: Sequence[Condition], need: str,
         with_.update(batch(todo))
     ties = [k for k in reached if embeddable and with_[k].exact and with_[k].cost <= plain[k] + EPS]
     without: dict[int, Answer] = {}
-    if need == "exact":
+    if need == "exact" and ties:
+        forced = every_plan_embeds(etask)
         for k in ties:
             if certified([plain_answers[k].plan, with_[k].plan], False):
                 without[k] = Answer(plain[k])  # c(G, ¬O) = c(G) without a search
+            elif forced(goals[k]):
+                without[k] = Answer(INF)  # no plan of G avoids O (forced.py)
         without.update(batch([Call(k, "without", with_[k].cost + margin) for k in ties if k not in without]))
     out = []
     for k in range(len(goals)):
