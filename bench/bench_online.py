@@ -440,6 +440,7 @@ def main() -> int:
     header = ["instance", "method", "episodes", "mean ± 95 % CI", "success", "converges at step", "plan s / step",
               "longest step s", "finite bounds", "peak MB"]
     rows = []
+    log = EpisodeLog(args.log)
     for key in args.instances.split(","):
         inst = INSTANCES[key]()
         problem = agr_plan.load_text(*inst.files)
@@ -463,7 +464,6 @@ def main() -> int:
             if args.methods:
                 wanted = tuple(args.methods.split(","))
                 methods = [(name, make) for name, make in methods if name.startswith(wanted)]
-            log = EpisodeLog(args.log)
             for name, make in methods:
                 results.mark()
                 controller = _lazy(make)

@@ -31,7 +31,6 @@ and no negative goal is needed, so Fast Downward's LM-cut accepts it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
 
 from agr_plan.recognize.observations import ObservedAction
 from agr_plan.task.task import TRUE, Condition, Effect, GroundTask, Operator
@@ -90,11 +89,6 @@ class EmbeddedTask:
             return ()
         by_step = {e: self.origin[j] for j, e in enumerate(self.explains) if e}
         return tuple(by_step[i] for i in range(1, len(self.observations) + 1))
-
-    def target_plan(self, plan: Sequence[int], embed: bool) -> tuple[int, ...]:
-        """A plan over :meth:`operator_set` (``embed``) as target operators."""
-        ids = self.operator_set(embed)
-        return tuple(self.origin[ids[j]] for j in plan)
 
     def goal_with(self, goal: Condition) -> Condition:
         """G ∧ (explained-n)."""

@@ -27,33 +27,29 @@ from typing import Callable
 
 from agr_plan.recognize.embed import EmbeddedTask
 from agr_plan.recognize.heuristics import RelaxedTask
-from agr_plan.task.task import Condition
+from agr_plan.task.task import FALSE, Condition
 
 INF = float("inf")
 
 
-def _unreachable_without(etask: EmbeddedTask, op: int, goal: Condition) -> bool:
-    """Whether ``goal`` is unreachable from the initial state in the
-    relaxation of the task without operator ``op``."""
+def _relaxed_without(etask: EmbeddedTask, op: int, goal: Condition) -> RelaxedTask:
+    """The delete relaxation of the task without operator ``op``, towards ``goal``."""
     task = etask.task
-    ops = [o for j, o in enumerate(task.target_operators) if j != op]
-    return RelaxedTask(len(task.atoms), ops, goal).hmax(task.init) == INF
+    return RelaxedTask(len(task.atoms), [o for j, o in enumerate(task.target_operators) if j != op], goal)
 
 
 def every_plan_embeds(etask: EmbeddedTask) -> Callable[[Condition], bool]:
     """A test of goals G: True proves that every plan of G embeds the
     observations (module docstring), so c(G, ¬O) = inf; False proves
     nothing."""
-    observed = etask.observed
-    ops = etask.task.target_operators
+    observed, task = etask.observed, etask.task
+    ops = task.target_operators
     chained = bool(observed) and all(
-        a != b and _unreachable_without(etask, a, ops[b].precondition)
+        a != b and _relaxed_without(etask, a, ops[b].precondition).hmax(task.init) == INF
         for a, b in zip(observed, observed[1:]))
     if not chained:
         return lambda goal: False
-    task = etask.task
-    without_last = RelaxedTask(len(task.atoms), [o for j, o in enumerate(ops) if j != observed[-1]],
-                               Condition(()))
+    without_last = _relaxed_without(etask, observed[-1], FALSE)
 
     def test(goal: Condition) -> bool:
         return without_last.with_goal(goal).hmax(task.init) == INF

@@ -148,7 +148,7 @@ class Answer:
     expanded: int = 0
     seconds: float = 0.0
     #: an optimal plan found (``exact`` answers of a search that returns one),
-    #: as target operators (:meth:`EmbeddedTask.target_plan`): a certificate
+    #: as target operators (:func:`target_plan`): a certificate
     #: for the other cost (:mod:`~agr_plan.recognize.reorder`)
     plan: tuple[int, ...] | None = None
 
@@ -258,6 +258,14 @@ def search_operators(etask: EmbeddedTask, kind: str) -> list[Operator]:
     return [etask.operators[i] for i in etask.operator_set(kind == "with")]
 
 
+def target_plan(etask: EmbeddedTask, kind: str, plan: Sequence[int]) -> tuple[int, ...]:
+    """A plan over :func:`search_operators` of ``kind`` as target operators."""
+    if kind == "plain":
+        return tuple(plan)
+    ids = etask.operator_set(kind == "with")
+    return tuple(etask.origin[ids[j]] for j in plan)
+
+
 def _what(etask: EmbeddedTask, goal_name: str, kind: str) -> str:
     if kind == "plain":
         return f"G for goal {goal_name} (no observations embedded)"
@@ -315,9 +323,7 @@ class BuiltinPlanner:
                 except SearchBudgetError as e:
                     out.append(bounded_answer(c, e))
                     continue
-                plan = None
-                if r.plan is not None:
-                    plan = r.plan if c.kind == "plain" else etask.target_plan(r.plan, c.kind == "with")
+                plan = None if r.plan is None else target_plan(etask, c.kind, r.plan)
                 out.append(Answer(r.cost, r.exact, r.expanded, r.seconds, plan))
             return out
 
@@ -553,7 +559,7 @@ class FastDownwardPlanner:
         except OSError:
             raise SearchError(f"fast-downward reported success but wrote no plan on {what}") from None
         cost, plan = self._check_plan(init, ops, goal, actions, text, what)
-        return Answer(cost, plan=plan if call.kind == "plain" else etask.target_plan(plan, call.kind == "with"))
+        return Answer(cost, plan=target_plan(etask, call.kind, plan))
 
     @staticmethod
     def _check_plan(init: int, ops, goal: Condition, actions: dict[str, int], text: str,

@@ -27,6 +27,7 @@ distance moved, within :data:`MAX_STEPS` operator applications in all.
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Iterator, Sequence
 
 from agr_plan.task.task import Operator
@@ -106,20 +107,9 @@ def reordered(operators: Sequence[Operator], init: int, plan: Sequence[int], obs
     plan = tuple(plan)
     if embeds(plan, observed) == embedding:
         return plan
-    if embedding and not _has_all(plan, observed):
+    if embedding and Counter(observed) - Counter(plan):
         return None  # a reordering keeps the actions: the missing ones stay missing
     for p in _moves(operators, plan, _states(operators, init, plan)):
         if embeds(p, observed) == embedding:
             return p
     return None
-
-
-def _has_all(plan: Sequence[int], observed: Sequence[int]) -> bool:
-    """Whether ``plan`` holds each action at least as often as ``observed``."""
-    need: dict[int, int] = {}
-    for o in observed:
-        need[o] = need.get(o, 0) + 1
-    for op in plan:
-        if op in need:
-            need[op] -= 1
-    return all(v <= 0 for v in need.values())
